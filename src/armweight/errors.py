@@ -1,0 +1,21 @@
+"""The one project error type.
+
+Every mistake a user can make with armweight (a malformed recording, too few holds, an impossible
+option) raises :class:`ArmweightError` or one of its subclasses with a message that names the
+problem and its fix. The command-line interface turns these into one line on stderr and exit
+code 2; anything else is a bug and keeps its traceback.
+"""
+
+__all__ = ["ArmweightError", "IdentificationError", "RecordingError"]
+
+
+class ArmweightError(ValueError):
+    """A user error: bad input, options that cannot work together, data that cannot be fitted."""
+
+
+class RecordingError(ArmweightError):
+    """A recording file or table that does not follow ``docs/formats.md``."""
+
+
+class IdentificationError(ArmweightError):
+    """Data that cannot identify the requested model (too few holds, too small a range...)."""

@@ -1,0 +1,80 @@
+"""Atomic file output: a file is either written completely or not at all.
+
+Every writer in armweight goes through :func:`atomic_path`: the content is written to a temporary
+file in the destination folder, flushed to disk, then renamed over the destination, which POSIX
+makes atomic. An exception while writing removes the temporary file and leaves any previous
+version of the destination untouched.
+"""
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from armweight.errors import ArmweightError
+
+__all__ = ["atomic_path", "file_sha256", "write_json_atomic", "write_text_atomic"]
+
+
+@contextmanager
+def atomic_path(path) -> Iterator[Path]:
+    """Yield a temporary path that replaces ``path`` when the block exits without error.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Final destination. Its folder must exist.
+
+    Yields
+    ------
+    pathlib.Path
+        Where to write; it has the destination's suffix, so format detection by suffix works.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "x.txt"
+    >>> with atomic_path(out) as tmp:
+    ...     _ = tmp.write_text("done")
+    >>> out.read_text()
+    'done'
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ArmweightError(f"cannot write {path}: folder {folder} does not exist; create it")
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f"~{path.suffix}", dir=folder)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_text_atomic(path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def write_json_atomic(path, obj) -> None:
+    """Write ``obj`` as indented JSON to ``path`` atomically; NaN or inf is refused."""
+    text = json.dumps(obj, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
+    write_text_atomic(path, text)
+
+
+def file_sha256(path) -> str:
+    """SHA-256 of a file's bytes, as lowercase hex."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
