@@ -1,0 +1,67 @@
+"""The ``armweight`` command: one subcommand per module, each a thin layer over the library.
+
+Every subcommand module exposes ``add_parser(subparsers)`` and ``run(args) -> int``; its help
+text is its docstring. User errors (:class:`armweight.ArmweightError`) end with one line on
+stderr and exit code 2; no output file is left half-written.
+
+Examples
+--------
+>>> main(["--version"])  # doctest: +ELLIPSIS
+armweight ...
+0
+"""
+
+import argparse
+import sys
+
+from armweight.cli import identify, synth_calibration
+from armweight.errors import ArmweightError
+
+__all__ = ["main"]
+
+_COMMANDS = (identify, synth_calibration)
+
+
+def _parser() -> argparse.ArgumentParser:
+    from armweight import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="armweight",
+        description="Arm weight support for upper-limb exoskeletons: identify, compensate, "
+        "evaluate. Units are SI and radians everywhere; formats are in docs/formats.md.",
+    )
+    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module in _COMMANDS:
+        module.add_parser(sub)
+    parser.set_defaults(_version=__version__)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Run the ``armweight`` command line with ``argv`` (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit code: 0 on success, 2 on a user error, 130 when interrupted.
+    """
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_:
+        return int(exit_.code or 0)
+    if args.version:
+        print(f"armweight {args._version}")
+        return 0
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.run(args) or 0)
+    except ArmweightError as error:
+        print(f"armweight {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"armweight {args.command}: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,48 @@
+# armweight — the commands a newcomer needs. Each sets up .venv on first use.
+#   make demo       identify a synthetic calibration (the main job until the simulator lands)
+#   make test       the whole test suite except the slow statistical checks
+#   make test-slow  the slow statistical checks (hundreds of seeds)
+#   make bench      benchmarks, as ratios to a baseline measured in the same run
+#   make lint       ruff check and format check
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+# uv from PATH, else the one pip installs into the interpreter (`python3 -m uv`).
+UV     := $(shell command -v uv 2>/dev/null || echo "$(PYTHON) -m uv")
+STAMP  := $(VENV)/.synced
+DEMO   := out/demo
+
+.PHONY: demo test test-slow bench lint format clean
+
+$(STAMP): pyproject.toml uv.lock
+	@command -v uv >/dev/null 2>&1 || $(PYTHON) -m uv --version >/dev/null 2>&1 || \
+		$(PYTHON) -m pip install --quiet uv
+	$(UV) sync --frozen --python $(PYTHON) --compile-bytecode
+	@touch $@
+
+demo: $(STAMP)
+	@mkdir -p $(DEMO)
+	$(BIN)/armweight synth-calibration $(DEMO)/calib.csv --seed 7
+	$(BIN)/armweight identify $(DEMO)/calib.csv --phi-order auto --out $(DEMO)/params.json
+	@echo "parameters: $(DEMO)/params.json"
+
+test: $(STAMP)
+	$(BIN)/pytest -m "not slow" -q
+
+test-slow: $(STAMP)
+	$(BIN)/pytest -m slow -q
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/run.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: $(STAMP)
+	$(BIN)/ruff format .
+	$(BIN)/ruff check --fix .
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .ruff_cache

@@ -1,0 +1,47 @@
+"""Helpers shared by the subcommands: argument types and output checks."""
+
+import argparse
+from pathlib import Path
+
+from armweight.errors import ArmweightError
+
+__all__ = ["check_output_path", "help_from_doc", "non_negative_float", "positive_float"]
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """argparse type: a finite number ≥ 0."""
+    if text.strip() in ("0", "0.0"):
+        return 0.0
+    return positive_float(text)
+
+
+def check_output_path(path, *, suffixes) -> Path:
+    """Fail before any work if ``path`` cannot be written or has the wrong suffix."""
+    path = Path(path)
+    if path.suffix.lower() not in suffixes:
+        wanted = " or ".join(sorted(suffixes))
+        raise ArmweightError(f"output {path} must end in {wanted}")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ArmweightError(f"output folder {folder} does not exist; create it first")
+    if path.is_dir():
+        raise ArmweightError(f"output {path} is a folder; give a file name")
+    return path
+
+
+def help_from_doc(module) -> tuple[str, str]:
+    """(one-line help, full description) from a subcommand module's docstring."""
+    doc = (module.__doc__ or "").strip()
+    first = doc.partition("\n")[0]
+    return first.strip(), doc

@@ -1,0 +1,178 @@
+"""Identify a user's arm weight parameters (m_eq, φ_h) from a static calibration, V(10)–V(11).
+
+Finds the holds of the recording (from its `pose` labels, or from the angle alone), fits the
+weight model with joint misalignment V(7) and the model without (φ ≡ 0) on their samples, and
+prints both with 95 % confidence intervals computed at pose level, the MAE V(11) of each and
+their ratio. `--out` writes the parameters as JSON (see docs/formats.md).
+
+example:
+  armweight identify calib.csv --out params.json
+  armweight identify calib.parquet --phi-order auto --robust
+"""
+
+import argparse
+
+import numpy as np
+
+from armweight.cli._common import (
+    check_output_path,
+    help_from_doc,
+    non_negative_float,
+    positive_float,
+)
+
+__all__ = ["add_parser", "format_report", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``armweight identify``."""
+    summary, description = help_from_doc(__import__(__name__, fromlist=["_"]))
+    parser = subparsers.add_parser(
+        "identify",
+        help=summary,
+        description=description,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("calib", metavar="CALIB", help="calibration recording (.csv or .parquet)")
+    parser.add_argument(
+        "--model",
+        choices=("jm", "nojm"),
+        default="jm",
+        help="model written to --out: with joint misalignment (default) or without (φ ≡ 0)",
+    )
+    parser.add_argument(
+        "--phi-order",
+        choices=("0", "1", "2", "auto"),
+        default="0",
+        help="order of the φ_h(q) polynomial; 'auto' picks 0-2 by BIC on the pose means "
+        "(default 0: constant φ_h, as V(10))",
+    )
+    parser.add_argument(
+        "--robust", action="store_true", help="down-weight outlying poses (soft-L1 loss)"
+    )
+    parser.add_argument(
+        "--ci",
+        choices=("pose", "cluster"),
+        default="pose",
+        help="confidence intervals from the pose means (default) or cluster-robust by pose",
+    )
+    parser.add_argument("--out", metavar="PARAMS.json", help="write the parameters here")
+    holds = parser.add_argument_group("hold detection")
+    holds.add_argument(
+        "--no-labels", action="store_true", help="ignore a `pose` column; detect holds from q"
+    )
+    holds.add_argument(
+        "--velocity-threshold",
+        type=positive_float,
+        default=0.01,
+        metavar="RAD_S",
+        help="largest |dq/dt| of a held pose [rad/s] (default 0.01)",
+    )
+    holds.add_argument(
+        "--min-hold",
+        type=positive_float,
+        default=1.0,
+        metavar="S",
+        help="shortest hold [s] (default 1)",
+    )
+    holds.add_argument(
+        "--trim-start",
+        type=non_negative_float,
+        default=0.5,
+        metavar="S",
+        help="time cut at the start of each hold [s] (default 0.5)",
+    )
+    holds.add_argument(
+        "--trim-end",
+        type=non_negative_float,
+        default=0.2,
+        metavar="S",
+        help="time cut at the end of each hold [s] (default 0.2)",
+    )
+    parser.set_defaults(run=run)
+    return parser
+
+
+def _interval(lo, hi, digits=4):
+    return f"[{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def format_report(ident, name) -> str:
+    """The table printed by ``armweight identify``."""
+    holds = ident.holds
+    jm, nojm = ident.jm, ident.nojm
+    lines = [
+        f"{name}: {holds.n_holds} holds ({holds.method}), {jm.n_samples} samples, "
+        f"span {np.rad2deg(holds.span_rad):.1f}°",
+        "",
+        f"{'model':<22}{'m_eq [kg]':>10}  {'95% CI':<18}{'φ_h [rad]':>10}{'φ_h [°]':>9}  "
+        f"{'95% CI [rad]':<18}{'MAE [N]':>8}",
+    ]
+    order = "" if jm.phi_order == 0 else f", φ order {jm.phi_order}"
+    marker = {True: "*", False: " "}
+    lo_m, hi_m = jm.ci95["m_eq_kg"]
+    lo_p, hi_p = jm.ci95["phi_c0"]
+    lines.append(
+        f"{marker[ident.fit is jm]} {'with JM' + order:<20}{jm.m_eq_kg:>10.4f}  "
+        f"{_interval(lo_m, hi_m):<18}{jm.phi_rad:>10.4f}{np.rad2deg(jm.phi_rad):>9.2f}  "
+        f"{_interval(lo_p, hi_p):<18}{jm.mae_N:>8.3f}"
+    )
+    lo_m, hi_m = nojm.ci95["m_eq_kg"]
+    lines.append(
+        f"{marker[ident.fit is nojm]} {'without JM (φ ≡ 0)':<20}{nojm.m_eq_kg:>10.4f}  "
+        f"{_interval(lo_m, hi_m):<18}{'—':>10}{'—':>9}  {'':<18}{nojm.mae_N:>8.3f}"
+    )
+    lines += [
+        "",
+        f"MAE ratio without/with JM: {ident.mae_ratio:.2f} (V Table 3: 1.9 N / 0.62 N = 3.1); "
+        f"{jm.n_poses} poses, CIs {jm.ci_method}-level, t with {jm.dof} dof"
+        + ("; soft-L1 loss" if jm.robust else ""),
+    ]
+    if jm.phi_order:
+        coeffs = ", ".join(f"{c:+.4f}" for c in jm.phi_coeffs_rad)
+        lines.append(f"φ_h(q) polynomial (rad, lowest order first): {coeffs}")
+    if len(ident.order_selection) > 1:
+        lines.append("")
+        lines.append("φ order   params   MAE [N]        AIC        BIC")
+        for row in ident.order_selection.itertuples(index=False):
+            flag = "  ← selected" if row.selected else ""
+            lines.append(
+                f"{row.phi_order:>7}{row.n_params:>9}{row.mae_N:>10.3f}{row.aic:>11.1f}"
+                f"{row.bic:>11.1f}{flag}"
+            )
+    for warning in ident.warnings:
+        lines.append(f"warning: {warning}")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    """Execute ``armweight identify``."""
+    # Imported here so that `armweight --help` does not pay for scipy.
+    from armweight.identify import identify_sagittal
+    from armweight.io import read_recording, write_params
+
+    out = check_output_path(args.out, suffixes={".json"}) if args.out else None
+    recording = read_recording(args.calib)
+    phi_order = args.phi_order if args.phi_order == "auto" else int(args.phi_order)
+    ident = identify_sagittal(
+        recording,
+        model=args.model,
+        phi_order=phi_order,
+        robust=args.robust,
+        ci=args.ci,
+        use_labels=not args.no_labels,
+        hold_settings={
+            "velocity_threshold": args.velocity_threshold,
+            "min_hold_s": args.min_hold,
+            "trim_start_s": args.trim_start,
+            "trim_end_s": args.trim_end,
+        },
+    )
+    print(format_report(ident, recording.name))
+    if out is not None:
+        params = ident.to_params(
+            source=recording.source, sha256=recording.sha256, l_m=recording.meta.l_m
+        )
+        write_params(out, params)
+        print(f"wrote {out}")
+    return 0
