@@ -118,8 +118,8 @@ def weight_torque(q, *, mass, com, phi=0.0, g=STANDARD_GRAVITY):
 
     Examples
     --------
-    >>> round(float(weight_torque(0.0, mass=1.5, com=0.2)), 5)
-    -2.94199
+    >>> round(float(weight_torque(0.0, mass=1.5, com=0.2)), 6)
+    -2.941995
     """
     q = np.asarray(q, dtype=float)
     return -mass * g * com * np.cos(q + phi)
