@@ -25,11 +25,17 @@ coverage with white and AR(1) noise in ``tests/test_identify_sagittal.py`` (slow
 
 Outlying poses
 --------------
-A pose whose mean residual is far from the others (the user tensed, the cuff slipped) is
-flagged when its robust z-score ``(r_i − median r) / (1.4826 · MAD r)`` exceeds
-``outlier_threshold`` (3.5, Iglewicz & Hoaglin 1993) and ``|r_i|`` exceeds ``outlier_floor_N``
-(residuals below the resolution that matters for weight support are never outliers). With
-``robust=True`` the fit uses the soft-L1 loss, which down-weights such poses smoothly.
+A pose whose mean residual does not belong with the others (the user tensed, the cuff slipped)
+is flagged by the classical outlier test of regression (Cook & Weisberg 1982, ch. 2.2): its
+externally studentized residual ``t_i = e_i / (s_(i) √(1 − h_ii))`` (``e_i = √ω_i r_i``, ``h_ii``
+the leverage of the pose-level weighted fit with weights from the hold sizes, ``s_(i)`` the
+residual scale without pose i) is compared with Student's t quantile at ``1 − α / (2G)`` with
+``G − p − 1`` degrees of freedom, a Bonferroni bound that keeps the chance of flagging any pose
+of a clean calibration below ``outlier_alpha`` (1 %). A pose is flagged only if ``|r_i|`` also
+exceeds ``outlier_floor_N`` (0.05 N): a significant but tiny residual does not matter for weight
+support. With ``robust=True`` the fit uses the soft-L1 loss, whose scale (``robust_scale_N``,
+by default 1.5 times the median within-hold standard deviation of F, like Huber's 1.345 σ)
+down-weights such poses smoothly.
 
 φ_h(q) of higher order
 ----------------------
@@ -71,7 +77,7 @@ POSE_COLUMNS = (
     "F_mean_N",
     "F_pred_N",
     "residual_N",
-    "robust_z",
+    "studentized",
     "outlier",
     "weight",
 )
@@ -205,6 +211,19 @@ def _pose_means(values, hold, n_poses):
     )
 
 
+def _studentized_residuals(r, J, *, counts):
+    """Externally studentized residuals of a pose-level WLS fit with weights ∝ hold sizes."""
+    omega = counts / counts.mean()
+    root = np.sqrt(omega)
+    X = root[:, None] * J
+    e = root * r
+    Q, _ = np.linalg.qr(X)  # leverages h_ii = Σ_k Q_ik² of the thin QR
+    h = np.clip(np.sum(Q**2, axis=1), 0.0, 1.0 - 1e-12)
+    n, p = X.shape
+    s2_without = (float(e @ e) - e**2 / (1.0 - h)) / (n - p - 1)
+    return e / np.sqrt(np.maximum(s2_without, 1e-300) * (1.0 - h))
+
+
 def _initial_guess(q, F, order, model, g):
     """Closed-form start: with constant φ, V(7) is linear in (m, m tan φ)."""
     if model == "nojm":
@@ -227,7 +246,7 @@ def fit_sagittal(
     robust=False,
     robust_scale_N=None,
     ci="pose",
-    outlier_threshold=3.5,
+    outlier_alpha=0.01,
     outlier_floor_N=0.05,
     g=STANDARD_GRAVITY,
 ) -> SagittalFit:
@@ -248,12 +267,12 @@ def fit_sagittal(
     robust : bool, optional
         Use the soft-L1 loss, down-weighting outlying samples and poses.
     robust_scale_N : float, optional
-        Residual [N] beyond which soft-L1 starts to down-weight; default
-        ``max(1 N, 3 × median within-hold std of F)``.
+        Soft-L1 scale [N]: residuals beyond it are progressively down-weighted; default
+        1.5 × the median within-hold standard deviation of F (at least 0.05 N).
     ci : {"pose", "cluster"}, optional
-        Pose-level WLS covariance (default) or cluster-robust CR1 sandwich by hold.
-    outlier_threshold : float, optional
-        Robust z-score beyond which a pose is flagged.
+        Pose-level WLS covariance (default) or cluster-robust sandwich by hold.
+    outlier_alpha : float, optional
+        Family-wise false-alarm probability of the outlier test over all poses.
     outlier_floor_N : float, optional
         Pose residuals smaller than this [N] are never flagged.
     g : float, optional
@@ -311,7 +330,7 @@ def fit_sagittal(
     if robust:
         if robust_scale_N is None:
             within = [F[hold == k].std(ddof=1) for k in range(n_poses)]
-            robust_scale_N = max(1.0, 3.0 * float(np.median(within)))
+            robust_scale_N = max(0.05, 1.5 * float(np.median(within)))
         loss, f_scale = "soft_l1", float(robust_scale_N)
     else:
         loss, f_scale = "linear", 1.0
@@ -368,12 +387,10 @@ def fit_sagittal(
         name: (float(p - h), float(p + h)) for name, p, h in zip(names, params, half, strict=True)
     }
 
-    median_r = float(np.median(r))
-    scale = 1.4826 * float(np.median(np.abs(r - median_r)))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z = np.where(scale > 0, (r - median_r) / scale, 0.0)
-    outlier = (np.abs(z) > outlier_threshold) & (np.abs(r) > outlier_floor_N)
     counts = np.bincount(hold, minlength=n_poses)
+    studentized = _studentized_residuals(r, J, counts=counts)
+    critical = special.stdtrit(n_poses - n_params - 1, 1.0 - outlier_alpha / (2 * n_poses))
+    outlier = (np.abs(studentized) > critical) & (np.abs(r) > outlier_floor_N)
     poses = pd.DataFrame(
         {
             "hold": labels.astype(np.int64),
@@ -382,7 +399,7 @@ def fit_sagittal(
             "F_mean_N": F_mean,
             "F_pred_N": F_pred,
             "residual_N": r,
-            "robust_z": z,
+            "studentized": studentized,
             "outlier": outlier,
             "weight": W / counts,
         },

@@ -1,0 +1,219 @@
+"""V(10)–V(11) identification: recovery of known parameters, honest intervals, outliers."""
+
+import numpy as np
+import pytest
+
+from armweight import IdentificationError
+from armweight.identify import find_holds, fit_sagittal, identify_sagittal
+from armweight.models import STANDARD_GRAVITY, interaction_force, phi_of_q
+from armweight.sim import synthetic_calibration
+
+G = STANDARD_GRAVITY
+# V Table 4 (session 2, N = 17): m_eq = 1.93 ± 0.26 kg, φ_h = 0.21 ± 0.07 rad.
+M_EQ, PHI = 1.93, 0.21
+
+
+def _fit(recording, **options):
+    holds = find_holds(recording)
+    return fit_sagittal(recording.q, recording.F, holds.sample_hold, **options), holds
+
+
+def test_noise_free_v7_data_are_recovered_to_1e_6():
+    rec = synthetic_calibration(
+        force_noise_N=0.0, encoder_noise_rad=0.0, settle_s=0.0, pose_labels=True, seed=0
+    )
+    fit, _ = _fit(rec)
+    assert fit.m_eq_kg == pytest.approx(M_EQ, rel=1e-6)
+    assert fit.phi_rad == pytest.approx(PHI, rel=1e-6)
+    assert fit.mae_N < 1e-8
+
+
+def test_noise_free_linear_phi_of_q_is_recovered():
+    coeffs = (0.21, 0.12)
+    rec = synthetic_calibration(
+        phi=coeffs, force_noise_N=0.0, encoder_noise_rad=0.0, settle_s=0.0, pose_labels=True
+    )
+    fit, _ = _fit(rec, phi_order=1)
+    np.testing.assert_allclose(fit.params, [M_EQ, *coeffs], rtol=1e-6)
+
+
+def test_nonlinear_fit_reaches_the_closed_form_optimum():
+    # With a constant φ_h, V(7) is linear in (a, b) = (m, m tan φ):
+    # F = g (a cos q − b sin q). The least-squares optimum is therefore known in closed form,
+    # independently of the optimiser.
+    rec = synthetic_calibration(force_noise_ar1=0.95, seed=11, pose_labels=True)
+    fit, holds = _fit(rec)
+    q, F = rec.q[holds.mask], rec.F[holds.mask]
+    (a, b), *_ = np.linalg.lstsq(G * np.column_stack([np.cos(q), -np.sin(q)]), F, rcond=None)
+    assert fit.m_eq_kg == pytest.approx(a, rel=1e-9)
+    assert fit.phi_rad == pytest.approx(np.arctan(b / a), abs=1e-9)
+    # No JM: m = Σ F cos q / (g Σ cos² q).
+    nojm, _ = _fit(rec, model="nojm")
+    assert nojm.m_eq_kg == pytest.approx(F @ np.cos(q) / (G * np.cos(q) @ np.cos(q)), rel=1e-9)
+
+
+def test_pose_level_interval_of_the_linear_no_jm_model():
+    # For φ ≡ 0 the pose-level problem is a weighted linear regression through the origin of
+    # the hold means F̄_i on x_i = g·mean(cos q): SE² = s² / Σ ω_i x_i², s² = Σ ω_i r_i²/(G − 1).
+    rec = synthetic_calibration(force_noise_ar1=0.99, seed=12, pose_labels=True)
+    fit, holds = _fit(rec, model="nojm")
+    n = holds.table["n_samples"].to_numpy()
+    omega = n / n.mean()
+    x = np.array([G * np.cos(rec.q[holds.sample_hold == k]).mean() for k in range(n.size)])
+    r = holds.table["F_mean_N"].to_numpy() - fit.m_eq_kg * x
+    s2 = omega @ r**2 / (n.size - 1)
+    assert fit.stderr[0] == pytest.approx(np.sqrt(s2 / (omega @ x**2)), rel=1e-9)
+    assert fit.dof == n.size - 1
+
+
+@pytest.mark.parametrize("ar1", [0.0, 0.99])
+@pytest.mark.parametrize("seed", range(3))
+def test_v_protocol_estimates_are_within_the_acceptance_bounds(seed, ar1):
+    rec = synthetic_calibration(force_noise_N=0.25, force_noise_ar1=ar1, seed=seed)
+    ident = identify_sagittal(rec)
+    assert abs(ident.jm.m_eq_kg - M_EQ) < 0.02
+    assert abs(ident.jm.phi_rad - PHI) < 0.01
+    # V Table 3: without JM the error is about three times larger (1.9 N vs 0.62 N).
+    assert ident.mae_ratio >= 2.5
+    assert ident.warnings == []
+
+
+def test_pose_level_intervals_are_wider_than_naive_ones_under_correlated_noise():
+    # Naive sample-level intervals treat 4 300 correlated samples per hold as independent; at
+    # ρ = 0.99 each hold carries the information of ~20, so they are several times too narrow.
+    rec = synthetic_calibration(force_noise_ar1=0.99, seed=3, pose_labels=True)
+    fit, holds = _fit(rec)
+    q, F = rec.q[holds.mask], rec.F[holds.mask]
+    J = np.column_stack(
+        [
+            G * (np.cos(q) - np.tan(fit.phi_rad) * np.sin(q)),
+            -fit.m_eq_kg * G * np.sin(q) / np.cos(fit.phi_rad) ** 2,
+        ]
+    )
+    residual = F - fit.predict(q)
+    naive = np.sqrt(np.diag(residual @ residual / (q.size - 2) * np.linalg.inv(J.T @ J)))
+    assert np.all(fit.stderr > 3 * naive)
+
+
+def test_a_tense_pose_is_flagged_and_robust_fitting_down_weights_it():
+    rec = synthetic_calibration(pose_labels=True, seed=21)
+    F = rec.F.copy()
+    F[rec.pose == 15] += 3.0  # the user helped the robot during one hold
+    rec = type(rec)(data=rec.data.assign(F=F), meta=rec.meta)
+    plain = identify_sagittal(rec)
+    robust = identify_sagittal(rec, robust=True)
+    assert plain.jm.poses.loc[plain.jm.poses["outlier"], "hold"].tolist() == [15]
+    assert any("hold 15" in w and "--robust" in w for w in plain.warnings)
+    others = robust.jm.poses.drop(index=15)["weight"]
+    assert robust.jm.poses.loc[15, "weight"] < 0.25 * others.min()
+    error_plain = abs(plain.jm.m_eq_kg - M_EQ) + abs(plain.jm.phi_rad - PHI)
+    error_robust = abs(robust.jm.m_eq_kg - M_EQ) + abs(robust.jm.phi_rad - PHI)
+    assert error_robust < error_plain / 3
+
+
+def test_clean_calibrations_raise_no_outlier_flags():
+    flagged = 0
+    for seed in range(10):
+        rec = synthetic_calibration(force_noise_ar1=0.99, seed=100 + seed, pose_labels=True)
+        flagged += identify_sagittal(rec).jm.n_outliers
+    assert flagged <= 1
+
+
+def test_auto_order_finds_a_varying_phi():
+    rec = synthetic_calibration(phi=(0.21, 0.15), force_noise_ar1=0.99, seed=2, pose_labels=True)
+    ident = identify_sagittal(rec, phi_order="auto")
+    assert ident.jm.phi_order >= 1
+    np.testing.assert_allclose(
+        ident.jm.phi(rec.q[::1000]), phi_of_q(rec.q[::1000], (0.21, 0.15)), atol=0.01
+    )
+    assert ident.constant.phi_order == 0
+    assert ident.order_selection["selected"].sum() == 1
+
+
+def test_nojm_model_is_selectable_and_reported_beside():
+    rec = synthetic_calibration(seed=1, pose_labels=True)
+    ident = identify_sagittal(rec, model="nojm")
+    assert ident.fit is ident.nojm
+    summary = ident.summary()
+    assert summary["model"].tolist() == ["jm", "nojm"]
+    assert summary["selected"].tolist() == [False, True]
+
+
+def test_an_estimate_on_its_bound_is_reported():
+    # φ_h = 1.2 rad lies beyond the bound π/3 of V(10)'s search: the fit stops on the bound.
+    rec = synthetic_calibration(phi=1.2, m_eq=0.5, seed=0, pose_labels=True)
+    ident = identify_sagittal(rec)
+    assert ident.jm.at_bound and not ident.jm.success
+    assert ident.jm.phi_rad == pytest.approx(np.pi / 3)
+    assert any("bound" in w for w in ident.warnings)
+
+
+def test_too_few_holds_are_refused():
+    rec = synthetic_calibration(n_poses=3, seed=0)
+    with pytest.raises(IdentificationError, match="found 3 hold"):
+        identify_sagittal(rec)
+
+
+def test_a_narrow_range_is_refused():
+    rec = synthetic_calibration(q_range=(0.0, 0.3), seed=0)
+    with pytest.raises(IdentificationError, match="need at least 30°"):
+        identify_sagittal(rec)
+
+
+def test_a_force_of_the_wrong_sign_is_refused():
+    rec = synthetic_calibration(seed=0, n_poses=6)
+    flipped = type(rec)(data=rec.data.assign(F=-rec.F), meta=rec.meta)
+    with pytest.raises(IdentificationError, match="negate the F column"):
+        identify_sagittal(flipped)
+
+
+def test_a_high_order_needs_enough_holds():
+    q = np.repeat(np.linspace(-1.4, 0.6, 4), 20)
+    hold = np.repeat(np.arange(4), 20)
+    with pytest.raises(IdentificationError, match="at least 6 poses"):
+        fit_sagittal(q, interaction_force(q, 1.9, 0.2), hold, phi_order=2)
+
+
+def _coverage(ar1, ci, seeds):
+    hits = np.zeros(2)
+    for seed in seeds:
+        rec = synthetic_calibration(force_noise_N=0.25, force_noise_ar1=ar1, seed=seed)
+        fit = identify_sagittal(rec, ci=ci).jm
+        hits += [
+            fit.ci95["m_eq_kg"][0] <= M_EQ <= fit.ci95["m_eq_kg"][1],
+            fit.ci95["phi_c0"][0] <= PHI <= fit.ci95["phi_c0"][1],
+        ]
+    return hits / len(seeds)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ci", ["pose", "cluster"])
+@pytest.mark.parametrize("ar1", [0.0, 0.99])
+def test_95_percent_intervals_cover_the_truth_in_90_to_99_percent_of_200_seeds(ar1, ci):
+    coverage = _coverage(ar1, ci, range(1000, 1200))
+    assert np.all((coverage >= 0.90) & (coverage <= 0.99)), coverage
+
+
+@pytest.mark.slow
+def test_auto_order_rarely_overfits_a_constant_phi():
+    # BIC adds a parameter when 2 Δlog L > ln G ≈ 3.0, i.e. with probability ≈ 8 % per extra
+    # parameter under the constant-φ truth: about 85 % of calibrations should stay at order 0.
+    orders = [
+        identify_sagittal(
+            synthetic_calibration(force_noise_ar1=0.99, seed=2000 + s), phi_order="auto"
+        ).jm.phi_order
+        for s in range(100)
+    ]
+    assert orders.count(0) >= 75
+
+
+@pytest.mark.slow
+def test_outlier_test_false_alarm_rate_is_below_its_alpha():
+    flagged = sum(
+        identify_sagittal(synthetic_calibration(force_noise_ar1=ar1, seed=3000 + s)).jm.n_outliers
+        > 0
+        for s in range(100)
+        for ar1 in (0.0, 0.99)
+    )
+    # α = 1 % family-wise: among 200 clean calibrations, expect 2; 6 is beyond 2.8 σ.
+    assert flagged <= 6
