@@ -302,7 +302,8 @@ def validate_recording(
             _fail(
                 name,
                 f"time 't' is not strictly increasing at row {row} "
-                f"(t = {t[row - 1]!r} then {t[row]!r}); sort the file or drop repeated samples",
+                f"(t = {float(t[row - 1])!r} then {float(t[row])!r}); "
+                "sort the file or drop repeated samples",
             )
         if meta is not None and meta.sample_rate_hz is not None:
             measured = 1.0 / float(np.median(steps))
@@ -329,7 +330,7 @@ def validate_recording(
             _fail(
                 name,
                 f"column 'pose' must hold integers ≥ 0 for held poses and −1 while moving "
-                f"(row {row}: {pose[row]!r})",
+                f"(row {row}: {float(pose[row])!r})",
             )
         out["pose"] = pose.astype(np.int64)
 
