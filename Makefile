@@ -23,9 +23,9 @@ $(STAMP): pyproject.toml uv.lock
 
 demo: $(STAMP)
 	@mkdir -p $(DEMO)
-	$(BIN)/armweight synth-calibration $(DEMO)/calib.csv --seed 7
+	$(BIN)/armweight synth-calibration $(DEMO)/calib.csv --ar1 0.99 --seed 7
 	$(BIN)/armweight identify $(DEMO)/calib.csv --phi-order auto --out $(DEMO)/params.json
-	@echo "parameters: $(DEMO)/params.json"
+	@echo "truth: m_eq = 1.93 kg, phi_h = 0.21 rad (V Table 4); parameters: $(DEMO)/params.json"
 
 test: $(STAMP)
 	$(BIN)/pytest -m "not slow" -q
