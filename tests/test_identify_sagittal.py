@@ -175,7 +175,8 @@ def test_a_high_order_needs_enough_holds():
 
 
 def _coverage(ar1, ci, seeds):
-    hits = np.zeros(2)
+    """Fraction of seeds whose 95 % intervals cover (m_eq, φ_h), and the largest errors."""
+    hits, worst = np.zeros(2), np.zeros(2)
     for seed in seeds:
         rec = synthetic_calibration(force_noise_N=0.25, force_noise_ar1=ar1, seed=seed)
         fit = identify_sagittal(rec, ci=ci).jm
@@ -183,15 +184,18 @@ def _coverage(ar1, ci, seeds):
             fit.ci95["m_eq_kg"][0] <= M_EQ <= fit.ci95["m_eq_kg"][1],
             fit.ci95["phi_c0"][0] <= PHI <= fit.ci95["phi_c0"][1],
         ]
-    return hits / len(seeds)
+        worst = np.maximum(worst, [abs(fit.m_eq_kg - M_EQ), abs(fit.phi_rad - PHI)])
+    return hits / len(seeds), worst
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("ci", ["pose", "cluster"])
 @pytest.mark.parametrize("ar1", [0.0, 0.99])
 def test_95_percent_intervals_cover_the_truth_in_90_to_99_percent_of_200_seeds(ar1, ci):
-    coverage = _coverage(ar1, ci, range(1000, 1200))
+    coverage, worst = _coverage(ar1, ci, range(1000, 1200))
     assert np.all((coverage >= 0.90) & (coverage <= 0.99)), coverage
+    # Issue 2 acceptance, on every one of the 200 calibrations.
+    assert worst[0] < 0.02 and worst[1] < 0.01, worst
 
 
 @pytest.mark.slow

@@ -57,6 +57,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="confidence intervals from the pose means (default) or cluster-robust by pose",
     )
     parser.add_argument("--out", metavar="PARAMS.json", help="write the parameters here")
+    parser.add_argument(
+        "--show-poses",
+        action="store_true",
+        help="also print the table of holds: angle, force, residual, outlier flag",
+    )
     holds = parser.add_argument_group("hold detection")
     holds.add_argument(
         "--no-labels", action="store_true", help="ignore a `pose` column; detect holds from q"
@@ -97,6 +102,24 @@ def _interval(lo, hi, digits=4):
     return f"[{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
+def format_poses(ident) -> str:
+    """Per-hold table of the selected fit: angle, duration, force, residual, outlier flag."""
+    fit = ident.fit
+    table = ident.holds.table.set_index("hold")
+    lines = [
+        f"{'hold':>4}{'q [°]':>9}{'dur [s]':>9}{'F mean [N]':>12}{'F std [N]':>11}"
+        f"{'F model [N]':>13}{'resid [N]':>11}{'t_i':>8}  outlier"
+    ]
+    for row in fit.poses.itertuples(index=False):
+        hold = table.loc[row.hold]
+        lines.append(
+            f"{row.hold:>4}{np.rad2deg(row.q_mean_rad):>9.2f}{hold.duration_s:>9.2f}"
+            f"{row.F_mean_N:>12.3f}{hold.F_std_N:>11.3f}{row.F_pred_N:>13.3f}"
+            f"{row.residual_N:>+11.3f}{row.studentized:>8.2f}  {'yes' if row.outlier else ''}"
+        )
+    return "\n".join(lines)
+
+
 def format_report(ident, name) -> str:
     """The table printed by ``armweight identify``."""
     holds = ident.holds
@@ -117,6 +140,15 @@ def format_report(ident, name) -> str:
         f"{_interval(lo_m, hi_m):<18}{jm.phi_rad:>10.4f}{np.rad2deg(jm.phi_rad):>9.2f}  "
         f"{_interval(lo_p, hi_p):<18}{jm.mae_N:>8.3f}"
     )
+    if ident.constant is not jm:
+        const = ident.constant
+        lo_m, hi_m = const.ci95["m_eq_kg"]
+        lo_p, hi_p = const.ci95["phi_c0"]
+        lines.append(
+            f"  {'with JM, constant φ':<20}{const.m_eq_kg:>10.4f}  "
+            f"{_interval(lo_m, hi_m):<18}{const.phi_rad:>10.4f}{np.rad2deg(const.phi_rad):>9.2f}  "
+            f"{_interval(lo_p, hi_p):<18}{const.mae_N:>8.3f}"
+        )
     lo_m, hi_m = nojm.ci95["m_eq_kg"]
     lines.append(
         f"{marker[ident.fit is nojm]} {'without JM (φ ≡ 0)':<20}{nojm.m_eq_kg:>10.4f}  "
@@ -169,6 +201,9 @@ def run(args) -> int:
         },
     )
     print(format_report(ident, recording.name))
+    if args.show_poses:
+        print()
+        print(format_poses(ident))
     if out is not None:
         params = ident.to_params(
             source=recording.source, sha256=recording.sha256, l_m=recording.meta.l_m

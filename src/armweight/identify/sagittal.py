@@ -562,6 +562,7 @@ class SagittalIdentification:
             "n_poses": fit.n_poses,
             "jm": block(self.jm),
             "nojm": block(self.nojm),
+            "constant": block(self.constant),
             "mae_ratio_nojm_jm": self.mae_ratio,
             "l_m": l_m,
             "g_m_s2": fit.g,
