@@ -5,7 +5,13 @@ from pathlib import Path
 
 from armweight.errors import ArmweightError
 
-__all__ = ["check_output_path", "help_from_doc", "non_negative_float", "positive_float"]
+__all__ = [
+    "add_subcommand",
+    "check_output_path",
+    "help_from_doc",
+    "non_negative_float",
+    "positive_float",
+]
 
 
 def positive_float(text: str) -> float:
@@ -45,3 +51,16 @@ def help_from_doc(module) -> tuple[str, str]:
     doc = (module.__doc__ or "").strip()
     first = doc.partition("\n")[0]
     return first.strip(), doc
+
+
+def add_subcommand(subparsers, name: str, module) -> argparse.ArgumentParser:
+    """Register subcommand ``name`` with its help and description from ``module``'s docstring."""
+    summary, description = help_from_doc(module)
+    parser = subparsers.add_parser(
+        name,
+        help=summary,
+        description=description,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.set_defaults(run=module.run)
+    return parser

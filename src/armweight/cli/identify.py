@@ -11,12 +11,13 @@ example:
 """
 
 import argparse
+import sys
 
 import numpy as np
 
 from armweight.cli._common import (
+    add_subcommand,
     check_output_path,
-    help_from_doc,
     non_negative_float,
     positive_float,
 )
@@ -26,13 +27,7 @@ __all__ = ["add_parser", "format_report", "run"]
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``armweight identify``."""
-    summary, description = help_from_doc(__import__(__name__, fromlist=["_"]))
-    parser = subparsers.add_parser(
-        "identify",
-        help=summary,
-        description=description,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = add_subcommand(subparsers, "identify", sys.modules[__name__])
     parser.add_argument("calib", metavar="CALIB", help="calibration recording (.csv or .parquet)")
     parser.add_argument(
         "--model",
@@ -94,7 +89,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         metavar="S",
         help="time cut at the end of each hold [s] (default 0.2)",
     )
-    parser.set_defaults(run=run)
     return parser
 
 
@@ -132,28 +126,24 @@ def format_report(ident, name) -> str:
         f"{'95% CI [rad]':<18}{'MAE [N]':>8}",
     ]
     order = "" if jm.phi_order == 0 else f", φ order {jm.phi_order}"
-    marker = {True: "*", False: " "}
-    lo_m, hi_m = jm.ci95["m_eq_kg"]
-    lo_p, hi_p = jm.ci95["phi_c0"]
-    lines.append(
-        f"{marker[ident.fit is jm]} {'with JM' + order:<20}{jm.m_eq_kg:>10.4f}  "
-        f"{_interval(lo_m, hi_m):<18}{jm.phi_rad:>10.4f}{np.rad2deg(jm.phi_rad):>9.2f}  "
-        f"{_interval(lo_p, hi_p):<18}{jm.mae_N:>8.3f}"
-    )
+    rows = [("with JM" + order, jm)]
     if ident.constant is not jm:
-        const = ident.constant
-        lo_m, hi_m = const.ci95["m_eq_kg"]
-        lo_p, hi_p = const.ci95["phi_c0"]
+        rows.append(("with JM, constant φ", ident.constant))
+    rows.append(("without JM (φ ≡ 0)", nojm))
+    for label, fit in rows:
+        lo_m, hi_m = fit.ci95["m_eq_kg"]
+        if fit.model == "jm":
+            lo_p, hi_p = fit.ci95["phi_c0"]
+            phi = (
+                f"{fit.phi_rad:>10.4f}{np.rad2deg(fit.phi_rad):>9.2f}  {_interval(lo_p, hi_p):<18}"
+            )
+        else:
+            phi = f"{'—':>10}{'—':>9}  {'':<18}"
+        marker = "*" if fit is ident.fit else " "
         lines.append(
-            f"  {'with JM, constant φ':<20}{const.m_eq_kg:>10.4f}  "
-            f"{_interval(lo_m, hi_m):<18}{const.phi_rad:>10.4f}{np.rad2deg(const.phi_rad):>9.2f}  "
-            f"{_interval(lo_p, hi_p):<18}{const.mae_N:>8.3f}"
+            f"{marker} {label:<20}{fit.m_eq_kg:>10.4f}  {_interval(lo_m, hi_m):<18}{phi}"
+            f"{fit.mae_N:>8.3f}"
         )
-    lo_m, hi_m = nojm.ci95["m_eq_kg"]
-    lines.append(
-        f"{marker[ident.fit is nojm]} {'without JM (φ ≡ 0)':<20}{nojm.m_eq_kg:>10.4f}  "
-        f"{_interval(lo_m, hi_m):<18}{'—':>10}{'—':>9}  {'':<18}{nojm.mae_N:>8.3f}"
-    )
     lines += [
         "",
         f"MAE ratio without/with JM: {ident.mae_ratio:.2f} (V Table 3: 1.9 N / 0.62 N = 3.1); "

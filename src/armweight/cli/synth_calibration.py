@@ -11,21 +11,16 @@ example:
 """
 
 import argparse
+import sys
 
-from armweight.cli._common import check_output_path, help_from_doc, positive_float
+from armweight.cli._common import add_subcommand, check_output_path, positive_float
 
 __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``armweight synth-calibration``."""
-    summary, description = help_from_doc(__import__(__name__, fromlist=["_"]))
-    parser = subparsers.add_parser(
-        "synth-calibration",
-        help=summary,
-        description=description,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = add_subcommand(subparsers, "synth-calibration", sys.modules[__name__])
     parser.add_argument("out", metavar="OUT", help="recording to write (.csv or .parquet)")
     parser.add_argument("--m-eq", type=positive_float, default=1.93, help="m_eq [kg] (1.93)")
     parser.add_argument(
@@ -45,7 +40,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--labels", action="store_true", help="add a `pose` column")
     parser.add_argument("--l", type=positive_float, default=0.3, help="lever arm l [m] (0.3)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (0)")
-    parser.set_defaults(run=run)
     return parser
 
 
