@@ -1,0 +1,382 @@
+"""V's protocols on the simulated device, written as recordings in the format of docs/formats.md.
+
+- :func:`simulate_calibration`: V section 2.1, "Identification protocol": the robot,
+  position-controlled, holds 20 poses equally spread over [−85.94°, 39.53°] for 5 s each,
+  moving slowly (minimum jerk, 2 s) between them, with the user relaxed.
+- :func:`simulate_block`: V section 2.3.1: 30 pointing movements of 60° around the horizontal
+  (15 up, 15 down) between T_bot = −30° and T_up = +30°, starting from T_mid = 0°; each LED is
+  lit 1 s and the user holds about 2 s before the next; then 5 s static holds at each target.
+  The law under test drives the robot; EMG is written beside the recording at 2 kHz.
+- :func:`simulate_robot_excitation`: the robot alone on a multi-sine trajectory, to identify
+  its own dynamics (V(14)).
+
+Every recording's sidecar carries the ground truth under ``truth`` (the participant, the exact
+static force curve and its best V(7) approximation); no identification reads it.
+"""
+
+import numpy as np
+import pandas as pd
+
+from armweight.control.robot import RobotCompensation
+from armweight.control.transparent import TransparentLaw
+from armweight.errors import ArmweightError
+from armweight.identify.sagittal import fit_sagittal
+from armweight.io.recording import Recording, RecordingMeta, validate_recording
+from armweight.sim.able import AblePlant, AbleRobot
+from armweight.sim.emg import synthesize_emg
+from armweight.sim.human import PointingUser, RelaxedUser
+from armweight.sim.loop import ClosedLoop
+from armweight.sim.synthetic import V_CALIBRATION_RANGE_RAD, minimum_jerk
+
+__all__ = [
+    "V_TARGETS_RAD",
+    "PositionLaw",
+    "ground_truth",
+    "nominal_compensation",
+    "simulate_block",
+    "simulate_calibration",
+    "simulate_robot_excitation",
+]
+
+#: V section 2.3.1: the three LED targets, robot angle from the horizontal [rad].
+V_TARGETS_RAD = {"T_bot": float(np.deg2rad(-30.0)), "T_mid": 0.0, "T_up": float(np.deg2rad(30.0))}
+
+
+def nominal_compensation(robot: AbleRobot) -> RobotCompensation:
+    """V(14) from the robot's nominal (design) parameters, before any identification."""
+    g = 9.80665
+    return RobotCompensation(
+        inertia_kgm2=robot.link_inertia_kgm2 + robot.rotor_inertia_kgm2
+        + robot.link_mass_kg * robot.link_com_m**2,
+        gravity_cos_Nm=robot.link_mass_kg * g * robot.link_com_m,
+        gravity_sin_Nm=-robot.link_mass_kg * g * robot.link_com_normal_m,
+        coulomb_Nm=robot.coulomb_Nm,
+        viscous_Nms_rad=robot.viscous_Nms_rad,
+    )  # fmt: skip
+
+
+class PositionLaw:
+    """The device's position mode: PID on the angle over the robot-dynamics compensation.
+
+    :meth:`hold` sets a fixed target; :meth:`follow` a reference trajectory, one sample per
+    control period, after which the last sample is held.
+    """
+
+    def __init__(self, compensation: RobotCompensation, *, kp=300.0, kd=6.0, ki=600.0):
+        self.compensation = compensation
+        self.kp, self.kd, self.ki = kp, kd, ki
+        self.hold(0.0)
+        self.reset()
+
+    def reset(self) -> None:
+        """Clear the integral."""
+        self._integral = 0.0
+
+    def hold(self, target: float) -> None:
+        """Hold ``target`` [rad]."""
+        self.follow([target], [0.0])
+
+    def follow(self, q_ref, dq_ref) -> None:
+        """Track ``q_ref`` [rad] and ``dq_ref`` [rad/s], one sample per period."""
+        self._q_ref = [float(v) for v in q_ref]
+        self._dq_ref = [float(v) for v in dq_ref]
+        self._index = 0
+
+    def step(self, *, q, dq, F, dt) -> float:
+        """PID torque [N·m] towards the reference."""
+        k = self._index
+        if k < len(self._q_ref) - 1:
+            self._index += 1
+            target, target_velocity = self._q_ref[k], self._dq_ref[k]
+        else:
+            target, target_velocity = self._q_ref[-1], 0.0
+        error = target - q
+        self._integral = min(max(self._integral + error * dt, -0.05), 0.05)
+        return (
+            self.compensation.torque(q, dq)
+            + self.kp * error
+            + self.kd * (target_velocity - dq)
+            + self.ki * self._integral
+        )
+
+
+def ground_truth(participant, robot: AbleRobot, *, q_range=V_CALIBRATION_RANGE_RAD) -> dict:
+    """What identification should find, computed from the exact statics.
+
+    Returns
+    -------
+    dict
+        ``participant`` (all its attributes), ``m_eq_kg`` and ``phi_rad`` of the best V(7)
+        fit to the exact relaxed static force over ``q_range`` (200 angles), ``model_mae_N``
+        of that fit, ``phi_h_poly_rad`` (quadratic fit of the geometric φ_h(q)), and
+        ``force_curve`` (``q_rad``, ``F_N``: 50 points of the exact force).
+    """
+    q = np.linspace(*q_range, 200)
+    F = participant.static_force(
+        q,
+        rail_offset_m=robot.rail_offset_m,
+        tool_mass_kg=robot.tool_mass_kg,
+        slider_mass_kg=robot.slider_mass_kg,
+    )
+    fit = fit_sagittal(np.repeat(q, 3), np.repeat(F, 3), np.repeat(np.arange(q.size), 3))
+    phi_h = participant.geometry(q, rail_offset_m=robot.rail_offset_m).phi_h
+    coarse = np.linspace(*q_range, 50)
+    return {
+        "participant": participant.to_dict(),
+        "m_eq_kg": fit.m_eq_kg,
+        "phi_rad": fit.phi_rad,
+        "model_mae_N": fit.mae_N,
+        "phi_h_poly_rad": np.polynomial.polynomial.polyfit(q, phi_h, 2).tolist(),
+        "force_curve": {
+            "q_rad": coarse.tolist(),
+            "F_N": np.interp(coarse, q, F).tolist(),
+        },
+    }
+
+
+def _lever_arm(participant, robot):
+    """l of V(8): robot axis to the slider at q = 0, as an experimenter would measure it."""
+    return float(participant.geometry(0.0, rail_offset_m=robot.rail_offset_m).s)
+
+
+def _recording(log, *, columns, meta) -> Recording:
+    frame = log.to_pandas()
+    data = validate_recording(frame[[c for c in columns if c in frame]], name="simulation")
+    return Recording(data=data, meta=meta)
+
+
+def _move(loop, law, start, end, duration, **labels):
+    """Drive the position law along a minimum-jerk path from ``start`` to ``end``."""
+    n = max(1, round(duration * loop.rate_hz))
+    s = np.arange(1, n + 1) / n
+    law.follow(
+        start + (end - start) * minimum_jerk(s), (end - start) * 30 * s**2 * (1 - s) ** 2 / duration
+    )
+    loop.run(n / loop.rate_hz, **labels)
+
+
+def simulate_calibration(
+    participant,
+    robot: AbleRobot | None = None,
+    *,
+    n_poses=20,
+    q_range=V_CALIBRATION_RANGE_RAD,
+    hold_s=5.0,
+    move_s=2.0,
+    rate_hz=1000.0,
+    delay_samples=1,
+    seed=0,
+) -> Recording:
+    """V's identification protocol on the simulated device, with the user relaxed.
+
+    Parameters
+    ----------
+    participant : Participant
+    robot : AbleRobot, optional
+        The device (default: :class:`AbleRobot` defaults).
+    n_poses : int, optional
+        Held poses, equally spread over ``q_range`` (V: 20 over [−85.94°, 39.53°]).
+    q_range : tuple, optional
+        Lowest and highest pose [rad].
+    hold_s, move_s : float, optional
+        Hold duration (V: 5 s) and minimum-jerk move duration [s].
+    rate_hz : float, optional
+        Control and logging rate [Hz].
+    delay_samples : int, optional
+        Loop delay [periods].
+    seed : int, optional
+        Seed of the sensor noise.
+
+    Returns
+    -------
+    Recording
+        Columns ``t, q, dq, F, tau_motor, pose``; sidecar with ``l_m`` and ``truth``.
+    """
+    if n_poses < 4:
+        raise ArmweightError("a calibration needs at least 4 poses (V: 20)")
+    robot = robot or AbleRobot()
+    plant = AblePlant(robot, participant)
+    law = PositionLaw(nominal_compensation(robot))
+    loop = ClosedLoop(plant, law, RelaxedUser(), rate_hz=rate_hz,
+                      delay_samples=delay_samples, seed=seed)  # fmt: skip
+    poses = np.linspace(q_range[0], q_range[1], int(n_poses))
+    law.hold(float(poses[0]))
+    loop.start(float(poses[0]))
+    for k, pose in enumerate(poses):
+        if k:
+            _move(loop, law, float(poses[k - 1]), float(pose), move_s, pose=-1)
+        law.hold(float(pose))
+        loop.run(hold_s, pose=k)
+    meta = RecordingMeta(
+        sample_rate_hz=rate_hz,
+        l_m=_lever_arm(participant, robot),
+        subject=f"virtual-{participant.seed}",
+        device="armweight.sim ABLE-like elbow (MuJoCo)",
+        notes="calibration: V section 2.1, robot position-controlled, user relaxed",
+        extra={"protocol": "calibration", "truth": ground_truth(participant, robot)},
+    )
+    return _recording(loop.result(), columns=("t", "q", "dq", "F", "tau_motor", "pose"), meta=meta)
+
+
+def simulate_block(
+    participant,
+    law=None,
+    robot: AbleRobot | None = None,
+    *,
+    law_name="transparent",
+    n_movements=30,
+    trial_s=3.0,
+    static_hold_s=5.0,
+    rate_hz=1000.0,
+    delay_samples=1,
+    load_belief=1.0,
+    seed=0,
+):
+    """A block of V's pointing task under a law, then the static holds at the three targets.
+
+    Parameters
+    ----------
+    participant : Participant
+    law : object, optional
+        ``step(q=, dq=, F=, dt=) -> tau``; default the transparent law over the robot's
+        nominal compensation.
+    robot : AbleRobot, optional
+        The device (default: :class:`AbleRobot` defaults).
+    law_name : str, optional
+        Written in the ``law`` column.
+    n_movements : int, optional
+        Pointing movements (V: 30, alternately up and down).
+    trial_s : float, optional
+        LED onset to the next LED onset [s] (V: LED 1 s, then about 2 s of hold).
+    static_hold_s : float, optional
+        Hold at each target at the end of the block [s] (V: 5 s).
+    rate_hz, delay_samples : optional
+        Control loop.
+    load_belief : float, optional
+        The user's initial belief of how much of their arm's weight they carry (1: they have
+        just come from transparent mode or from outside the robot).
+    seed : int, optional
+        Seed of the user's variability and of the sensor noise.
+
+    Returns
+    -------
+    recording : Recording
+        Columns ``t, q, dq, F, tau_motor, law, target, movement, pose``: ``target`` is the lit
+        LED's angle [rad], ``movement`` the index of the movement (−1 outside), ``pose`` the
+        static hold's index (0: T_up, 1: T_bot, 2: T_mid; −1 outside).
+    emg : Recording
+        ``t`` and ``emg_brachioradialis, emg_biceps, emg_triceps_long, emg_triceps_lateral``
+        [V] at 2 kHz.
+    """
+    robot = robot or AbleRobot()
+    plant = AblePlant(robot, participant)
+    if law is None:
+        law = TransparentLaw(nominal_compensation(robot), torque_limit=robot.torque_limit_Nm)
+    rate = rate_hz
+    targets = V_TARGETS_RAD
+
+    def theta_of(q_target):
+        return float(participant.geometry(q_target, rail_offset_m=robot.rail_offset_m).theta_h)
+
+    from armweight.sim.human import MotorParameters
+
+    user = PointingUser(
+        participant,
+        theta_of(targets["T_mid"]),
+        motor=MotorParameters(initial_load_belief=load_belief),
+        seed=seed,
+    )
+    loop = ClosedLoop(plant, law, user, rate_hz=rate, delay_samples=delay_samples, seed=seed)
+    loop.start(targets["T_mid"])
+    loop.run(1.0, target=targets["T_mid"])
+    # The first LED brings the arm from T_mid to T_bot; then 30 movements of 60°.
+    sequence = [("T_bot", -1)] + [
+        ("T_up" if k % 2 == 0 else "T_bot", k) for k in range(int(n_movements))
+    ]
+    for name, index in sequence:
+        user.set_target(plant.time, theta_of(targets[name]))
+        loop.run(trial_s, target=targets[name], movement=index)
+    for pose, name in enumerate(("T_up", "T_bot", "T_mid")):
+        user.set_target(plant.time, theta_of(targets[name]))
+        loop.run(1.5, target=targets[name])
+        loop.run(static_hold_s, target=targets[name], pose=pose)
+    log = loop.result()
+    log.labels["law"] = np.full(log.columns["t"].size, law_name)
+    lever = _lever_arm(participant, robot)
+    truth = ground_truth(participant, robot)
+    truth["load_belief_per_movement"] = [h["load"] for h in user.history]
+    meta = RecordingMeta(
+        sample_rate_hz=rate,
+        l_m=lever,
+        subject=f"virtual-{participant.seed}",
+        device="armweight.sim ABLE-like elbow (MuJoCo)",
+        notes=f"block: V section 2.3.1, {n_movements} pointing movements, law {law_name}",
+        extra={"protocol": "block", "law": law_name, "truth": truth},
+    )
+    columns = ("t", "q", "dq", "F", "tau_motor", "law", "target", "movement", "pose")
+    recording = _recording(log, columns=columns, meta=meta)
+    t_emg, channels = synthesize_emg(
+        log.columns["t"], log.columns["flexor_drive"], log.columns["extensor_drive"], seed=seed
+    )
+    emg = Recording(
+        data=validate_recording(pd.DataFrame({"t": t_emg, **channels}), required=("t",)),
+        meta=RecordingMeta(sample_rate_hz=2000.0, subject=meta.subject, device=meta.device,
+                           notes="surface EMG synthesised from the motor model's drives"),
+    )  # fmt: skip
+    return recording, emg
+
+
+def simulate_robot_excitation(
+    robot: AbleRobot | None = None,
+    *,
+    duration_s=60.0,
+    rate_hz=1000.0,
+    delay_samples=1,
+    seed=0,
+) -> Recording:
+    """The robot alone on an exciting trajectory, to identify V(14).
+
+    The trajectory is a sum of five sines (periods 10, 6.3, 3.1, 1.7 and 1.1 s) with random
+    phases, centred in the range and scaled to stay 0.1 rad inside it, tracked by the position
+    mode: it excites gravity (wide range), friction (many velocity reversals) and inertia.
+
+    Returns
+    -------
+    Recording
+        Columns ``t, q, dq, tau_motor``.
+    """
+    robot = robot or AbleRobot()
+    rng = np.random.default_rng([seed, 4])
+    plant = AblePlant(robot, None)
+    law = PositionLaw(nominal_compensation(robot))
+    loop = ClosedLoop(plant, law, RelaxedUser(), rate_hz=rate_hz,
+                      delay_samples=delay_samples, seed=seed)  # fmt: skip
+    lo, hi = robot.q_range_rad
+    centre, half = (lo + hi) / 2, (hi - lo) / 2 - 0.1
+    periods = np.array([10.0, 6.3, 3.1, 1.7, 1.1])
+    weights = 1.0 / np.sqrt(periods[0] / periods)
+    phases = rng.uniform(0, 2 * np.pi, periods.size)
+    omega = 2 * np.pi / periods
+    t = np.arange(0.0, duration_s, 1.0 / rate_hz)
+    raw = (weights[:, None] * np.sin(omega[:, None] * t + phases[:, None])).sum(0)
+    scale = half / np.abs(raw).max()
+    ramp = np.clip(t / 2.0, 0, 1)  # start from rest at the centre
+    q_ref = centre + scale * ramp * raw
+    dq_ref = np.gradient(q_ref, t)
+    law.hold(float(q_ref[0]))
+    loop.start(float(q_ref[0]))
+    law.follow(q_ref, dq_ref)
+    loop.run(duration_s)
+    meta = RecordingMeta(
+        sample_rate_hz=rate_hz,
+        device="armweight.sim ABLE-like elbow (MuJoCo), no user",
+        notes="robot excitation: multi-sine in position mode, for V(14)",
+        extra={"protocol": "robot-excitation", "truth": {"robot": _robot_dict(robot)}},
+    )
+    return _recording(loop.result(), columns=("t", "q", "dq", "tau_motor"), meta=meta)
+
+
+def _robot_dict(robot: AbleRobot) -> dict:
+    from dataclasses import asdict
+
+    return asdict(robot)
