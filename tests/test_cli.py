@@ -10,6 +10,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import armweight
@@ -178,6 +179,21 @@ def _negative_force(frame, path):
     return _csv(frame.assign(F=-frame["F"]), path)
 
 
+def _milliseconds(frame, path):
+    return _csv(frame.assign(t=1000.0 * frame["t"]), path)
+
+
+def _datetime(frame, path):
+    path = Path(path).with_suffix(".parquet")
+    stamps = pd.Timestamp("2026-01-01") + pd.to_timedelta(frame["t"], unit="s")
+    frame.assign(t=stamps).to_parquet(path)
+    return path
+
+
+def _labels_all_moving(frame, path):
+    return _csv(frame.assign(pose=-1), path)
+
+
 @pytest.mark.parametrize(
     ("make", "needles"),
     [
@@ -191,7 +207,12 @@ def _negative_force(frame, path):
         pytest.param(_degrees, ["looks like degrees"], id="degrees"),
         pytest.param(_three_poses, ["found 3 hold(s)", "at least 4"], id="three-holds"),
         pytest.param(_narrow_span, ["span 17.2°", "at least 30°"], id="narrow-span"),
-        pytest.param(_negative_force, ["mean force", "negative", "negate"], id="negative-force"),
+        pytest.param(
+            _negative_force, ["mean force", "not positive", "negate"], id="negative-force"
+        ),
+        pytest.param(_milliseconds, ["looks like milliseconds"], id="milliseconds"),
+        pytest.param(_datetime, ["dates or durations"], id="datetime"),
+        pytest.param(_labels_all_moving, ["all −1", "--no-labels"], id="labels-all-moving"),
     ],
 )
 def test_identify_user_error(tmp_path, out_dir, capsys, frame, make, needles):
@@ -324,3 +345,29 @@ def test_installed_script_version(tmp_path):
     proc = _run_script("--version", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == f"armweight {version('armweight')}\n"
+
+
+def test_identify_refuses_to_overwrite_the_recordings_sidecar(tmp_path, capsys):
+    calib = write_recording(synthetic_calibration(**SMALL, seed=3), tmp_path / "calib.csv")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    line = assert_user_error(capsys, ["identify", calib, "--out", calib.with_suffix(".json")])
+    assert "would overwrite the input file" in line
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_identify_into_a_read_only_folder(tmp_path, capsys, valid_calib, monkeypatch):
+    # Root may write anywhere, so the permission is simulated where armweight asks for it.
+    import armweight.cli._common as common
+
+    monkeypatch.setattr(common.os, "access", lambda path, mode: False)
+    line = assert_user_error(capsys, ["identify", valid_calib, "--out", tmp_path / "p.json"])
+    assert "is not writable" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_sidecar_with_a_byte_order_mark_is_read(tmp_path, capsys):
+    calib = write_recording(synthetic_calibration(**SMALL, seed=4), tmp_path / "calib.csv")
+    side = calib.with_suffix(".json")
+    side.write_bytes(b"\xef\xbb\xbf" + side.read_bytes())
+    assert main(["identify", str(calib), "--trim-start", "0.00"]) == 0
+    assert "with JM" in capsys.readouterr().out

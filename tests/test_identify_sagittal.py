@@ -39,31 +39,63 @@ def test_noise_free_linear_phi_of_q_is_recovered():
 
 def test_nonlinear_fit_reaches_the_closed_form_optimum():
     # With a constant φ_h, V(7) is linear in (a, b) = (m, m tan φ):
-    # F = g (a cos q − b sin q). The least-squares optimum is therefore known in closed form,
-    # independently of the optimiser.
-    rec = synthetic_calibration(force_noise_ar1=0.95, seed=11, pose_labels=True)
-    fit, holds = _fit(rec)
-    q, F = rec.q[holds.mask], rec.F[holds.mask]
-    (a, b), *_ = np.linalg.lstsq(G * np.column_stack([np.cos(q), -np.sin(q)]), F, rcond=None)
+    # F = g (a cos q − b sin q). The optimum of the fit, whose samples are weighted so that
+    # every hold counts equally, is a weighted linear least-squares problem with a closed-form
+    # solution, independent of the optimiser. Velocity-detected holds have unequal lengths.
+    rec = synthetic_calibration(force_noise_ar1=0.95, seed=11)
+    holds = find_holds(rec)
+    assert holds.table["n_samples"].nunique() > 1
+    fit = fit_sagittal(rec.q, rec.F, holds.sample_hold)
+    q, F, k = rec.q[holds.mask], rec.F[holds.mask], holds.sample_hold[holds.mask]
+    root_w = np.sqrt(1.0 / np.bincount(k)[k])
+    design = G * np.column_stack([np.cos(q), -np.sin(q)])
+    (a, b), *_ = np.linalg.lstsq(root_w[:, None] * design, root_w * F, rcond=None)
     assert fit.m_eq_kg == pytest.approx(a, rel=1e-9)
     assert fit.phi_rad == pytest.approx(np.arctan(b / a), abs=1e-9)
-    # No JM: m = Σ F cos q / (g Σ cos² q).
-    nojm, _ = _fit(rec, model="nojm")
-    assert nojm.m_eq_kg == pytest.approx(F @ np.cos(q) / (G * np.cos(q) @ np.cos(q)), rel=1e-9)
+    # No JM: m = Σ w F cos q / (g Σ w cos² q).
+    nojm = fit_sagittal(rec.q, rec.F, holds.sample_hold, model="nojm")
+    w, c = root_w**2, np.cos(q)
+    assert nojm.m_eq_kg == pytest.approx((w * F) @ c / (G * (w * c) @ c), rel=1e-9)
 
 
 def test_pose_level_interval_of_the_linear_no_jm_model():
-    # For φ ≡ 0 the pose-level problem is a weighted linear regression through the origin of
-    # the hold means F̄_i on x_i = g·mean(cos q): SE² = s² / Σ ω_i x_i², s² = Σ ω_i r_i²/(G − 1).
-    rec = synthetic_calibration(force_noise_ar1=0.99, seed=12, pose_labels=True)
+    # For φ ≡ 0 the pose-level problem is a linear regression through the origin of the hold
+    # means F̄_i on x_i = g·mean(cos q): SE² = s² / Σ x_i², s² = Σ r_i² / (G − 1).
+    rec = synthetic_calibration(force_noise_ar1=0.99, seed=12)
     fit, holds = _fit(rec, model="nojm")
     n = holds.table["n_samples"].to_numpy()
-    omega = n / n.mean()
     x = np.array([G * np.cos(rec.q[holds.sample_hold == k]).mean() for k in range(n.size)])
     r = holds.table["F_mean_N"].to_numpy() - fit.m_eq_kg * x
-    s2 = omega @ r**2 / (n.size - 1)
-    assert fit.stderr[0] == pytest.approx(np.sqrt(s2 / (omega @ x**2)), rel=1e-9)
+    s2 = r @ r / (n.size - 1)
+    assert fit.stderr[0] == pytest.approx(np.sqrt(s2 / (x @ x)), rel=1e-9)
     assert fit.dof == n.size - 1
+
+
+def test_studentized_residuals_match_leave_one_pose_out_refits():
+    # t_i = r_i / (s_(i) √(1 − h_ii)) equals the standardised prediction error of pose i by
+    # the fit without it: (F̄_i − F̂_(i)) / (s_(i) √(1 + x_i (X_(i)ᵀX_(i))⁻¹ x_i)), exactly
+    # for a linear model; the no-JM model is linear in m_eq.
+    rec = synthetic_calibration(force_noise_ar1=0.99, seed=13, pose_labels=True)
+    fit, holds = _fit(rec, model="nojm")
+    x = np.array([G * np.cos(rec.q[holds.sample_hold == k]).mean() for k in range(20)])
+    y = holds.table["F_mean_N"].to_numpy()
+    for i in (0, 7, 19):
+        keep = np.arange(20) != i
+        m = x[keep] @ y[keep] / (x[keep] @ x[keep])
+        s2 = np.sum((y[keep] - m * x[keep]) ** 2) / (19 - 1)
+        t = (y[i] - m * x[i]) / np.sqrt(s2 * (1 + x[i] ** 2 / (x[keep] @ x[keep])))
+        assert fit.poses.loc[i, "studentized"] == pytest.approx(t, rel=1e-6)
+
+
+def test_cluster_interval_matches_a_hand_built_sandwich():
+    rec = synthetic_calibration(force_noise_ar1=0.99, seed=14, pose_labels=True)
+    fit, holds = _fit(rec, model="nojm", ci="cluster")
+    x = np.array([G * np.cos(rec.q[holds.sample_hold == k]).mean() for k in range(20)])
+    r = holds.table["F_mean_N"].to_numpy() - fit.m_eq_kg * x
+    # (X'X)⁻¹ Σ (x_i r_i)² (X'X)⁻¹ · G / (G − p)
+    variance = np.sum((x * r) ** 2) / (x @ x) ** 2 * 20 / 19
+    assert fit.stderr[0] == pytest.approx(np.sqrt(variance), rel=1e-6)
+    assert fit.dof == 19
 
 
 @pytest.mark.parametrize("ar1", [0.0, 0.99])
@@ -221,3 +253,84 @@ def test_outlier_test_false_alarm_rate_is_below_its_alpha():
     )
     # α = 1 % family-wise: among 200 clean calibrations, expect 2; 6 is beyond 2.8 σ.
     assert flagged <= 6
+
+
+def test_a_polynomial_leaving_the_bound_inside_the_range_is_reported():
+    # φ_h(q) = 1.0 − 0.6 q − 0.8 q² peaks near q = −0.38 rad, inside the range, beyond π/3.
+    rec = synthetic_calibration(phi=(1.0, -0.6, -0.8), m_eq=0.8, pose_labels=True, seed=3)
+    ident = identify_sagittal(rec, phi_order=2)
+    assert ident.jm.at_bound and not ident.jm.success
+    assert any("inside the hold range" in w for w in ident.warnings)
+
+
+def test_auto_order_only_tries_orders_the_holds_can_carry():
+    rec = synthetic_calibration(n_poses=5, pose_labels=True, seed=2)
+    ident = identify_sagittal(rec, phi_order="auto")
+    assert ident.order_selection["phi_order"].tolist() == [0, 1]
+
+
+def test_labels_without_any_hold_point_to_no_labels():
+    rec = synthetic_calibration(pose_labels=True, seed=1, n_poses=6)
+    blind = type(rec)(data=rec.data.assign(pose=-1), meta=rec.meta)
+    with pytest.raises(IdentificationError, match="--no-labels"):
+        identify_sagittal(blind)
+    assert identify_sagittal(blind, use_labels=False).holds.n_holds == 6
+
+
+def test_a_force_that_does_not_follow_the_model_is_flagged():
+    rec = synthetic_calibration(pose_labels=True, seed=1)
+    flat = type(rec)(data=rec.data.assign(F=5.0 + 0.01 * rec.F), meta=rec.meta)
+    ident = identify_sagittal(flat)
+    assert any("explains only" in w for w in ident.warnings)
+
+
+def test_an_implausible_mass_is_flagged():
+    rec = synthetic_calibration(m_eq=19.3, pose_labels=True, seed=1)  # grams read as ×10
+    assert any("implausible" in w for w in identify_sagittal(rec).warnings)
+
+
+def test_robust_intervals_stay_useful_with_a_tense_pose():
+    rec = synthetic_calibration(pose_labels=True, force_noise_ar1=0.99, seed=21)
+    clean = identify_sagittal(rec).jm
+    F = rec.F.copy()
+    F[rec.pose == 15] += 3.0
+    robust = identify_sagittal(type(rec)(data=rec.data.assign(F=F), meta=rec.meta), robust=True)
+    assert np.all(robust.jm.stderr < 3 * clean.stderr)
+    lo, hi = robust.jm.ci95["m_eq_kg"]
+    assert lo <= M_EQ <= hi
+
+
+@pytest.mark.slow
+def test_intervals_stay_honest_with_unequal_holds_and_a_per_pose_error():
+    # 10 holds of 1.5 s and 10 of 45 s; a 0.3 N error per pose that longer holds cannot
+    # average away. Length-weighted intervals cover about 60 % here.
+    holds = np.r_[np.full(10, 1.5), np.full(10, 45.0)]
+    hits = np.zeros(2)
+    for seed in range(200):
+        rec = synthetic_calibration(hold_s=holds, pose_error_N=0.3, shuffle=True, seed=4000 + seed)
+        fit = identify_sagittal(rec).jm
+        hits += [
+            fit.ci95["m_eq_kg"][0] <= M_EQ <= fit.ci95["m_eq_kg"][1],
+            fit.ci95["phi_c0"][0] <= PHI <= fit.ci95["phi_c0"][1],
+        ]
+    coverage = hits / 200
+    assert np.all((coverage >= 0.90) & (coverage <= 0.99)), coverage
+
+
+@pytest.mark.slow
+def test_robust_intervals_cover_with_one_tense_pose():
+    rng = np.random.default_rng(0)
+    hits = np.zeros(2)
+    for seed in range(200):
+        rec = synthetic_calibration(
+            pose_labels=True, force_noise_ar1=0.99, pose_error_N=0.05, seed=5000 + seed
+        )
+        F = rec.F.copy()
+        F[rec.pose == rng.integers(20)] += 3.0
+        fit = identify_sagittal(type(rec)(data=rec.data.assign(F=F), meta=rec.meta), robust=True).jm
+        hits += [
+            fit.ci95["m_eq_kg"][0] <= M_EQ <= fit.ci95["m_eq_kg"][1],
+            fit.ci95["phi_c0"][0] <= PHI <= fit.ci95["phi_c0"][1],
+        ]
+    coverage = hits / 200
+    assert np.all((coverage >= 0.88) & (coverage <= 0.995)), coverage

@@ -525,7 +525,9 @@ def _write_partially_then_fail(exc: BaseException, partial: bytes):
 @pytest.mark.parametrize("exc", [OSError(28, "No space left on device"), KeyboardInterrupt()])
 def test_failed_write_leaves_no_file(tmp_path, monkeypatch, table, suffix, method, partial, exc):
     monkeypatch.setattr(pd.DataFrame, method, _write_partially_then_fail(exc, partial))
-    with pytest.raises(type(exc)):
+    # A disk error becomes a one-line user error; an interrupt stays an interrupt.
+    expected = ArmweightError if isinstance(exc, OSError) else type(exc)
+    with pytest.raises(expected):
         write_recording(table, tmp_path / f"rec{suffix}", meta=META)
     assert listing(tmp_path) == []
 
@@ -544,7 +546,7 @@ def test_failed_write_keeps_the_previous_version(
     changed = table.assign(F=table["F"] + 1.0)
     new_meta = RecordingMeta(sample_rate_hz=1000.0, subject="P02")
     monkeypatch.setattr(pd.DataFrame, method, _write_partially_then_fail(OSError("boom"), partial))
-    with pytest.raises(OSError, match="boom"):
+    with pytest.raises(ArmweightError, match="boom"):
         write_recording(changed, path, meta=new_meta)
 
     assert {name: (tmp_path / name).read_bytes() for name in listing(tmp_path)} == before
@@ -645,7 +647,7 @@ def test_failed_params_write_keeps_the_previous_file(tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(pathlib.Path, "write_text", half_then_fail)
-    with pytest.raises(OSError, match="No space left"):
+    with pytest.raises(ArmweightError, match="No space left"):
         write_params(path, _params(m_eq_kg=2.5))
     monkeypatch.undo()
     assert path.read_bytes() == before

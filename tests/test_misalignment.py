@@ -27,7 +27,7 @@ def test_frame_of_v1_is_orthonormal_right_handed_and_contains_the_link():
     rng = np.random.default_rng(1)
     for _ in range(20):
         link, gravity = _random_setup(rng)
-        x0, y0, z0 = vertical_plane_frame(link, gravity)
+        x0, y0, z0 = vertical_plane_frame(link, gravity=gravity)
         basis = np.stack([x0, y0, z0])
         np.testing.assert_allclose(basis @ basis.T, np.eye(3), atol=1e-12)
         assert np.linalg.det(basis) == pytest.approx(1.0)
@@ -49,11 +49,11 @@ def test_reduction_inverts_the_construction_of_v4():
     rng = np.random.default_rng(2)
     for _ in range(50):
         link, gravity = _random_setup(rng)
-        frame = vertical_plane_frame(link, gravity)
+        frame = vertical_plane_frame(link, gravity=gravity)
         phi_r = np.arctan2(link @ frame[1], link @ frame[0])
         phi_h, psi_h = rng.uniform(-0.6, 0.6), rng.uniform(-1.2, 1.2)
         x_h = segment_direction(phi_r, phi_h, psi_h, frame)
-        reduced = reduce_to_vertical_plane(link, x_h, gravity)
+        reduced = reduce_to_vertical_plane(link, x_h, gravity=gravity)
         assert reduced.phi_r == pytest.approx(phi_r, abs=1e-12)
         assert reduced.phi_h == pytest.approx(phi_h, abs=1e-12)
         assert reduced.psi_h == pytest.approx(psi_h, abs=1e-12)
@@ -119,7 +119,7 @@ def test_psi_only_rescales_the_model_so_phi_h_and_the_shape_in_q_do_not_change()
 
 def test_a_vertical_link_is_refused_with_a_clear_message():
     with pytest.raises(ArmweightError, match="vertical"):
-        vertical_plane_frame([0.0, 0.0, 1.0], [0.0, 0.0, -9.81])
+        vertical_plane_frame([0.0, 0.0, 1.0], gravity=[0.0, 0.0, -9.81])
 
 
 @pytest.mark.parametrize("bad", [[0.0, 0.0, 0.0], [1.0, np.nan, 0.0], [1.0, 2.0]])

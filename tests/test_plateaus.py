@@ -103,3 +103,11 @@ def test_impossible_settings_are_refused(settings):
     rec = synthetic_calibration(n_poses=4, seed=0)
     with pytest.raises(IdentificationError, match="settings"):
         find_holds(rec, **settings)
+
+
+@pytest.mark.slow
+def test_velocity_keeps_its_precision_over_hours():
+    t = np.arange(0.0, 3 * 3600.0, 0.001)
+    q = 0.3 + 0.1 * np.sin(0.5 * t)
+    error = local_velocity(t, q) - 0.05 * np.cos(0.5 * t)
+    assert np.abs(error[100:-100]).max() < 1e-4

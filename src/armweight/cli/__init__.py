@@ -12,6 +12,7 @@ armweight ...
 """
 
 import argparse
+import os
 import sys
 
 from armweight.cli import identify, synth_calibration
@@ -65,3 +66,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"armweight {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (`armweight identify ... | head`): not an error of ours.
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silences the flush at exit
+        return 0

@@ -1,6 +1,7 @@
 """Helpers shared by the subcommands: argument types and output checks."""
 
 import argparse
+import os
 from pathlib import Path
 
 from armweight.errors import ArmweightError
@@ -27,14 +28,24 @@ def positive_float(text: str) -> float:
 
 def non_negative_float(text: str) -> float:
     """argparse type: a finite number ≥ 0."""
-    if text.strip() in ("0", "0.0"):
-        return 0.0
-    return positive_float(text)
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number ≥ 0, got {text!r}")
+    return abs(value)
 
 
-def check_output_path(path, *, suffixes) -> Path:
-    """Fail before any work if ``path`` cannot be written or has the wrong suffix."""
+def check_output_path(path, *, suffixes, protect=()) -> Path:
+    """Fail before any work if ``path`` cannot be written, has the wrong suffix or would
+    overwrite one of the ``protect`` files (an input, its sidecar)."""
     path = Path(path)
+    for other in protect:
+        if Path(other).resolve() == path.resolve():
+            raise ArmweightError(
+                f"output {path} would overwrite the input file {other}; choose another name"
+            )
     if path.suffix.lower() not in suffixes:
         wanted = " or ".join(sorted(suffixes))
         raise ArmweightError(f"output {path} must end in {wanted}")
@@ -43,6 +54,8 @@ def check_output_path(path, *, suffixes) -> Path:
         raise ArmweightError(f"output folder {folder} does not exist; create it first")
     if path.is_dir():
         raise ArmweightError(f"output {path} is a folder; give a file name")
+    if not os.access(folder, os.W_OK):
+        raise ArmweightError(f"output folder {folder} is not writable")
     return path
 
 

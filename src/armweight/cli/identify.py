@@ -22,7 +22,7 @@ from armweight.cli._common import (
     positive_float,
 )
 
-__all__ = ["add_parser", "format_report", "run"]
+__all__ = ["add_parser", "format_poses", "format_report", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -171,9 +171,10 @@ def run(args) -> int:
     """Execute ``armweight identify``."""
     # Imported here so that `armweight --help` does not pay for scipy.
     from armweight.identify import identify_sagittal
-    from armweight.io import read_recording, write_params
+    from armweight.io import read_recording, sidecar_path, write_params
 
-    out = check_output_path(args.out, suffixes={".json"}) if args.out else None
+    protect = (args.calib, sidecar_path(args.calib))
+    out = check_output_path(args.out, suffixes={".json"}, protect=protect) if args.out else None
     recording = read_recording(args.calib)
     phi_order = args.phi_order if args.phi_order == "auto" else int(args.phi_order)
     ident = identify_sagittal(

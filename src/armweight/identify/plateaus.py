@@ -62,12 +62,15 @@ class Holds:
         ``"labels"`` or ``"velocity"``.
     settings : dict
         The detection settings used.
+    n_trimmed_away : int
+        Holds found but dropped because fewer than 10 samples remained after trimming.
     """
 
     table: pd.DataFrame
     sample_hold: np.ndarray
     method: str
     settings: dict = field(default_factory=dict)
+    n_trimmed_away: int = 0
 
     @property
     def n_holds(self) -> int:
@@ -114,8 +117,6 @@ def local_velocity(t, q, *, window_s=0.1):
     q = np.asarray(q, dtype=float)
     dt = float(np.median(np.diff(t)))
     width = max(3, 2 * round(window_s / dt / 2) + 1)
-    t0 = t - t.mean()  # centring keeps the moment differences well conditioned
-
     half = width // 2
 
     def mean(x):
@@ -124,12 +125,23 @@ def local_velocity(t, q, *, window_s=0.1):
         csum = np.concatenate([[0.0], np.cumsum(padded)])
         return (csum[width:] - csum[:-width]) / width
 
-    mt, mq = mean(t0), mean(q)
-    cov = mean(t0 * q) - mt * mq
-    var = mean(t0 * t0) - mt * mt
-    with np.errstate(divide="ignore", invalid="ignore"):
-        slope = np.where(var > 0, cov / var, 0.0)
-    return slope
+    def slope(tc, qc):
+        mt, mq = mean(tc), mean(qc)
+        cov = mean(tc * qc) - mt * mq
+        var = mean(tc * tc) - mt * mt
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(var > 0, cov / var, 0.0)
+
+    # Running sums lose precision over hours of data: work in chunks, each with its own time
+    # origin and angle offset, and margins of half a window so that no window is cut.
+    out = np.empty_like(q)
+    chunk = 1 << 16
+    for start in range(0, q.size, chunk):
+        stop = min(start + chunk, q.size)
+        lo, hi = max(0, start - half), min(q.size, stop + half)
+        part = slope(t[lo:hi] - t[start], q[lo:hi] - q[start])
+        out[start:stop] = part[start - lo : start - lo + (stop - start)]
+    return out
 
 
 def _runs(flags):
@@ -236,12 +248,14 @@ def detect_holds(
 
     sample_hold = np.full(t.size, -1, dtype=np.int64)
     rows = []
+    trimmed_away = 0
     for start, stop, label in segments:
         keep = (t >= t[start] + trim_start_s) & (t <= t[stop - 1] - trim_end_s)
         keep[:start] = False
         keep[stop:] = False
         index = np.flatnonzero(keep)
         if index.size < _MIN_SAMPLES:
+            trimmed_away += 1
             continue
         hold = len(rows)
         sample_hold[index] = hold
@@ -262,7 +276,13 @@ def detect_holds(
         )
     table = pd.DataFrame(rows, columns=list(HOLD_COLUMNS))
     table = table.astype({"hold": "int64", "label": "int64", "n_samples": "int64"})
-    return Holds(table=table, sample_hold=sample_hold, method=method, settings=settings)
+    return Holds(
+        table=table,
+        sample_hold=sample_hold,
+        method=method,
+        settings=settings,
+        n_trimmed_away=trimmed_away,
+    )
 
 
 def find_holds(recording, *, use_labels=True, **settings) -> Holds:

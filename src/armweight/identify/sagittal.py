@@ -83,12 +83,17 @@ POSE_COLUMNS = (
 )
 
 _PHI_BOUND = np.pi / 3
+_PHI_CLIP = 1.45  # rad, about 83°
 # Bounds of the higher φ_h(q) coefficients [rad/rad, rad/rad²]: generous for any elbow range,
 # tight enough to keep cos φ_h away from zero during the iterations.
 _HIGHER_COEFF_BOUND = 1.0
 _M_EQ_MIN = 1e-6
 _MIN_HOLDS = 4
 _MIN_SPAN_RAD = np.deg2rad(30.0)
+# Share of the hold-mean variance the JM model must explain before a lack-of-fit warning.
+_MIN_EXPLAINED = 0.9
+# m_eq outside this range [kg] is not a forearm and hand (V Table 2: 2.13 ± 0.56 at most).
+_PLAUSIBLE_M_EQ = (0.3, 6.0)
 
 
 @dataclass(frozen=True)
@@ -211,17 +216,18 @@ def _pose_means(values, hold, n_poses):
     )
 
 
-def _studentized_residuals(r, J, *, counts):
-    """Externally studentized residuals of a pose-level WLS fit with weights ∝ hold sizes."""
-    omega = counts / counts.mean()
-    root = np.sqrt(omega)
-    X = root[:, None] * J
-    e = root * r
-    Q, _ = np.linalg.qr(X)  # leverages h_ii = Σ_k Q_ik² of the thin QR
+def _studentized_residuals(r, J):
+    """Externally studentized residuals of the pose-level least-squares fit."""
+    Q, _ = np.linalg.qr(J)  # leverages h_ii = Σ_k Q_ik² of the thin QR
     h = np.clip(np.sum(Q**2, axis=1), 0.0, 1.0 - 1e-12)
-    n, p = X.shape
-    s2_without = (float(e @ e) - e**2 / (1.0 - h)) / (n - p - 1)
-    return e / np.sqrt(np.maximum(s2_without, 1e-300) * (1.0 - h))
+    n, p = J.shape
+    s2_without = (float(r @ r) - r**2 / (1.0 - h)) / (n - p - 1)
+    return r / np.sqrt(np.maximum(s2_without, 1e-300) * (1.0 - h))
+
+
+def _safe_phi(q, coeffs):
+    # Keeps cos φ away from 0 while the optimiser explores; the result is checked afterwards.
+    return np.clip(phi_of_q(q, coeffs), -_PHI_CLIP, _PHI_CLIP) if coeffs.size else 0.0
 
 
 def _initial_guess(q, F, order, model, g):
@@ -319,66 +325,79 @@ def fit_sagittal(
         lower = np.concatenate([[_M_EQ_MIN, -_PHI_BOUND], -extra])
         upper = np.concatenate([[np.inf, _PHI_BOUND], extra])
 
+    # Every hold counts equally, whatever its length: the error of a hold mean is mostly the
+    # pose's (model error, posture), which more samples do not average away.
+    counts = np.bincount(hold, minlength=n_poses)
+    root_w = np.sqrt(counts.mean() / counts)[hold]
+
     def residuals(x):
-        coeffs = x[1:]
-        phi = phi_of_q(q, coeffs) if coeffs.size else 0.0
-        return interaction_force(q, x[0], phi, g=g) - F
+        return root_w * (interaction_force(q, x[0], _safe_phi(q, x[1:]), g=g) - F)
 
     def jacobian(x):
-        return interaction_force_jacobian(q, x[0], x[1:], g=g)
+        coeffs = np.asarray(x[1:])
+        clipped = np.abs(phi_of_q(q, coeffs)) > _PHI_CLIP if coeffs.size else False
+        jac = interaction_force_jacobian(q, x[0], np.clip(coeffs, -_PHI_CLIP, _PHI_CLIP), g=g)
+        if coeffs.size:
+            jac[:, 1:] = np.where(np.asarray(clipped)[:, None], 0.0, jac[:, 1:])
+        return root_w[:, None] * jac
 
-    if robust:
-        if robust_scale_N is None:
-            within = [F[hold == k].std(ddof=1) for k in range(n_poses)]
-            robust_scale_N = max(0.05, 1.5 * float(np.median(within)))
-        loss, f_scale = "soft_l1", float(robust_scale_N)
-    else:
-        loss, f_scale = "linear", 1.0
     solution = optimize.least_squares(
-        residuals,
-        x0,
-        jac=jacobian,
-        bounds=(lower, upper),
-        method="trf",
-        loss=loss,
-        f_scale=f_scale,
-        x_scale="jac",
-        xtol=1e-12,
-        ftol=1e-12,
-        gtol=1e-12,
-    )
+        residuals, x0, jac=jacobian, bounds=(lower, upper), method="trf", x_scale="jac",
+        xtol=1e-12, ftol=1e-12, gtol=1e-12,
+    )  # fmt: skip
     params = solution.x
-    predicted, jac = _model_and_jacobian(q, params, g)
-    sample_residual = F - predicted
-    if robust:
-        sample_weight = 1.0 / np.sqrt(1.0 + (sample_residual / f_scale) ** 2)
-    else:
-        sample_weight = np.ones_like(F)
-
-    # Pose level: hold means of data, model and Jacobian, weights ∝ Σ sample weights.
+    J_samples = interaction_force_jacobian(q, params[0], params[1:], g=g)
     F_mean = _pose_means(F, hold, n_poses)
-    F_pred = _pose_means(predicted, hold, n_poses)
-    J = _pose_means(jac, hold, n_poses)
-    r = F_mean - F_pred
-    W = np.bincount(hold, weights=sample_weight, minlength=n_poses)
-    omega = W / W.mean()
-    information = J.T @ (omega[:, None] * J)
+    J = _pose_means(J_samples, hold, n_poses)
+
+    def pose_residuals(x):
+        phi = phi_of_q(q, x[1:]) if x.size > 1 else 0.0
+        return F_mean - _pose_means(interaction_force(q, x[0], phi, g=g), hold, n_poses)
+
+    r = pose_residuals(params)
     dof_pose = n_poses - n_params
-    wrss = float(omega @ r**2)
+    if robust:
+        # Outliers are poses: the robust stage refits the hold means with the soft-L1 loss,
+        # starting from the least-squares solution.
+        if robust_scale_N is None:
+            mad = 1.4826 * float(np.median(np.abs(r - np.median(r))))
+            robust_scale_N = max(0.01, 1.5 * mad)
+        f_scale = float(robust_scale_N)
+        solution = optimize.least_squares(
+            lambda x: -pose_residuals(x), params, bounds=(lower, upper), method="trf",
+            loss="soft_l1", f_scale=f_scale, x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12,
+        )  # fmt: skip
+        params = solution.x
+        J_samples = interaction_force_jacobian(q, params[0], params[1:], g=g)
+        J = _pose_means(J_samples, hold, n_poses)
+        r = pose_residuals(params)
+        z2 = (r / f_scale) ** 2
+        weight = 1.0 / np.sqrt(1.0 + z2)  # IRLS weight ψ(r)/r of soft-L1
+        psi, dpsi = r * weight, (1.0 + z2) ** -1.5
+    else:
+        weight = np.ones(n_poses)
     try:
-        bread = np.linalg.inv(information)
+        if robust:
+            bread = np.linalg.inv(J.T @ (dpsi[:, None] * J))
+        else:
+            bread = np.linalg.inv(J.T @ J)
     except np.linalg.LinAlgError:
         raise IdentificationError(
             "the holds do not determine the parameters (singular information matrix); "
             "spread the poses over a wider range"
         ) from None
-    if ci == "pose":
-        cov = bread * wrss / dof_pose
+    rss = float(r @ r)
+    if robust:
+        # Huber's sandwich for an M-estimator, with the small-sample factor G / (G − p).
+        scores = psi[:, None] * J
+        cov = bread @ (scores.T @ scores) @ bread * n_poses / dof_pose
+        dof = dof_pose
+    elif ci == "pose":
+        cov = bread * rss / dof_pose
         dof = dof_pose
     else:
-        scores = (omega * r)[:, None] * J
-        meat = scores.T @ scores
-        cov = bread @ meat @ bread * n_poses / dof_pose
+        scores = r[:, None] * J
+        cov = bread @ (scores.T @ scores) @ bread * n_poses / dof_pose
         dof = n_poses - 1
     quantile = special.stdtrit(dof, 0.975)  # Student's t quantile
     names = ("m_eq_kg", *(f"phi_c{k}" for k in range(params.size - 1)))
@@ -387,37 +406,40 @@ def fit_sagittal(
         name: (float(p - h), float(p + h)) for name, p, h in zip(names, params, half, strict=True)
     }
 
-    counts = np.bincount(hold, minlength=n_poses)
-    studentized = _studentized_residuals(r, J, counts=counts)
+    studentized = _studentized_residuals(r, J)
     critical = special.stdtrit(n_poses - n_params - 1, 1.0 - outlier_alpha / (2 * n_poses))
     outlier = (np.abs(studentized) > critical) & (np.abs(r) > outlier_floor_N)
+    predicted = F_mean - r
     poses = pd.DataFrame(
         {
             "hold": labels.astype(np.int64),
             "n_samples": counts.astype(np.int64),
             "q_mean_rad": _pose_means(q, hold, n_poses),
             "F_mean_N": F_mean,
-            "F_pred_N": F_pred,
+            "F_pred_N": predicted,
             "residual_N": r,
             "studentized": studentized,
             "outlier": outlier,
-            "weight": W / counts,
+            "weight": weight,
         },
         columns=list(POSE_COLUMNS),
     )
+    phi_samples = phi_of_q(q, params[1:]) if params.size > 1 else 0.0
+    sample_residual = F - interaction_force(q, params[0], phi_samples, g=g)
 
     # Information criteria on the G pose means; a perfect fit is floored to stay finite.
-    log_lik_term = n_poses * np.log(max(wrss / n_poses, 1e-300))
+    log_lik_term = n_poses * np.log(max(rss / n_poses, 1e-300))
     aic = float(log_lik_term + 2 * n_params)
     bic = float(log_lik_term + n_params * np.log(n_poses))
     gap = np.minimum(params - lower, upper - params)
     at_bound = bool(np.any(gap <= 1e-9 * np.maximum(1.0, np.abs(params))))
     message = str(solution.message)
     if model == "jm" and phi_order > 0:
-        phi_range = np.abs(phi_of_q(np.array([q.min(), q.max()]), params[1:])).max()
-        if phi_range >= _PHI_BOUND:
+        grid = np.linspace(q.min(), q.max(), 201)
+        phi_peak = float(np.abs(phi_of_q(grid, params[1:])).max())
+        if phi_peak >= _PHI_BOUND:
             at_bound = True
-            message += f"; φ_h(q) reaches {np.rad2deg(phi_range):.1f}° inside the hold range"
+            message += f"; φ_h(q) reaches {np.rad2deg(phi_peak):.1f}° inside the hold range"
     return SagittalFit(
         model=model,
         params=params,
@@ -427,7 +449,7 @@ def fit_sagittal(
         dof=int(dof),
         mae_N=float(np.mean(np.abs(sample_residual))),
         rmse_N=float(np.sqrt(np.mean(sample_residual**2))),
-        residual_scale_N=float(np.sqrt(wrss / dof_pose)),
+        residual_scale_N=float(np.sqrt(rss / dof_pose)),
         aic=aic,
         bic=bic,
         poses=poses,
@@ -441,6 +463,22 @@ def fit_sagittal(
         nfev=int(solution.nfev),
         g=float(g),
     )
+
+
+def _provenance(source, sha256):
+    """Provenance of a result from a recording and, when it has one, its sidecar."""
+    from armweight.io.atomic import file_sha256
+    from armweight.io.params import provenance
+    from armweight.io.recording import sidecar_path
+
+    if source is None:
+        return provenance([])
+    inputs, hashes = [source], [sha256 if sha256 is not None else file_sha256(source)]
+    side = sidecar_path(source)
+    if side.exists():
+        inputs.append(side)
+        hashes.append(file_sha256(side))
+    return provenance(inputs, sha256=hashes)
 
 
 @dataclass(frozen=True)
@@ -476,7 +514,7 @@ class SagittalIdentification:
     @property
     def mae_ratio(self) -> float:
         """No-JM MAE over JM MAE (V Table 3: 1.9 N / 0.62 N ≈ 3.1)."""
-        return self.nojm.mae_N / self.jm.mae_N if self.jm.mae_N > 0 else float("inf")
+        return self.nojm.mae_N / self.jm.mae_N if self.jm.mae_N > 0 else float("nan")
 
     def summary(self) -> pd.DataFrame:
         """One row per model: estimates, 95 % CIs, MAE and pose count, as a tidy table.
@@ -523,7 +561,7 @@ class SagittalIdentification:
         dict
             JSON-ready; see ``docs/formats.md`` for every field.
         """
-        from armweight.io.params import SCHEMA_VERSION, provenance
+        from armweight.io.params import SCHEMA_VERSION
 
         def block(fit):
             out = {
@@ -563,7 +601,7 @@ class SagittalIdentification:
             "jm": block(self.jm),
             "nojm": block(self.nojm),
             "constant": block(self.constant),
-            "mae_ratio_nojm_jm": self.mae_ratio,
+            "mae_ratio_nojm_jm": self.mae_ratio if np.isfinite(self.mae_ratio) else None,
             "l_m": l_m,
             "g_m_s2": fit.g,
             "fit": {
@@ -596,10 +634,7 @@ class SagittalIdentification:
                 "q": "rad from the horizontal, positive up",
                 "F": "N, positive when the robot carries weight (V(7))",
             },
-            "provenance": provenance(
-                [source] if source is not None else [],
-                sha256=[sha256] if (source is not None and sha256 is not None) else None,
-            ),
+            "provenance": _provenance(source, sha256),
         }
         return params
 
@@ -649,13 +684,24 @@ def identify_sagittal(
         raise IdentificationError(f"phi_order must be 0, 1, 2 or 'auto', got {phi_order!r}")
     if criterion not in ("bic", "aic"):
         raise IdentificationError(f"criterion must be 'bic' or 'aic', got {criterion!r}")
-    holds = find_holds(recording, use_labels=use_labels, **(hold_settings or {}))
+    settings = hold_settings or {}
+    holds = find_holds(recording, use_labels=use_labels, **settings)
     name = recording.name
     if holds.n_holds < _MIN_HOLDS:
-        how = "pose labels" if holds.method == "labels" else "still periods of at least 1 s"
+        if holds.method == "labels" and not np.any(recording.pose >= 0):
+            hint = "the pose column has no held pose (all −1): pass --no-labels to detect holds"
+        elif holds.method == "labels":
+            hint = "record static poses (V: 20 poses of 5 s)"
+        else:
+            min_hold = holds.settings["min_hold_s"]
+            hint = (
+                f"holds are still periods of at least {min_hold:g} s; record static poses "
+                "(V: 20 poses of 5 s) or relax --velocity-threshold"
+            )
+        if holds.n_trimmed_away:
+            hint += f"; {holds.n_trimmed_away} more were shorter than the trims"
         raise IdentificationError(
-            f"{name}: found {holds.n_holds} hold(s) from {how}, need at least {_MIN_HOLDS}; "
-            "record static poses (V: 20 poses of 5 s) or relax --velocity-threshold"
+            f"{name}: found {holds.n_holds} hold(s), need at least {_MIN_HOLDS}; {hint}"
         )
     if holds.span_rad < _MIN_SPAN_RAD:
         raise IdentificationError(
@@ -664,18 +710,26 @@ def identify_sagittal(
         )
     if holds.table["F_mean_N"].mean() <= 0:
         raise IdentificationError(
-            f"{name}: the mean force in the holds is negative; F must be positive when the robot "
-            "carries the arm (V(7) sign): negate the F column"
+            f"{name}: the mean force in the holds is not positive; F must be positive when the "
+            "robot carries the arm (V(7) sign): negate the F column if it is reversed"
         )
     q, F, hold = recording.q, recording.F, holds.sample_hold
     common = {"robust": robust, "ci": ci}
-    orders = (0, 1, 2) if phi_order == "auto" else tuple(sorted({0, phi_order}))
-    fits = {k: fit_sagittal(q, F, hold, model="jm", phi_order=k, **common) for k in orders}
+    # An order needs at least two holds beyond its parameters (m_eq, c0..ck) for its interval.
+    feasible = [k for k in (0, 1, 2) if holds.n_holds >= k + 4]
+    if phi_order == "auto":
+        orders = tuple(feasible)
+    else:
+        orders = tuple(sorted({0, phi_order}))
+    try:
+        fits = {k: fit_sagittal(q, F, hold, model="jm", phi_order=k, **common) for k in orders}
+        nojm = fit_sagittal(q, F, hold, model="nojm", **common)
+    except IdentificationError as error:
+        raise IdentificationError(f"{name}: {error}") from None
     if phi_order == "auto":
         chosen = min(orders, key=lambda k: getattr(fits[k], criterion))
     else:
         chosen = phi_order
-    nojm = fit_sagittal(q, F, hold, model="nojm", **common)
     selection = pd.DataFrame(
         {
             "phi_order": list(orders),
@@ -694,6 +748,19 @@ def identify_sagittal(
             warnings.append(f"{label} fit: an estimate is on its bound ({f.message}); CIs invalid")
         elif not f.success:
             warnings.append(f"{label} fit did not converge: {f.message}")
+    # Lack of fit: the hold means should follow V(7) closely over a 30°+ range.
+    spread = float(np.sum((jm.poses["F_mean_N"] - jm.poses["F_mean_N"].mean()) ** 2))
+    explained = 1.0 - float(np.sum(jm.poses["residual_N"] ** 2)) / spread if spread > 0 else 0.0
+    if explained < _MIN_EXPLAINED:
+        warnings.append(
+            f"the weight model explains only {100 * explained:.0f} % of the variation of the "
+            "hold forces: is this a relaxed calibration with the arm in the cuff?"
+        )
+    if not _PLAUSIBLE_M_EQ[0] <= jm.m_eq_kg <= _PLAUSIBLE_M_EQ[1]:
+        warnings.append(
+            f"m_eq = {jm.m_eq_kg:.2f} kg is implausible for a forearm and hand "
+            f"(V Table 4: 1.93 ± 0.26 kg); check the force's units and the sensor bias"
+        )
     flagged = jm.poses.loc[jm.poses["outlier"]]
     if len(flagged):
         where = ", ".join(

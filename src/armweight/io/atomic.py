@@ -46,14 +46,26 @@ def atomic_path(path) -> Iterator[Path]:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise ArmweightError(f"cannot write {path}: folder {folder} does not exist; create it")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f"~{path.suffix}", dir=folder)
+    try:
+        fd, tmp_name = tempfile.mkstemp(
+            prefix=f".{path.name}.", suffix=f"~{path.suffix}", dir=folder
+        )
+    except OSError as error:
+        raise ArmweightError(f"cannot write in {folder}: {error.strerror}") from None
     os.close(fd)
     tmp = Path(tmp_name)
     try:
         yield tmp
         with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())
+        # mkstemp creates the file readable by its owner only; give it the usual mode.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
+    except OSError as error:
+        tmp.unlink(missing_ok=True)
+        raise ArmweightError(f"cannot write {path}: {error.strerror or error}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

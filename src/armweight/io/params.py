@@ -13,7 +13,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from armweight.errors import ArmweightError
-from armweight.io.atomic import file_sha256, write_json_atomic
+from armweight.io.atomic import file_sha256, write_text_atomic
 
 __all__ = ["SCHEMA_VERSION", "provenance", "read_params", "write_params"]
 
@@ -27,7 +27,8 @@ def provenance(inputs=(), *, sha256=None) -> dict:
     Parameters
     ----------
     inputs : sequence of str or os.PathLike, optional
-        Files the result was computed from; their SHA-256 is recorded.
+        Files the result was computed from (a recording and its sidecar, say); their absolute
+        path and SHA-256 are recorded.
     sha256 : sequence of str, optional
         Already computed hashes of ``inputs``, in the same order (avoids reading them twice).
 
@@ -39,7 +40,7 @@ def provenance(inputs=(), *, sha256=None) -> dict:
     """
     from armweight import __version__
 
-    paths = [Path(p) for p in inputs]
+    paths = [Path(p).resolve() for p in inputs]
     hashes = list(sha256) if sha256 is not None else [file_sha256(p) for p in paths]
     entries = [{"path": str(p), "sha256": h} for p, h in zip(paths, hashes, strict=True)]
     return {
@@ -70,9 +71,10 @@ def write_params(path, params: dict) -> Path:
     if missing:
         raise ArmweightError(f"parameter file lacks {missing}; this is a bug in the caller")
     try:
-        write_json_atomic(path, params)
+        text = json.dumps(params, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
     except ValueError as exc:
         raise ArmweightError(f"cannot write {path}: {exc} (NaN or inf in a result?)") from exc
+    write_text_atomic(path, text)
     return Path(path)
 
 

@@ -151,7 +151,7 @@ def _read_meta(path: Path) -> RecordingMeta:
     if not side.exists():
         return RecordingMeta()
     try:
-        raw = json.loads(side.read_text(encoding="utf-8"))
+        raw = json.loads(side.read_text(encoding="utf-8-sig"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         _fail(side.name, f"the sidecar is not valid JSON ({exc}); fix or remove it")
     if not isinstance(raw, dict):
@@ -210,6 +210,11 @@ def _read_table(path: Path) -> pd.DataFrame:
 
 def _numeric_column(df: pd.DataFrame, column: str, name: str) -> np.ndarray:
     series = df[column]
+    if pd.api.types.is_datetime64_any_dtype(series) or pd.api.types.is_timedelta64_dtype(series):
+        _fail(
+            name,
+            f"column '{column}' holds dates or durations; write it as a number (seconds for t)",
+        )
     if not (pd.api.types.is_numeric_dtype(series) and not pd.api.types.is_bool_dtype(series)):
         converted = pd.to_numeric(series, errors="coerce")
         bad = converted.isna() & series.notna()
@@ -305,6 +310,13 @@ def validate_recording(
                 f"(t = {float(t[row - 1])!r} then {float(t[row])!r}); "
                 "sort the file or drop repeated samples",
             )
+        median_step = float(np.median(steps))
+        if median_step >= 0.5 and t.size > 1000:
+            _fail(
+                name,
+                f"time 't' looks like milliseconds (median step {median_step:g}); "
+                "t is in seconds: divide it by 1000",
+            )
         if meta is not None and meta.sample_rate_hz is not None:
             measured = 1.0 / float(np.median(steps))
             if abs(measured - meta.sample_rate_hz) > _RATE_TOLERANCE * meta.sample_rate_hz:
@@ -398,6 +410,7 @@ def write_recording(
         else:
             data.to_parquet(tmp, index=False)
     sidecar = meta.to_dict()
-    if sidecar:
+    # An existing sidecar is replaced even by an empty one: it must not describe other data.
+    if sidecar or sidecar_path(path).exists():
         write_json_atomic(sidecar_path(path), sidecar)
     return path

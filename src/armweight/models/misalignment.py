@@ -42,6 +42,11 @@ def rotation_z(angle):
     Returns
     -------
     numpy.ndarray, shape (..., 3, 3)
+
+    Examples
+    --------
+    >>> np.round(rotation_z(np.pi / 2) @ [1.0, 0.0, 0.0], 12).tolist()
+    [0.0, 1.0, 0.0]
     """
     c, s = np.cos(angle), np.sin(angle)
     zero, one = np.zeros_like(c), np.ones_like(c)
@@ -62,6 +67,11 @@ def rotation_y(angle):
     Returns
     -------
     numpy.ndarray, shape (..., 3, 3)
+
+    Examples
+    --------
+    >>> np.round(rotation_y(np.pi / 2) @ [1.0, 0.0, 0.0], 12).tolist()
+    [0.0, 0.0, -1.0]
     """
     c, s = np.cos(angle), np.sin(angle)
     zero, one = np.zeros_like(c), np.ones_like(c)
@@ -81,7 +91,7 @@ def _unit(v, name):
     return v / norm
 
 
-def vertical_plane_frame(link_direction, gravity=(0.0, 0.0, -1.0)):
+def vertical_plane_frame(link_direction, *, gravity=(0.0, 0.0, -1.0)):
     """Reference frame of V(1): ``y_0`` up, robot link in the plane ``(x_0, y_0)``.
 
     ``y_0 = −g/|g|``, ``z_0 = x_r × y_0 / |x_r × y_0|``, ``x_0 = y_0 × z_0``.
@@ -102,6 +112,12 @@ def vertical_plane_frame(link_direction, gravity=(0.0, 0.0, -1.0)):
     ------
     ArmweightError
         If the link is vertical: the vertical plane containing it is then not unique.
+
+    Examples
+    --------
+    >>> x0, y0, z0 = vertical_plane_frame([1.0, 1.0, 0.0])
+    >>> (y0 + 0.0).tolist(), float(np.round(z0 @ [1.0, 1.0, 0.0], 12))
+    ([0.0, 0.0, 1.0], 0.0)
     """
     x_r = _unit(link_direction, "link_direction")
     y0 = -_unit(gravity, "gravity")
@@ -142,7 +158,7 @@ class PlanarReduction:
     z0: np.ndarray
 
 
-def reduce_to_vertical_plane(link_direction, segment_direction, gravity=(0.0, 0.0, -1.0)):
+def reduce_to_vertical_plane(link_direction, segment_direction, *, gravity=(0.0, 0.0, -1.0)):
     """Angles (φ_r, φ_h, ψ_h) of V(2)–V(4) from 3-D directions.
 
     Parameters
@@ -170,7 +186,7 @@ def reduce_to_vertical_plane(link_direction, segment_direction, gravity=(0.0, 0.
     >>> round(float(r.phi_r), 6), round(float(r.phi_h), 6), round(float(r.psi_h), 6)
     (0.0, 0.0, 0.2)
     """
-    x0, y0, z0 = vertical_plane_frame(link_direction, gravity)
+    x0, y0, z0 = vertical_plane_frame(link_direction, gravity=gravity)
     x_r = _unit(link_direction, "link_direction")
     x_h = _unit(segment_direction, "segment_direction")
     phi_r = np.arctan2(np.sum(x_r * y0, -1), np.sum(x_r * x0, -1))
@@ -202,13 +218,19 @@ def segment_direction(phi_r, phi_h, psi_h, frame):
     Returns
     -------
     numpy.ndarray, shape (3,)
+
+    Examples
+    --------
+    >>> frame = vertical_plane_frame([1.0, 0.0, 0.0])
+    >>> np.round(segment_direction(0.0, 0.3, 0.0, frame), 4).tolist()
+    [0.9553, 0.0, 0.2955]
     """
     x0, y0, z0 = (np.asarray(a, dtype=float) for a in frame)
     local = rotation_z(phi_r + phi_h) @ rotation_y(psi_h) @ np.array([1.0, 0.0, 0.0])
     return local[0] * x0 + local[1] * y0 + local[2] * z0
 
 
-def weight_torque_about_axis(com_position, mass, axis, gravity=(0.0, 0.0, -9.80665)):
+def weight_torque_about_axis(com_position, mass, axis, *, gravity=(0.0, 0.0, -9.80665)):
     """Gravity torque of a point mass about an axis through the origin, ``(p × m g) · axis``.
 
     The general form of V(6): with ``p = x_g x_h`` and ``axis = z_0`` it is τ_h.
@@ -228,6 +250,11 @@ def weight_torque_about_axis(com_position, mass, axis, gravity=(0.0, 0.0, -9.806
     -------
     numpy.ndarray
         Torque about ``axis`` [N·m].
+
+    Examples
+    --------
+    >>> round(float(weight_torque_about_axis([0.2, 0.0, 0.0], 1.0, [0.0, -1.0, 0.0])), 5)
+    -1.96133
     """
     weight = mass * np.asarray(gravity, dtype=float)
     return np.sum(np.cross(np.asarray(com_position, dtype=float), weight) * axis, -1)

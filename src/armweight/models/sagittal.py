@@ -85,6 +85,8 @@ def phi_of_q(q, coeffs):
     """
     q = np.asarray(q, dtype=float)
     coeffs = np.atleast_1d(np.asarray(coeffs, dtype=float))
+    if coeffs.size == 0:
+        return np.zeros_like(q)
     # Horner, lowest order first in the argument, so reverse.
     out = np.full_like(q, coeffs[-1])
     for c in coeffs[-2::-1]:
@@ -229,8 +231,11 @@ def interaction_torque(q, m_eq, phi=0.0, *, l, alpha=1.0, g=STANDARD_GRAVITY):
     >>> round(float(interaction_torque(0.0, 1.93, 0.21, l=0.3, alpha=0.5)), 4)
     2.839
     """
-    if not (np.isfinite(alpha) and 0.0 <= alpha <= 1.0):
+    alpha_values = np.asarray(alpha, dtype=float)
+    if not np.all(np.isfinite(alpha_values) & (alpha_values >= 0.0) & (alpha_values <= 1.0)):
         raise ArmweightError(f"alpha must be in [0, 1] (1 = full weight support), got {alpha}")
+    if l is None:
+        raise ArmweightError("the lever arm l is unknown: give l_m in the recording's sidecar")
     if not (np.isfinite(l) and l > 0.0):
         raise ArmweightError(f"the lever arm l must be a positive length in metres, got {l}")
     return alpha * l * interaction_force(q, m_eq, phi, g=g)

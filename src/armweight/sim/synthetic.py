@@ -50,6 +50,7 @@ def synthetic_calibration(
     rate_hz=1000.0,
     force_noise_N=0.25,
     force_noise_ar1=0.0,
+    pose_error_N=0.0,
     settle_s=0.1,
     encoder_noise_rad=1e-4,
     pose_labels=False,
@@ -71,8 +72,10 @@ def synthetic_calibration(
         Number of held poses, equally spread over ``q_range`` (V: 20).
     q_range : tuple of float, optional
         Lowest and highest pose [rad] (V: [−85.94°, 39.53°]).
-    hold_s, move_s : float, optional
-        Duration of each hold (V: 5 s) and of each minimum-jerk move between holds [s].
+    hold_s : float or sequence of float, optional
+        Duration of the holds (V: 5 s), or one per pose [s].
+    move_s : float, optional
+        Duration of each minimum-jerk move between holds [s].
     rate_hz : float, optional
         Sampling rate [Hz] (V: 1 kHz).
     force_noise_N : float, optional
@@ -80,6 +83,9 @@ def synthetic_calibration(
     force_noise_ar1 : float, optional
         Lag-one autocorrelation of the force noise per sample, in [0, 1); 0 is white. At 1 kHz,
         0.99 gives a correlation time of about 0.1 s.
+    pose_error_N : float, optional
+        Standard deviation of a constant error per pose [N]: what the model misses at that
+        pose (posture, soft tissue), which longer holds do not average away.
     settle_s : float, optional
         Time constant of the first-order settling of the force after a move [s]; 0 disables it.
     encoder_noise_rad : float, optional
@@ -98,8 +104,8 @@ def synthetic_calibration(
     Returns
     -------
     Recording
-        Columns ``t, q, F`` (and ``pose``); the sidecar's ``truth`` entry holds the parameters
-        and the noise-free force model.
+        Columns ``t, q, F`` (and ``pose``); the sidecar's ``truth`` entry holds the
+        parameters, the pose angles and the noise settings.
 
     Examples
     --------
@@ -111,7 +117,8 @@ def synthetic_calibration(
         raise ArmweightError(f"n_poses must be a positive integer, got {n_poses}")
     if not 0.0 <= force_noise_ar1 < 1.0:
         raise ArmweightError(f"force_noise_ar1 must be in [0, 1), got {force_noise_ar1}")
-    if min(hold_s, rate_hz) <= 0 or move_s < 0 or min(force_noise_N, encoder_noise_rad) < 0:
+    holds_s = np.broadcast_to(np.asarray(hold_s, dtype=float), (int(n_poses),))
+    if min(holds_s.min(), rate_hz) <= 0 or move_s < 0 or min(force_noise_N, encoder_noise_rad) < 0:
         raise ArmweightError("durations, rate and noise levels must be positive")
     rng = np.random.default_rng(seed)
     dt = 1.0 / rate_hz
@@ -119,19 +126,24 @@ def synthetic_calibration(
     if shuffle:
         poses = rng.permutation(poses)
 
-    n_hold, n_move = round(hold_s * rate_hz), round(move_s * rate_hz)
-    q_parts, label_parts = [], []
+    n_move = round(move_s * rate_hz)
+    offsets = pose_error_N * rng.standard_normal(int(n_poses))
+    q_parts, label_parts, offset_parts = [], [], []
     for k, pose in enumerate(poses):
         if k > 0:
             s = (np.arange(1, n_move + 1)) / (n_move + 1)
             q_parts.append(poses[k - 1] + (pose - poses[k - 1]) * minimum_jerk(s))
             label_parts.append(np.full(n_move, -1))
+            offset_parts.append(np.linspace(offsets[k - 1], offsets[k], n_move))
+        n_hold = round(holds_s[k] * rate_hz)
         q_parts.append(np.full(n_hold, pose))
         label_parts.append(np.full(n_hold, k))
+        offset_parts.append(np.full(n_hold, offsets[k]))
     q_true = np.concatenate(q_parts)
     t = np.arange(q_true.size) * dt
 
     force = interaction_force(q_true, m_eq, phi_of_q(q_true, phi), g=g)
+    force += np.concatenate(offset_parts)
     if settle_s > 0:
         a = np.exp(-dt / settle_s)
         force = lfilter([1.0 - a], [1.0, -a], force, zi=[a * force[0]])[0]
@@ -154,6 +166,7 @@ def synthetic_calibration(
         "poses_rad": poses.tolist(),
         "force_noise_N": float(force_noise_N),
         "force_noise_ar1": float(force_noise_ar1),
+        "pose_error_N": float(pose_error_N),
         "seed": seed,
     }
     meta = RecordingMeta(
