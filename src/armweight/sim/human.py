@@ -18,7 +18,8 @@ postures and makes point-to-point movements between targets:
   behaviour for physical reasons (V section 3.3): moving up needs less flexor drive once
   ``ĝ → 0``, and moving down needs extensor drive, since gravity no longer accelerates the arm;
 - **feedback**, delayed by ``feedback_delay_s`` (a long-latency reflex loop), proportional,
-  derivative and integral on the error to the plan;
+  derivative and integral on the error to the plan, plus the muscles' intrinsic stiffness and
+  damping, which act without delay;
 - **muscles**: the desired torque is split into a flexor and an extensor torque, both raised
   by the same co-contraction torque (a baseline that grows with effort, so that it cancels in
   the net torque); each passes a first-order activation dynamic (``activation_s``). The drives
@@ -58,10 +59,12 @@ class MotorParameters:
     reaction_s: tuple = (0.22, 0.03)
     duration_s: tuple = (0.60, 0.05)
     endpoint_sd_rad: float = 0.02
-    feedback_delay_s: float = 0.04
-    stiffness_Nm_rad: float = 12.0
-    damping_Nms_rad: float = 0.8
-    integral_Nm_rad_s: float = 6.0
+    feedback_delay_s: float = 0.03
+    stiffness_Nm_rad: float = 6.0
+    damping_Nms_rad: float = 0.4
+    integral_Nm_rad_s: float = 8.0
+    intrinsic_stiffness_Nm_rad: float = 5.0
+    intrinsic_damping_Nms_rad: float = 0.5
     adaptation_rate: float = 0.35
     initial_load_belief: float = 1.0
     inertia_belief: float = 1.0
@@ -112,7 +115,10 @@ class PointingUser:
         self._pending_target = None
         self._pending_time = np.inf
         self._integral = 0.0
-        self._flexor = self._extensor = 0.0
+        # At rest in the initial posture, holding the weight the user believes they carry.
+        hold = self.load_belief * self._gravity * np.cos(self._theta_start)
+        co = self.motor.cocontraction * self.motor.max_extensor_Nm
+        self._flexor, self._extensor = max(hold, 0.0) + co, max(-hold, 0.0) + co
         self._activation_gain = None
         self._hold_effort = []
         self._delay = deque()
@@ -193,5 +199,9 @@ class PointingUser:
         gain = self._activation_gain
         self._flexor += gain * (flexor_cmd - self._flexor)
         self._extensor += gain * (extensor_cmd - self._extensor)
-        torque = self._flexor - self._extensor
+        # The muscles' own viscoelasticity acts without the reflex delay.
+        intrinsic = m.intrinsic_stiffness_Nm_rad * (pos - theta) + m.intrinsic_damping_Nms_rad * (
+            vel - dtheta
+        )
+        torque = self._flexor - self._extensor + intrinsic
         return torque, flexor_cmd / m.max_flexor_Nm, extensor_cmd / m.max_extensor_Nm
