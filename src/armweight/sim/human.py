@@ -37,14 +37,51 @@ __all__ = ["MotorParameters", "PointingUser", "RelaxedUser"]
 
 
 class RelaxedUser:
-    """A relaxed user: no muscle torque (the calibration's assumption, V section 2.1)."""
+    """A relaxed user (the calibration's assumption, V section 2.1), who is never quite still.
+
+    A relaxed arm still carries a little involuntary activity (postural sway, breathing,
+    small corrections): modelled as a zero-mean torque, white noise through a first-order
+    low-pass of ``sway_bandwidth_hz``, of standard deviation ``sway_Nm``. It averages out over
+    a hold but correlates the force from sample to sample, as in real calibrations.
+
+    Parameters
+    ----------
+    sway_Nm : float, optional
+        Standard deviation of the involuntary torque [N·m]; 0 for a perfectly passive arm.
+    sway_bandwidth_hz : float, optional
+        Its bandwidth [Hz].
+    seed : int, optional
+        Seed of ``numpy.random.default_rng``.
+    """
+
+    def __init__(self, *, sway_Nm=0.08, sway_bandwidth_hz=1.5, seed=0):
+        self.sway_Nm = float(sway_Nm)
+        self.sway_bandwidth_hz = float(sway_bandwidth_hz)
+        self._seed = seed
+        self.reset()
 
     def reset(self) -> None:
-        """Nothing to reset."""
+        """Restart the sway process at zero."""
+        self._rng = np.random.default_rng([self._seed, 5])
+        self._sway = 0.0
+        self._noise = np.empty(0)
+        self._index = 0
+        self._gain = None
 
     def step(self, *, t, theta, dtheta, dt):
-        """No torque, no drive."""
-        return 0.0, 0.0, 0.0
+        """The involuntary torque; no voluntary drive."""
+        if self.sway_Nm == 0.0:
+            return 0.0, 0.0, 0.0
+        if self._gain is None:
+            a = np.exp(-2.0 * np.pi * self.sway_bandwidth_hz * dt)
+            self._gain = (a, self.sway_Nm * np.sqrt(1.0 - a * a))
+        if self._index >= self._noise.size:
+            self._noise = self._rng.standard_normal(4096)
+            self._index = 0
+        a, b = self._gain
+        self._sway = a * self._sway + b * self._noise[self._index]
+        self._index += 1
+        return self._sway, 0.0, 0.0
 
 
 @dataclass(frozen=True)

@@ -197,7 +197,7 @@ def simulate_calibration(
     robot = robot or AbleRobot()
     plant = AblePlant(robot, participant)
     law = PositionLaw(nominal_compensation(robot))
-    loop = ClosedLoop(plant, law, RelaxedUser(), rate_hz=rate_hz,
+    loop = ClosedLoop(plant, law, RelaxedUser(seed=seed), rate_hz=rate_hz,
                       delay_samples=delay_samples, seed=seed)  # fmt: skip
     poses = np.linspace(q_range[0], q_range[1], int(n_poses))
     law.hold(float(poses[0]))
@@ -349,7 +349,7 @@ def simulate_robot_excitation(
     rng = np.random.default_rng([seed, 4])
     plant = AblePlant(robot, None)
     law = PositionLaw(nominal_compensation(robot))
-    loop = ClosedLoop(plant, law, RelaxedUser(), rate_hz=rate_hz,
+    loop = ClosedLoop(plant, law, RelaxedUser(sway_Nm=0.0), rate_hz=rate_hz,
                       delay_samples=delay_samples, seed=seed)  # fmt: skip
     lo, hi = robot.q_range_rad
     centre, half = (lo + hi) / 2, (hi - lo) / 2 - 0.1

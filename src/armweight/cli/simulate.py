@@ -1,0 +1,108 @@
+"""Simulate a protocol on the MuJoCo ABLE-like device and a virtual participant.
+
+Protocols (V sections 2.1 and 2.3.1):
+  calibration        20 poses over [-85.94°, 39.53°], 5 s each, robot position-controlled,
+                     user relaxed; columns t, q, dq, F, tau_motor, pose
+  block              30 pointing movements between -30° and +30° (LED 1 s, ~2 s holds) and 5 s
+                     static holds at the three targets under a control law; columns t, q, dq,
+                     F, tau_motor, law, target, movement, pose; EMG at 2 kHz is written beside
+                     it as <stem>_emg.<suffix>
+  robot-excitation   the robot alone on a multi-sine trajectory, for V(14); t, q, dq, tau_motor
+
+The participant is drawn from V Table 1 with --participant SEED; the sidecar's "truth" entry
+holds the ground truth, which no identification command reads.
+
+example:
+  armweight simulate calibration --participant 3 --out calib_P03.csv
+  armweight simulate block --participant 3 --law transparent --out block_P03.parquet
+"""
+
+import argparse
+import sys
+
+from armweight.cli._common import add_subcommand, check_output_path, positive_float
+
+__all__ = ["add_parser", "run"]
+
+_LAWS = ("transparent",)
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``armweight simulate``."""
+    parser = add_subcommand(subparsers, "simulate", sys.modules[__name__])
+    parser.add_argument(
+        "protocol", choices=("calibration", "block", "robot-excitation"), help="what to run"
+    )
+    parser.add_argument("--participant", type=int, default=0, metavar="SEED",
+                        help="seed of the virtual participant (default 0)")  # fmt: skip
+    parser.add_argument("--out", required=True, metavar="FILE", help=".csv or .parquet to write")
+    parser.add_argument("--law", choices=_LAWS, default="transparent",
+                        help="control law of a block (default transparent)")  # fmt: skip
+    parser.add_argument("--seed", type=int, default=None,
+                        help="seed of noise and variability (default: participant's)")  # fmt: skip
+    parser.add_argument("--delay", type=int, default=1, metavar="K",
+                        help="loop delay in control periods (default 1)")  # fmt: skip
+    parser.add_argument("--rate", type=positive_float, default=1000.0, metavar="HZ",
+                        help="control rate (default 1000)")  # fmt: skip
+    parser.add_argument("--movements", type=int, default=30,
+                        help="pointing movements in a block (default 30)")  # fmt: skip
+    parser.add_argument("--duration", type=positive_float, default=60.0, metavar="S",
+                        help="length of a robot excitation (default 60 s)")  # fmt: skip
+    return parser
+
+
+def _emg_path(out):
+    return out.with_name(f"{out.stem}_emg{out.suffix}")
+
+
+def run(args) -> int:
+    """Execute ``armweight simulate``."""
+    from armweight.errors import ArmweightError
+    from armweight.io import write_recording
+    from armweight.sim.participant import sample_participant
+    from armweight.sim.protocols import (
+        simulate_block,
+        simulate_calibration,
+        simulate_robot_excitation,
+    )
+
+    suffixes = {".csv", ".parquet", ".pq"}
+    out = check_output_path(args.out, suffixes=suffixes)
+    if args.delay < 0:
+        raise ArmweightError(f"--delay must be ≥ 0 control periods, got {args.delay}")
+    seed = args.participant if args.seed is None else args.seed
+    common = {"rate_hz": args.rate, "delay_samples": args.delay, "seed": seed}
+    if args.protocol == "robot-excitation":
+        recording = simulate_robot_excitation(duration_s=args.duration, **common)
+        write_recording(recording, out)
+        print(f"wrote {out} ({len(recording.data)} samples, robot alone)")
+        return 0
+    participant = sample_participant(args.participant)
+    if args.protocol == "calibration":
+        recording = simulate_calibration(participant, **common)
+        write_recording(recording, out)
+    else:
+        if args.movements < 1:
+            raise ArmweightError(f"--movements must be at least 1, got {args.movements}")
+        recording, emg = simulate_block(
+            participant, law_name=args.law, n_movements=args.movements, **common
+        )
+        emg_out = _emg_path(out)
+        extra = {**recording.meta.extra, "emg_file": emg_out.name, "emg_rate_hz": 2000.0}
+        recording = type(recording)(
+            data=recording.data, meta=type(recording.meta)(**{
+                **{k: getattr(recording.meta, k) for k in
+                   ("sample_rate_hz", "l_m", "subject", "device", "notes")},
+                "extra": extra,
+            }),
+        )  # fmt: skip
+        write_recording(emg, emg_out)
+        write_recording(recording, out)
+        print(f"wrote {emg_out} ({len(emg.data)} EMG samples at 2 kHz)")
+    truth = recording.meta.extra["truth"]
+    print(
+        f"wrote {out} ({len(recording.data)} samples); participant {args.participant}: "
+        f"{participant.sex}, {participant.body_mass_kg:.1f} kg, truth m_eq "
+        f"{truth['m_eq_kg']:.3f} kg, φ_h {truth['phi_rad']:.3f} rad"
+    )
+    return 0
