@@ -144,10 +144,8 @@ _ROBOT_MJCF = """\
              frictionloss="{coulomb}" armature="{rotor}"/>
       <inertial pos="{link_com}" mass="{link_mass}" diaginertia="{link_inertia}"/>
       <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" rgba=".6 .6 .7 1"/>
-      <body name="slider" pos="0 0 {rail_offset}">
-        <joint name="slider" type="slide" axis="1 0 0" range="0.02 0.35"
-               damping="{slider_viscous}" frictionloss="{slider_coulomb}"/>
-        <inertial pos="0 0 0" mass="{slider_mass}" diaginertia="1e-5 1e-5 1e-5"/>
+      <body name="slider" pos="{slider_pos} 0 {rail_offset}">
+{slider_joint}        <inertial pos="0 0 0" mass="{slider_mass}" diaginertia="1e-5 1e-5 1e-5"/>
         <geom type="box" size="0.02 0.015 0.005" rgba=".3 .3 .3 1"/>
         <body name="tool" pos="0 0 0">
           <inertial pos="0 0 0" mass="{tool_mass}" diaginertia="1e-6 1e-6 1e-6"/>
@@ -203,14 +201,23 @@ def able_mjcf(robot: AbleRobot, participant=None, *, timestep=2.5e-4) -> str:
     Returns
     -------
     str
-        The MJCF document. Joints: ``q`` (robot), ``slider``, ``elbow`` (human); actuators
+        The MJCF document. Joints: ``q`` (robot), ``slider`` and ``elbow`` (human) when there
+        is a user (without one the slider is clamped at 0.15 m); actuators
         ``motor`` and ``muscle``; sensor ``cuff_force`` (the force the tool receives from the
         slider, in the sensor frame, whose z axis is the link normal).
     """
     r = robot
     lo, hi = r.q_range_rad
     user_bodies = equality = muscle = ""
+    # Without a user the slider is parked and clamped (nothing holds it on its rail otherwise).
+    slider_pos, slider_joint = 0.15, ""
     if participant is not None:
+        slider_pos = 0.0
+        slider_joint = (
+            '        <joint name="slider" type="slide" axis="1 0 0" range="0.02 0.35"\n'
+            f'               damping="{_fmt(r.slider_viscous_Ns_m)}" '
+            f'frictionloss="{_fmt(r.slider_coulomb_N)}"/>\n'
+        )
         p = participant
         inertia = p.inertia_com_kgm2
         user_bodies = _USER_BODIES.format(
@@ -239,8 +246,8 @@ def able_mjcf(robot: AbleRobot, participant=None, *, timestep=2.5e-4) -> str:
         link_mass=_fmt(r.link_mass_kg),
         link_inertia=_fmt(r.link_inertia_kgm2 / 5, r.link_inertia_kgm2, r.link_inertia_kgm2),
         rail_offset=_fmt(r.rail_offset_m),
-        slider_viscous=_fmt(r.slider_viscous_Ns_m),
-        slider_coulomb=_fmt(r.slider_coulomb_N),
+        slider_pos=_fmt(slider_pos),
+        slider_joint=slider_joint,
         slider_mass=_fmt(r.slider_mass_kg),
         tool_mass=_fmt(r.tool_mass_kg),
         user_bodies=user_bodies,
@@ -283,9 +290,9 @@ class AblePlant:
         joint = self.model.joint
         self._qadr = self.model.jnt_qposadr[joint("q").id]
         self._vadr = self.model.jnt_dofadr[joint("q").id]
-        self._sadr = self.model.jnt_qposadr[joint("slider").id]
         self._has_user = participant is not None
         if self._has_user:
+            self._sadr = self.model.jnt_qposadr[joint("slider").id]
             self._hadr = self.model.jnt_qposadr[joint("elbow").id]
             self._hvadr = self.model.jnt_dofadr[joint("elbow").id]
         sensor = self.model.sensor("cuff_force")
@@ -318,8 +325,8 @@ class AblePlant:
 
     @property
     def slider(self) -> float:
-        """Slider position along the rail [m]."""
-        return float(self.data.qpos[self._sadr])
+        """Slider position along the rail [m] (parked at 0.15 m without a user)."""
+        return float(self.data.qpos[self._sadr]) if self._has_user else 0.15
 
     @property
     def normal_force(self) -> float:
@@ -338,8 +345,6 @@ class AblePlant:
             geo = self.participant.geometry(q0, rail_offset_m=self.robot.rail_offset_m)
             self.data.qpos[self._sadr] = float(geo.s)
             self.data.qpos[self._hadr] = float(geo.theta_h)
-        else:
-            self.data.qpos[self._sadr] = 0.15
         mujoco.mj_forward(self.model, self.data)
 
     def advance(self, motor_torque: float, muscle_torque: float, n_steps: int) -> None:

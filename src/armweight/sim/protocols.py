@@ -139,9 +139,11 @@ def _lever_arm(participant, robot):
     return float(participant.geometry(0.0, rail_offset_m=robot.rail_offset_m).s)
 
 
-def _recording(log, *, columns, meta) -> Recording:
+def _recording(log, *, columns, meta, required=("t", "q", "F")) -> Recording:
     frame = log.to_pandas()
-    data = validate_recording(frame[[c for c in columns if c in frame]], name="simulation")
+    data = validate_recording(
+        frame[[c for c in columns if c in frame]], name="simulation", required=required
+    )
     return Recording(data=data, meta=meta)
 
 
@@ -373,7 +375,12 @@ def simulate_robot_excitation(
         notes="robot excitation: multi-sine in position mode, for V(14)",
         extra={"protocol": "robot-excitation", "truth": {"robot": _robot_dict(robot)}},
     )
-    return _recording(loop.result(), columns=("t", "q", "dq", "tau_motor"), meta=meta)
+    return _recording(
+        loop.result(),
+        columns=("t", "q", "dq", "tau_motor"),
+        meta=meta,
+        required=("t", "q", "tau_motor"),
+    )
 
 
 def _robot_dict(robot: AbleRobot) -> dict:

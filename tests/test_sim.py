@@ -1,0 +1,337 @@
+"""The MuJoCo stand-in for the ABLE exoskeleton and its user: physics, participants, protocols."""
+
+import numpy as np
+import pytest
+
+from armweight import ArmweightError
+from armweight.control import RobotCompensation, TransparentLaw
+from armweight.identify import identify_sagittal
+from armweight.sim.able import AblePlant, AbleRobot
+from armweight.sim.human import PointingUser, RelaxedUser
+from armweight.sim.loop import ClosedLoop
+from armweight.sim.participant import sample_participant
+from armweight.sim.protocols import (
+    V_TARGETS_RAD,
+    ground_truth,
+    nominal_compensation,
+    simulate_block,
+    simulate_calibration,
+    simulate_robot_excitation,
+)
+
+ROBOT = AbleRobot()
+
+
+def _hold(plant, q0, seconds=1.0):
+    """Hold the robot at q0 with a stiff PD over its own gravity, no user torque."""
+    plant.reset(q0)
+    comp = nominal_compensation(plant.robot)
+    for _ in range(round(seconds * 1000)):
+        tau = comp.torque(plant.q, plant.dq) + 400 * (q0 - plant.q) - 8 * plant.dq
+        plant.advance(tau, 0.0, 4)
+
+
+# ------------------------------------------------------------------------------ physics
+
+
+def test_a_frictionless_passive_swing_conserves_energy():
+    robot = ROBOT.with_(viscous_Nms_rad=0.0, coulomb_Nm=0.0, q_range_rad=(-3.0, 3.0))
+    plant = AblePlant(robot, None)
+    plant.reset(-0.6)
+    start = plant.energy()
+    energies, angles = [], []
+    for _ in range(10_000):  # 10 s
+        plant.advance(0.0, 0.0, 4)
+        energies.append(plant.energy())
+        angles.append(plant.q)
+    # It really swings: down through the hanging angle and back up.
+    assert min(angles) < -2.5 and max(angles) > -0.61
+    assert np.max(np.abs(np.array(energies) - start)) < 1e-3 * abs(start)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_hold_force_equals_the_closed_chain_equilibrium(seed):
+    participant = sample_participant(seed)
+    plant = AblePlant(ROBOT, participant)
+    for q0 in (-1.45, -0.7, 0.0, 0.6):
+        _hold(plant, q0, seconds=3.0)
+        exact = participant.static_force(
+            plant.q,
+            rail_offset_m=ROBOT.rail_offset_m,
+            tool_mass_kg=ROBOT.tool_mass_kg,
+            slider_mass_kg=ROBOT.slider_mass_kg,
+        )
+        assert plant.normal_force == pytest.approx(float(exact), rel=0.01)
+
+
+def test_misalignment_emerges_from_the_geometry():
+    participant = sample_participant(7)
+    plant = AblePlant(ROBOT, participant)
+    for q0 in np.linspace(-1.4, 0.6, 6):
+        _hold(plant, q0, seconds=1.5)
+        geo = participant.geometry(plant.q, rail_offset_m=ROBOT.rail_offset_m)
+        assert plant.theta_h - plant.q == pytest.approx(float(geo.phi_h), abs=1e-3)
+        assert plant.slider == pytest.approx(float(geo.s), abs=2e-4)
+
+
+def test_closed_form_geometry_satisfies_both_chain_equations():
+    participant = sample_participant(11)
+    q = np.linspace(-1.5, 0.69, 40)
+    e = ROBOT.rail_offset_m
+    geo = participant.geometry(q, rail_offset_m=e)
+    x_r = np.stack([np.cos(q), np.sin(q)], -1)
+    n_r = np.stack([-np.sin(q), np.cos(q)], -1)
+    x_h = np.stack([np.cos(geo.theta_h), np.sin(geo.theta_h)], -1)
+    n_h = np.stack([-np.sin(geo.theta_h), np.cos(geo.theta_h)], -1)
+    on_rail = geo.s[:, None] * x_r + e * n_r
+    elbow = np.array([participant.elbow_dx_m, participant.elbow_dz_m])
+    on_arm = elbow + participant.cuff_position_m * x_h - participant.cuff_offset_m * n_h
+    np.testing.assert_allclose(on_rail, on_arm, atol=1e-12)
+    np.testing.assert_allclose(geo.ball, on_rail, atol=1e-12)
+
+
+def test_with_the_elbow_on_the_robot_axis_the_misalignment_is_constant():
+    # O_h = O_r: the chain turns rigidly, φ_h = atan(e / s) + atan(c / l_i) at every q.
+    participant = sample_participant(5)
+    centred = type(participant)(**{**participant.to_dict(), "elbow_dx_m": 0.0, "elbow_dz_m": 0.0})
+    geo = centred.geometry(np.linspace(-1.5, 0.69, 30), rail_offset_m=ROBOT.rail_offset_m)
+    assert np.ptp(geo.phi_h) < 1e-12
+    expected = np.arctan(ROBOT.rail_offset_m / geo.s[0]) + np.arctan(
+        centred.cuff_offset_m / centred.cuff_position_m
+    )
+    assert geo.phi_h[0] == pytest.approx(expected, abs=1e-12)
+
+
+# ------------------------------------------------------------------------------ participants
+
+
+def test_participants_are_reproducible_and_distinct():
+    assert sample_participant(4) == sample_participant(4)
+    assert sample_participant(4) != sample_participant(5)
+
+
+def test_the_population_reproduces_v_tables_1_2_and_4():
+    people = [sample_participant(seed) for seed in range(400)]
+    truths = [ground_truth(p, ROBOT) for p in people]
+    m_eq = np.array([t["m_eq_kg"] for t in truths])
+    phi = np.array([t["phi_rad"] for t in truths])
+    # V Table 4: m_eq = 1.93 ± 0.26 kg, φ_h = 0.21 ± 0.07 rad (N = 17).
+    assert m_eq.mean() == pytest.approx(1.93, abs=0.06)
+    assert m_eq.std() == pytest.approx(0.26, abs=0.06)
+    assert phi.mean() == pytest.approx(0.21, abs=0.02)
+    assert phi.std() == pytest.approx(0.07, abs=0.02)
+    # V Table 1, session 2: 7 F / 10 M, 70.7 ± 9.7 kg, forearm 25.5 ± 1.4 cm.
+    female = np.mean([p.sex == "female" for p in people])
+    assert female == pytest.approx(7 / 17, abs=0.06)
+    mass = np.array([p.body_mass_kg for p in people])
+    assert mass.mean() == pytest.approx(70.7, abs=1.5)
+    forearm = np.array([p.forearm_length_m for p in people])
+    assert forearm.mean() == pytest.approx(0.255, abs=0.002)
+
+
+def test_segment_masses_follow_de_leva():
+    p = sample_participant(9)
+    # de Leva 1996 Table 4: forearm 1.62 % (m) / 1.38 % (f), hand 0.61 % / 0.56 % of body mass.
+    forearm, hand = {"male": (0.0162, 0.0061), "female": (0.0138, 0.0056)}[p.sex]
+    assert p.forearm_mass_kg == pytest.approx(forearm * p.body_mass_kg)
+    assert p.hand_mass_kg == pytest.approx(hand * p.body_mass_kg)
+
+
+# ------------------------------------------------------------------------------ the loop
+
+
+class _StepLaw:
+    """Zero torque, then 1 N·m from the 10th call on: shows when outputs reach the motor."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def step(self, *, q, dq, F, dt):
+        self.calls += 1
+        return 1.0 if self.calls > 10 else 0.0
+
+
+@pytest.mark.parametrize("delay", [0, 1, 3])
+def test_the_loop_applies_the_law_after_its_delay(delay):
+    plant = AblePlant(ROBOT, None)
+    law = _StepLaw()
+    loop = ClosedLoop(plant, law, RelaxedUser(sway_Nm=0.0), delay_samples=delay)
+    loop.start(0.0)
+    loop.run(0.05)
+    log = loop.result().columns
+    assert law.calls == 50
+    np.testing.assert_array_equal(np.flatnonzero(log["tau_cmd"])[0], 10)
+    assert np.flatnonzero(log["tau_motor"])[0] == 10 + delay
+
+
+def test_the_motor_saturates_and_a_nan_command_gives_no_torque():
+    class Wild:
+        def __init__(self):
+            self.values = iter([1e6, np.nan, -1e6] + [0.0] * 100)
+
+        def step(self, **_):
+            return next(self.values)
+
+    loop = ClosedLoop(AblePlant(ROBOT, None), Wild(), RelaxedUser(), delay_samples=0)
+    loop.start(0.0)
+    loop.run(0.003)
+    np.testing.assert_array_equal(loop.result().columns["tau_motor"], [20.0, 0.0, -20.0])
+
+
+def test_the_control_period_must_be_a_multiple_of_the_time_step():
+    with pytest.raises(ArmweightError, match="multiple"):
+        ClosedLoop(AblePlant(ROBOT, None), _StepLaw(), RelaxedUser(), rate_hz=1300.0)
+
+
+def test_the_transparent_law_falls_back_after_a_sustained_fault():
+    law = TransparentLaw(RobotCompensation(gravity_cos_Nm=1.5), hold_samples=5)
+    healthy = law.step(q=0.0, dq=0.0, F=0.0, dt=1e-3)
+    held = [law.step(q=0.0, dq=0.0, F=np.nan, dt=1e-3) for _ in range(5)]
+    assert held == [healthy] * 5 and law.mode == "holding"
+    assert law.step(q=0.0, dq=0.0, F=500.0, dt=1e-3) == 0.0
+    assert law.mode == "fallback" and "range" in law.reason
+    assert law.step(q=0.0, dq=0.0, F=0.0, dt=1e-3) == 0.0  # stays safe until reset
+    law.reset()
+    assert law.step(q=0.0, dq=0.0, F=0.0, dt=1e-3) == pytest.approx(1.5, abs=0.01)
+
+
+# ------------------------------------------------------------------------------ protocols
+
+
+@pytest.fixture(scope="module")
+def calibration():
+    return simulate_calibration(sample_participant(1), seed=1)
+
+
+def test_calibration_follows_v_protocol(calibration):
+    data = calibration.data
+    assert list(data.columns) == ["t", "q", "dq", "F", "tau_motor", "pose"]
+    poses = data.groupby("pose")["q"].mean().drop(index=-1)
+    np.testing.assert_allclose(
+        poses.to_numpy(), np.linspace(np.deg2rad(-85.94), np.deg2rad(39.53), 20), atol=2e-3
+    )
+    assert calibration.meta.sample_rate_hz == 1000.0
+    assert 0.1 < calibration.meta.l_m < 0.3
+
+
+def test_identification_on_the_simulator_finds_the_ground_truth(calibration):
+    ident = identify_sagittal(calibration)
+    truth = calibration.meta.extra["truth"]
+    assert ident.jm.m_eq_kg == pytest.approx(truth["m_eq_kg"], abs=0.03)
+    assert ident.jm.phi_rad == pytest.approx(truth["phi_rad"], abs=0.015)
+    assert ident.mae_ratio > 2.5
+    # The device is not the model: the JM fit does not reach the sensor noise floor.
+    assert ident.jm.mae_N > ROBOT.sensor.noise_N
+
+
+def test_simulations_are_reproducible():
+    a = simulate_calibration(sample_participant(2), n_poses=4, hold_s=1.0, move_s=0.5, seed=3)
+    b = simulate_calibration(sample_participant(2), n_poses=4, hold_s=1.0, move_s=0.5, seed=3)
+    c = simulate_calibration(sample_participant(2), n_poses=4, hold_s=1.0, move_s=0.5, seed=4)
+    np.testing.assert_array_equal(a.data["F"].to_numpy(), b.data["F"].to_numpy())
+    assert not np.array_equal(a.data["F"].to_numpy(), c.data["F"].to_numpy())
+
+
+class _IdealSupport:
+    """A test-only weight-support law: the exact static force of the participant, fed forward
+    and tracked by a PI; the ideal that real laws approach."""
+
+    def __init__(self, participant, robot):
+        self.comp = nominal_compensation(robot)
+        self.participant, self.robot = participant, robot
+        self.lever = float(participant.geometry(0.0, rail_offset_m=robot.rail_offset_m).s)
+        self.integral = 0.0
+
+    def step(self, *, q, dq, F, dt):
+        target = float(
+            self.participant.static_force(
+                q, rail_offset_m=self.robot.rail_offset_m, tool_mass_kg=self.robot.tool_mass_kg
+            )
+        )
+        self.integral += (target - F) * dt
+        return self.comp.torque(q, dq) + self.lever * target + 0.3 * (target - F) + self.integral
+
+
+@pytest.fixture(scope="module")
+def blocks():
+    participant = sample_participant(2)
+    transparent, emg = simulate_block(participant, n_movements=8, seed=2)
+    supported, emg_ws = simulate_block(
+        participant, _IdealSupport(participant, ROBOT), law_name="ideal", n_movements=8, seed=2
+    )
+    return transparent, emg, supported, emg_ws
+
+
+def test_block_follows_v_pointing_task(blocks):
+    transparent, emg, _, _ = blocks
+    data = transparent.data
+    assert list(data.columns) == [
+        "t", "q", "dq", "F", "tau_motor", "law", "target", "movement", "pose",
+    ]  # fmt: skip
+    assert sorted(set(data["movement"])) == [-1, *range(8)]
+    for index, movement in data[data["movement"] >= 0].groupby("movement"):
+        # Each 60° movement reaches its target, alternately up and down.
+        end = movement["q"].iloc[-200:].mean()
+        assert end == pytest.approx(movement["target"].iloc[0], abs=0.12)
+        assert movement["target"].iloc[0] == (V_TARGETS_RAD["T_up"] if index % 2 == 0 else
+                                               V_TARGETS_RAD["T_bot"])  # fmt: skip
+        assert 1.5 < movement["dq"].abs().max() < 6.0  # rad/s; min-jerk 60° in 0.6 s: 3.3
+    holds = data[data["pose"] >= 0].groupby("pose")["q"].mean()
+    np.testing.assert_allclose(
+        holds.to_numpy(),
+        [V_TARGETS_RAD["T_up"], V_TARGETS_RAD["T_bot"], V_TARGETS_RAD["T_mid"]],
+        atol=0.12,
+    )
+    assert emg.meta.sample_rate_hz == 2000.0
+    assert [c for c in emg.data.columns if c.startswith("emg_")] == [
+        "emg_brachioradialis", "emg_biceps", "emg_triceps_long", "emg_triceps_lateral",
+    ]  # fmt: skip
+    assert np.median(np.diff(emg.data["t"])) == pytest.approx(5e-4)
+
+
+def test_weight_support_changes_behaviour_for_physical_reasons(blocks):
+    transparent, emg_tr, supported, emg_ws = blocks
+    # The user's internal model adapts: under support it stops expecting to carry the arm.
+    assert transparent.meta.extra["truth"]["load_belief_per_movement"][-1] > 0.8
+    assert supported.meta.extra["truth"]["load_belief_per_movement"][-1] < 0.3
+
+    def envelope(emg, channel, rec, direction):
+        # RMS of the channel over the first 0.35 s after each movement's LED.
+        t = emg.data["t"].to_numpy()
+        x = emg.data[channel].to_numpy()
+        values = []
+        for index, movement in rec.data[rec.data["movement"] >= 4].groupby("movement"):
+            if (index % 2 == 0) != (direction == "up"):
+                continue
+            start = movement["t"].iloc[0]
+            window = (t >= start) & (t < start + 0.6)
+            values.append(np.sqrt(np.mean(x[window] ** 2)))
+        return np.mean(values)
+
+    # V section 3.3: less flexor activity to move up, more extensor activity to move down.
+    assert envelope(emg_ws, "emg_biceps", supported, "up") < envelope(
+        emg_tr, "emg_biceps", transparent, "up"
+    )
+    assert envelope(emg_ws, "emg_triceps_lateral", supported, "down") > envelope(
+        emg_tr, "emg_triceps_lateral", transparent, "down"
+    )
+
+
+def test_robot_excitation_covers_the_range_without_a_user():
+    rec = simulate_robot_excitation(duration_s=12.0, seed=1)
+    assert list(rec.data.columns) == ["t", "q", "dq", "tau_motor"]
+    lo, hi = ROBOT.q_range_rad
+    assert lo < rec.data["q"].min() < lo + 0.6 and hi - 0.6 < rec.data["q"].max() < hi
+    assert (np.diff(np.sign(rec.data["dq"].to_numpy())) != 0).sum() > 10
+
+
+def test_a_pointing_user_holds_still_without_a_target():
+    participant = sample_participant(3)
+    plant = AblePlant(ROBOT, participant)
+    theta0 = float(participant.geometry(0.0, rail_offset_m=ROBOT.rail_offset_m).theta_h)
+    loop = ClosedLoop(plant, TransparentLaw(nominal_compensation(ROBOT)),
+                      PointingUser(participant, theta0, seed=1))  # fmt: skip
+    loop.start(0.0)
+    loop.run(3.0)
+    q = loop.result().columns["q"]
+    assert np.abs(q).max() < 0.05
