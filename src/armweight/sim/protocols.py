@@ -14,6 +14,8 @@ Every recording's sidecar carries the ground truth under ``truth`` (the particip
 static force curve and its best V(7) approximation); no identification reads it.
 """
 
+from dataclasses import asdict
+
 import numpy as np
 import pandas as pd
 
@@ -22,9 +24,10 @@ from armweight.control.transparent import TransparentLaw
 from armweight.errors import ArmweightError
 from armweight.identify.sagittal import fit_sagittal
 from armweight.io.recording import Recording, RecordingMeta, validate_recording
+from armweight.models.sagittal import STANDARD_GRAVITY
 from armweight.sim.able import AblePlant, AbleRobot
 from armweight.sim.emg import synthesize_emg
-from armweight.sim.human import PointingUser, RelaxedUser
+from armweight.sim.human import MotorParameters, PointingUser, RelaxedUser
 from armweight.sim.loop import ClosedLoop
 from armweight.sim.synthetic import V_CALIBRATION_RANGE_RAD, minimum_jerk
 
@@ -44,7 +47,7 @@ V_TARGETS_RAD = {"T_bot": float(np.deg2rad(-30.0)), "T_mid": 0.0, "T_up": float(
 
 def nominal_compensation(robot: AbleRobot) -> RobotCompensation:
     """V(14) from the robot's nominal (design) parameters, before any identification."""
-    g = 9.80665
+    g = STANDARD_GRAVITY
     return RobotCompensation(
         inertia_kgm2=robot.link_inertia_kgm2 + robot.rotor_inertia_kgm2
         + robot.link_mass_kg * robot.link_com_m**2,
@@ -280,8 +283,6 @@ def simulate_block(
     def theta_of(q_target):
         return float(participant.geometry(q_target, rail_offset_m=robot.rail_offset_m).theta_h)
 
-    from armweight.sim.human import MotorParameters
-
     user = PointingUser(
         participant,
         theta_of(targets["T_mid"]),
@@ -384,6 +385,4 @@ def simulate_robot_excitation(
 
 
 def _robot_dict(robot: AbleRobot) -> dict:
-    from dataclasses import asdict
-
     return asdict(robot)
