@@ -92,6 +92,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return parser
 
 
+_CI_LABEL = {
+    "pose": "from the pose means",
+    "cluster": "cluster-robust by pose",
+    "huber": "Huber sandwich of the soft-L1 fit",
+}
+
+
 def _interval(lo, hi, digits=4):
     return f"[{lo:.{digits}f}, {hi:.{digits}f}]"
 
@@ -147,8 +154,7 @@ def format_report(ident, name) -> str:
     lines += [
         "",
         f"MAE ratio without/with JM: {ident.mae_ratio:.2f} (V Table 3: 1.9 N / 0.62 N = 3.1); "
-        f"{jm.n_poses} poses, CIs {jm.ci_method}-level, t with {jm.dof} dof"
-        + ("; soft-L1 loss" if jm.robust else ""),
+        f"{jm.n_poses} poses, CIs {_CI_LABEL[jm.ci_method]}, t with {jm.dof} dof",
     ]
     if jm.phi_order:
         coeffs = ", ".join(f"{c:+.4f}" for c in jm.phi_coeffs_rad)

@@ -12,30 +12,30 @@ Uncertainty
 The force noise inside a hold is not independent from sample to sample (sensor drift, postural
 sway, cuff creep) and the model error is a property of the pose, not of the sample, so
 sample-level standard errors would be far too small: thousands of samples per hold carry the
-information of a few. The confidence intervals are therefore computed **at pose level**: the
-sample-level estimate is, to first order, the weighted least-squares fit of the hold means with
-weights proportional to the hold sizes, so its covariance is ``s² (Jᵀ Ω J)⁻¹`` with ``J`` the
-Jacobian averaged over each hold, ``Ω`` the normalised hold weights and
-``s² = Σ ω_i r_i² / (G − p)`` from the G hold-mean residuals, and the intervals use Student's t
-with ``G − p`` degrees of freedom (``ci="pose"``, the default). ``ci="cluster"`` gives instead
-the cluster-robust sandwich with the holds as clusters, the small-sample factor ``G / (G − p)``
-and t with ``G − 1`` degrees of freedom, which also tolerates hold-to-hold differences in noise
-level. Both are checked for
-coverage with white and AR(1) noise in ``tests/test_identify_sagittal.py`` (slow marker).
+information of a few. Hence two choices. Every hold counts equally in the fit, whatever its
+length (each sample is weighted by the inverse of its hold's size): a longer hold does not
+average away its pose's error. And the confidence intervals are computed **at pose level**: the
+fit is, to first order, the least-squares fit of the G hold means, so its covariance is
+``s² (JᵀJ)⁻¹`` with ``J`` the Jacobian averaged over each hold and ``s² = Σ r_i² / (G − p)``
+from the hold-mean residuals, with Student's t on ``G − p`` degrees of freedom (``ci="pose"``,
+the default). ``ci="cluster"`` gives instead the cluster-robust sandwich with the holds as
+clusters, the small-sample factor ``G / (G − p)`` and t with ``G − 1`` degrees of freedom, which
+tolerates holds of different spreads. Coverage with white and AR(1) noise, unequal holds and a
+per-pose error is checked in ``tests/test_identify_sagittal.py`` (slow marker).
 
 Outlying poses
 --------------
 A pose whose mean residual does not belong with the others (the user tensed, the cuff slipped)
 is flagged by the classical outlier test of regression (Cook & Weisberg 1982, ch. 2.2): its
-externally studentized residual ``t_i = e_i / (s_(i) √(1 − h_ii))`` (``e_i = √ω_i r_i``, ``h_ii``
-the leverage of the pose-level weighted fit with weights from the hold sizes, ``s_(i)`` the
-residual scale without pose i) is compared with Student's t quantile at ``1 − α / (2G)`` with
-``G − p − 1`` degrees of freedom, a Bonferroni bound that keeps the chance of flagging any pose
-of a clean calibration below ``outlier_alpha`` (1 %). A pose is flagged only if ``|r_i|`` also
-exceeds ``outlier_floor_N`` (0.05 N): a significant but tiny residual does not matter for weight
-support. With ``robust=True`` the fit uses the soft-L1 loss, whose scale (``robust_scale_N``,
-by default 1.5 times the median within-hold standard deviation of F, like Huber's 1.345 σ)
-down-weights such poses smoothly.
+externally studentized residual ``t_i = r_i / (s_(i) √(1 − h_ii))`` (``h_ii`` the leverage of
+the pose-level fit, ``s_(i)`` the residual scale without pose i) is compared with Student's t
+quantile at ``1 − α / (2G)`` with ``G − p − 1`` degrees of freedom, a Bonferroni bound that
+keeps the chance of flagging any pose of a clean calibration below ``outlier_alpha`` (1 %). A
+pose is flagged only if ``|r_i|`` also exceeds ``outlier_floor_N`` (0.05 N): a significant but
+tiny residual does not matter for weight support. With ``robust=True`` the hold means are
+refitted with the soft-L1 loss, whose scale (``robust_scale_N``, by default 1.5 times the MAD
+of the least-squares hold residuals, like Huber's 1.345 σ) down-weights such poses smoothly;
+the covariance is then Huber's sandwich for the M-estimator.
 
 φ_h(q) of higher order
 ----------------------
@@ -125,7 +125,7 @@ class SagittalFit:
     robust : bool
         Whether the soft-L1 loss was used.
     ci_method : str
-        ``"pose"`` or ``"cluster"``.
+        ``"pose"``, ``"cluster"`` or ``"huber"`` (robust fits).
     at_bound : bool
         True when an estimate lies on a bound, where the intervals are not valid.
     success : bool
@@ -271,12 +271,13 @@ def fit_sagittal(
     phi_order : {0, 1, 2}, optional
         Order of the φ_h(q) polynomial (0: constant, as V(10)); ignored for ``"nojm"``.
     robust : bool, optional
-        Use the soft-L1 loss, down-weighting outlying samples and poses.
+        Refit the hold means with the soft-L1 loss, down-weighting outlying poses.
     robust_scale_N : float, optional
-        Soft-L1 scale [N]: residuals beyond it are progressively down-weighted; default
-        1.5 × the median within-hold standard deviation of F (at least 0.05 N).
+        Soft-L1 scale [N]: hold residuals beyond it are progressively down-weighted; default
+        1.5 × the MAD of the least-squares hold residuals (at least 0.01 N).
     ci : {"pose", "cluster"}, optional
-        Pose-level WLS covariance (default) or cluster-robust sandwich by hold.
+        Pose-level covariance (default) or cluster-robust sandwich by hold; with
+        ``robust=True`` Huber's sandwich is used instead (``ci_method == "huber"``).
     outlier_alpha : float, optional
         Family-wise false-alarm probability of the outlier test over all poses.
     outlier_floor_N : float, optional
@@ -456,7 +457,7 @@ def fit_sagittal(
         n_samples=int(q.size),
         n_poses=int(n_poses),
         robust=bool(robust),
-        ci_method=ci,
+        ci_method="huber" if robust else ci,
         at_bound=at_bound,
         success=bool(solution.success) and not at_bound,
         message=message,
