@@ -1,10 +1,12 @@
 """Control laws stepped at the device's control rate.
 
-Every law has ``step(q=, dq=, F=, dt=) -> tau`` and ``reset()``. For now: the transparent mode
-(:class:`TransparentLaw`, a force PI towards zero over the robot-dynamics compensation V(14)).
+Every law has ``step(q=, dq=, F=, dt=) -> tau`` and ``reset()``, and carries its own safety
+(:mod:`armweight.control.laws`): transparent mode, BC V(13), FFTF V(15) and FFCM V(16)–V(17),
+with the support level α of V(12), over the robot-dynamics compensation V(14).
 """
 
+from armweight.control.laws import Feedforward, ForceLaw, SupportModel
 from armweight.control.robot import RobotCompensation
 from armweight.control.transparent import TransparentLaw
 
-__all__ = ["RobotCompensation", "TransparentLaw"]
+__all__ = ["Feedforward", "ForceLaw", "RobotCompensation", "SupportModel", "TransparentLaw"]

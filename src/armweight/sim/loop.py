@@ -40,6 +40,8 @@ _COLUMNS = (
     "tau_muscle",
     "flexor_drive",
     "extensor_drive",
+    "law_mode",
+    "saturated",
 )
 
 
@@ -91,7 +93,9 @@ class SimulationLog:
     measured, ``F`` [N] as measured, ``tau_cmd`` (the law's output) and ``tau_motor`` (applied,
     delayed and saturated) [N·m], and quantities a real device does not measure: ``theta_h``
     [rad], ``F_true`` [N], ``tau_muscle`` [N·m], ``flexor_drive``/``extensor_drive`` (neural
-    drives in [0, 1]). ``labels`` holds per-row annotations added by the protocol.
+    drives in [0, 1]); ``law_mode`` (the law's ``mode_code``: 0 normal, 1 holding, 2
+    fallback) and ``saturated`` (1 when the motor or the law clipped the torque). ``labels``
+    holds per-row annotations added by the protocol.
     """
 
     columns: dict = field(default_factory=dict)
@@ -193,8 +197,11 @@ class ClosedLoop:
         dt, substeps, alpha = self.dt, self.substeps, self._velocity_alpha
         limit = plant.robot.torque_limit_Nm
         pending = self._pending
-        out = {c: np.empty(n) for c in _COLUMNS}
+        rows = []
+        append = rows.append
         noise = sensor.draw(n).tolist()
+        has_mode = hasattr(law, "mode_code")
+        has_saturated = hasattr(law, "saturated")
         for k in range(n):
             t = plant.time
             q = self._encoder(plant.q)
@@ -206,14 +213,16 @@ class ClosedLoop:
             pending.append(tau_cmd)
             tau = pending.popleft()
             tau_motor = min(max(tau, -limit), limit) if tau == tau else 0.0
+            mode = law.mode_code if has_mode else 0
+            saturated = tau_motor != tau or (has_saturated and law.saturated)
             theta = plant.theta_h
             muscle, flexor, extensor = human.step(t=t, theta=theta, dtheta=plant.dtheta_h, dt=dt)
-            row = (t, q, self._dq, F, tau_cmd, tau_motor, theta, F_true, muscle, flexor, extensor)
-            for column, value in zip(_COLUMNS, row, strict=True):
-                out[column][k] = value
+            append((t, q, self._dq, F, tau_cmd, tau_motor, theta, F_true, muscle, flexor,
+                    extensor, mode, saturated))  # fmt: skip
             plant.advance(tau_motor, muscle, substeps)
-        for column in _COLUMNS:
-            self.log.columns[column].append(out[column])
+        table = np.array(rows, dtype=float).reshape(n, len(_COLUMNS))
+        for j, column in enumerate(_COLUMNS):
+            self.log.columns[column].append(table[:, j])
         for name in set(self._label_values) | set(labels):
             default = -1 if name in ("pose", "movement") else np.nan
             value = labels.get(name, default)
