@@ -1,0 +1,297 @@
+"""Control laws V(12)–V(17), their safety, make_law, and the robot identification V(14)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from armweight import ArmweightError, IdentificationError
+from armweight.cli import main
+from armweight.control import (
+    Feedforward,
+    ForceLaw,
+    RobotCompensation,
+    SupportModel,
+    make_law,
+)
+from armweight.identify.robot import identify_robot
+from armweight.models import interaction_force, phi_of_q
+from armweight.sim.able import AbleRobot
+from armweight.sim.protocols import simulate_robot_excitation
+
+ROBOT = RobotCompensation(
+    inertia_kgm2=0.04, gravity_cos_Nm=2.0, gravity_sin_Nm=-0.17, coulomb_Nm=0.05,
+    viscous_Nms_rad=0.04,
+)  # fmt: skip
+SUPPORT = SupportModel(m_eq_kg=1.93, phi_poly_rad=(0.21, 0.05), lever_m=0.18)
+FF = Feedforward(fftf_slope=0.2, fftf_intercept_N=0.4, ffcm_slope_N_rad=-1.7, ffcm_intercept_N=0.8)
+DT = 1e-3
+
+
+def _fresh(**options):
+    options.setdefault("rate_limit", 1e9)  # the formula tests look at one step from rest
+    return ForceLaw(ROBOT, SUPPORT, FF, **options)
+
+
+def test_target_force_is_v12_over_l():
+    law = _fresh(alpha=0.6)
+    for q in (-1.2, -0.3, 0.0, 0.5):
+        expected = 0.6 * interaction_force(q, 1.93, phi_of_q(q, (0.21, 0.05)))
+        assert law.target_force(q) == pytest.approx(float(expected), rel=1e-12)
+
+
+@pytest.mark.parametrize("name", ["bc", "fftf", "ffcm"])
+def test_one_step_is_v13_plus_the_feedforward_terms(name):
+    feedforward = {"bc": None, "fftf": Feedforward(0.2, 0.4), "ffcm": FF}[name]
+    law = ForceLaw(ROBOT, SUPPORT, feedforward, kp=0.3, ki=0.005, rate_limit=1e9)
+    q, dq, F = 0.2, 0.5, 12.0
+    F_hat = law.target_force(q)
+    # V(13): k_p e + k_i ∫e + τ_comp without inertia; V(15) and V(16) in force units × l.
+    expected = (
+        0.3 * (F_hat - F)
+        + 0.005 * (F_hat - F) * DT
+        + 2.0 * math.cos(q) - 0.17 * math.sin(q) + 0.05 * math.tanh(dq / 0.02) + 0.04 * dq
+    )  # fmt: skip
+    if name in ("fftf", "ffcm"):
+        expected += 0.18 * (0.2 * F_hat + 0.4)
+    if name == "ffcm":
+        expected += 0.18 * (-1.7 * q + 0.8)
+    assert law.step(q=q, dq=dq, F=F, dt=DT) == pytest.approx(expected, rel=1e-12)
+
+
+def test_the_integral_does_not_wind_up_in_saturation():
+    law = _fresh(ki=5.0, torque_limit=3.0)
+    noise = np.random.default_rng(2).normal(0.0, 0.1, 5020)  # a live sensor is never frozen
+    for k in range(5000):  # 5 s pinned against the limit by a 100 N error
+        tau = law.step(q=0.0, dq=0.0, F=-80.0 + noise[k], dt=DT)
+    assert tau == 3.0 and law.saturated and law.mode == "normal"
+    stuck = law.integral
+    for k in range(20):
+        law.step(q=0.0, dq=0.0, F=-80.0 + noise[5000 + k], dt=DT)
+    assert law.integral == stuck
+    # Once the error reverses, the output leaves the limit at once, not after unwinding.
+    assert law.step(q=0.0, dq=0.0, F=60.0, dt=DT) < 3.0
+
+
+def test_torque_and_rate_limits_hold_for_any_input():
+    rng = np.random.default_rng(0)
+    law = ForceLaw(ROBOT, SUPPORT, FF, torque_limit=8.0, rate_limit=500.0)
+    previous = 0.0
+    for _ in range(20000):
+        q, dq = rng.uniform(-1.5, 0.7), rng.normal(0, 3)
+        F = rng.choice([rng.normal(10, 30), np.nan, np.inf, 1e4, -1e4])
+        tau = law.step(q=q, dq=dq, F=F, dt=DT)
+        assert math.isfinite(tau) and abs(tau) <= 8.0
+        assert abs(tau - previous) <= 500.0 * DT + 1e-12
+        previous = tau
+
+
+def _run(law, forces, angles=None):
+    angles = angles if angles is not None else [0.1] * len(forces)
+    out = []
+    for q, F in zip(angles, forces, strict=True):
+        out.append((law.step(q=q, dq=0.0, F=F, dt=DT), law.mode, law.reason))
+    return out
+
+
+def _steady(law, n=300):
+    rng = np.random.default_rng(1)
+    return _run(law, list(18.0 + 0.1 * rng.standard_normal(n)))
+
+
+@pytest.mark.parametrize(
+    ("fault", "reason"),
+    [
+        ("nan", "non-finite"),
+        ("spike", "range"),
+        ("stuck", "frozen"),
+        ("jump", "angle jump"),
+    ],
+)
+def test_faults_hold_then_fall_back_and_say_why(fault, reason):
+    law = _fresh(hold_samples=50, stuck_samples=200, rate_limit=2000.0)
+    last = _steady(law)[-1][0]
+    n = 400
+    forces, angles = [18.0] * n, [0.1] * n
+    if fault == "nan":
+        forces = [math.nan] * n
+    elif fault == "spike":
+        forces = [500.0] * n
+    elif fault == "jump":
+        angles = [0.1 + 0.5 * (k % 2) for k in range(n)]  # encoder glitches, every period
+    trace = _run(law, forces, angles)
+    torques = np.array([t for t, _, _ in trace])
+    assert np.all(np.isfinite(torques)) and np.all(np.abs(torques) <= 20.0)
+    modes = [m for _, m, _ in trace]
+    assert "holding" in modes and modes[-1] == "fallback"
+    assert reason in trace[-1][2]
+    first_hold = modes.index("holding")
+    # Holding keeps the last safe torque; the fallback ("zero") ramps to 0 at the rate limit.
+    held = torques[first_hold : modes.index("fallback")]
+    assert held.size == 50
+    np.testing.assert_allclose(held, held[0])
+    if fault in ("nan", "spike"):  # faulty from the first sample on
+        assert held[0] == pytest.approx(last)
+    assert torques[-1] == 0.0
+    law.reset()
+    assert law.mode == "normal"
+
+
+def test_a_single_spike_is_ridden_through():
+    law = _fresh(hold_samples=50)
+    before = _steady(law)[-1][0]
+    tau, mode, reason = _run(law, [500.0])[0]
+    assert mode == "holding" and "range" in reason and tau == before
+    assert _run(law, [18.0])[0][1] == "normal"
+
+
+def test_the_transparent_fallback_keeps_compensating_the_robot():
+    law = _fresh(hold_samples=5, fallback="transparent")
+    _steady(law)
+    trace = _run(law, [math.nan] * 3000)
+    assert trace[-1][1] == "fallback"
+    assert trace[-1][0] == pytest.approx(ROBOT.torque(0.1, 0.0), abs=1e-9)
+
+
+# ------------------------------------------------------------------------------ make_law
+
+
+def _files(tmp_path):
+    params = {
+        "schema_version": 1, "kind": "sagittal_weight", "model": "jm", "m_eq_kg": 1.93,
+        "phi_rad": 0.21, "phi_poly_rad": [0.21], "l_m": 0.18, "g_m_s2": 9.80665,
+        "provenance": {},
+    }  # fmt: skip
+    robot = {"schema_version": 1, "kind": "robot_dynamics", **ROBOT.to_dict(), "provenance": {}}
+    ff = {
+        "schema_version": 1, "kind": "feedforward", "stage": "ffcm",
+        "fftf": {"slope": 0.2, "intercept_N": 0.4},
+        "ffcm": {"slope_N_rad": -1.7, "intercept_N": 0.8}, "provenance": {},
+    }  # fmt: skip
+    paths = {}
+    for name, content in (("params", params), ("robot", robot), ("ff", ff)):
+        paths[name] = tmp_path / f"{name}.json"
+        paths[name].write_text(json.dumps(content))
+    return paths
+
+
+@pytest.mark.parametrize("name", ["transparent", "bc", "fftf", "ffcm"])
+def test_make_law_builds_every_law_from_files(tmp_path, name):
+    f = _files(tmp_path)
+    law = make_law(name, params=f["params"], robot=f["robot"], ff=f["ff"], alpha=0.5, kp=0.2)
+    assert law.name == name and law.kp == 0.2
+    tau = law.step(q=0.1, dq=0.0, F=5.0, dt=DT)
+    assert math.isfinite(tau)
+    if name == "transparent":
+        assert law.target_force(0.1) == 0.0
+    else:
+        assert law.target_force(0.1) == pytest.approx(
+            0.5 * float(interaction_force(0.1, 1.93, 0.21))
+        )
+    assert (law.feedforward is not None) == (name in ("fftf", "ffcm"))
+    if name == "fftf":
+        assert law.feedforward.ffcm_slope_N_rad == 0.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "needle"),
+    [
+        ({"name": "pid"}, "unknown law"),
+        ({"name": "bc", "robot": None}, "robot= is required"),
+        ({"name": "bc", "params": None}, "needs params="),
+        ({"name": "fftf", "ff": None}, "needs ff="),
+        ({"name": "bc", "gain": 3}, "unknown option"),
+        ({"name": "bc", "alpha": 1.5}, "alpha must be in"),
+    ],
+)
+def test_make_law_refuses_what_cannot_work(tmp_path, kwargs, needle):
+    f = _files(tmp_path)
+    arguments = {"params": f["params"], "robot": f["robot"], "ff": f["ff"], **kwargs}
+    with pytest.raises(ArmweightError, match=needle):
+        make_law(**arguments)
+
+
+def test_ffcm_needs_both_lines(tmp_path):
+    f = _files(tmp_path)
+    ff = json.loads(f["ff"].read_text())
+    ff["fftf"] = None
+    with pytest.raises(ArmweightError, match="both"):
+        make_law("ffcm", params=f["params"], robot=f["robot"], ff=ff)
+
+
+# ------------------------------------------------------------------------------ V(14)
+
+
+def _v14_run(seed, duration=60.0, noise=0.02):
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, duration, 1e-3)
+    q = -0.4 + 0.9 * np.sin(0.7 * t) * np.cos(0.23 * t) + 0.2 * np.sin(2.9 * t + 1.0)
+    dq = np.gradient(q, t)
+    ddq = np.gradient(dq, t)
+    tau = 0.04 * ddq + 2.0 * np.cos(q) - 0.17 * np.sin(q) + 0.05 * np.tanh(dq / 0.02) + 0.04 * dq
+    # Correlated torque noise: white through a 10 Hz low-pass.
+    kernel = np.exp(-np.arange(200) / 16.0)
+    colored = np.convolve(rng.standard_normal(t.size), kernel / np.linalg.norm(kernel), "same")
+    return t, q, tau + noise * colored
+
+
+def test_robot_identification_recovers_v14_from_exact_data():
+    t, q, tau = _v14_run(0)
+    fit = identify_robot(t, q, tau)
+    truth = [0.04, 2.0, -0.17, 0.05, 0.04]
+    np.testing.assert_allclose(fit.table["value"], truth, rtol=0.03, atol=2e-3)
+    assert fit.r2 > 0.99
+
+
+def test_robot_identification_intervals_cover_the_truth():
+    truth = np.array([0.04, 2.0, -0.17, 0.05, 0.04])
+    hits = np.zeros(5)
+    for seed in range(20):
+        fit = identify_robot(*_v14_run(seed, noise=0.2))
+        hits += (fit.table["ci_low"] <= truth) & (truth <= fit.table["ci_high"])
+    assert np.all(hits >= 15), hits
+
+
+def test_robot_identification_on_the_simulated_robot():
+    robot = AbleRobot()
+    rec = simulate_robot_excitation(robot, seed=1)
+    fit = identify_robot(rec.t, rec.q, rec.data["tau_motor"].to_numpy())
+    g = 9.80665
+    # The robot alone carries its link and the clamped slider with the sensor's tool side.
+    parked = robot.slider_mass_kg + robot.tool_mass_kg
+    a = g * (robot.link_mass_kg * robot.link_com_m + parked * 0.15)
+    b = -g * (robot.link_mass_kg * robot.link_com_normal_m + parked * robot.rail_offset_m)
+    inertia = (
+        robot.link_inertia_kgm2 + robot.rotor_inertia_kgm2
+        + robot.link_mass_kg * (robot.link_com_m**2 + robot.link_com_normal_m**2)
+        + parked * (0.15**2 + robot.rail_offset_m**2)
+    )  # fmt: skip
+    comp = fit.compensation
+    assert comp.gravity_cos_Nm == pytest.approx(a, rel=0.01)
+    assert comp.gravity_sin_Nm == pytest.approx(b, rel=0.02)
+    assert comp.inertia_kgm2 == pytest.approx(inertia, rel=0.05)
+    # MuJoCo's dry friction is not exactly tanh + viscous: compare the friction torque itself.
+    for speed in (0.5, 1.0, 2.0):
+        truth = robot.coulomb_Nm + robot.viscous_Nms_rad * speed
+        assert comp.torque(0.0, speed) - comp.torque(0.0, 0.0) == pytest.approx(truth, rel=0.15)
+
+
+def test_robot_identification_refuses_a_poor_run():
+    t = np.arange(0.0, 5.0, 1e-3)
+    with pytest.raises(IdentificationError, match="too short"):
+        identify_robot(t, 0.1 * np.sin(t), np.zeros_like(t))
+    t = np.arange(0.0, 60.0, 1e-3)
+    with pytest.raises(IdentificationError, match="does not"):
+        identify_robot(t, np.zeros_like(t), np.ones_like(t))
+
+
+def test_identify_robot_cli_writes_a_file_make_law_reads(tmp_path, capsys):
+    run = tmp_path / "robot_run.csv"
+    assert main(["simulate", "robot-excitation", "--duration", "40", "--out", str(run)]) == 0
+    out = tmp_path / "robot.json"
+    assert main(["identify-robot", str(run), "--out", str(out)]) == 0
+    assert "gravity_cos_Nm" in capsys.readouterr().out
+    law = make_law("transparent", robot=out)
+    assert law.robot.gravity_cos_Nm == pytest.approx(2.0, rel=0.02)
+    assert main(["identify-robot", str(tmp_path / "robot_run.json")]) == 2
