@@ -23,6 +23,12 @@ def _load(path):
     return module
 
 
+def _duration(seconds: float) -> str:
+    if seconds >= 1e-2:
+        return f"{seconds * 1e3:10.1f} ms"
+    return f"{seconds * 1e6:10.2f} µs"
+
+
 def main(argv=None) -> int:
     wanted = set(argv if argv is not None else sys.argv[1:])
     results_dir = HERE / "results"
@@ -36,8 +42,8 @@ def main(argv=None) -> int:
         width = max(len(r["case"]) for r in rows)
         for r in rows:
             print(
-                f"  {r['case']:<{width}}  {r['seconds'] * 1e3:10.2f} ms   baseline "
-                f"{r['baseline'] + ':':<28}{r['baseline_seconds'] * 1e3:10.2f} ms   "
+                f"  {r['case']:<{width}}  {_duration(r['seconds'])}   baseline "
+                f"{r['baseline'] + ':':<30}{_duration(r['baseline_seconds'])}   "
                 f"ratio {r['seconds'] / r['baseline_seconds']:7.2f}"
             )
         record = {"python": platform.python_version(), "machine": platform.machine(), "rows": rows}
