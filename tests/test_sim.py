@@ -266,8 +266,8 @@ def test_block_follows_v_pointing_task(blocks):
     transparent, emg, _, _ = blocks
     data = transparent.data
     assert list(data.columns) == [
-        "t", "q", "dq", "F", "tau_motor", "law", "target", "movement", "pose", "law_mode",
-        "saturated",
+        "t", "q", "dq", "F", "F_target", "tau_motor", "law", "target", "movement", "pose",
+        "law_mode", "saturated",
     ]  # fmt: skip
     assert data["law_mode"].eq(0).all()
     assert sorted(set(data["movement"])) == [-1, *range(8)]

@@ -24,7 +24,7 @@ from armweight.cli._common import add_subcommand, check_output_path, positive_fl
 
 __all__ = ["add_parser", "run"]
 
-_LAWS = ("transparent",)
+_LAWS = ("transparent", "bc", "fftf", "ffcm")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -38,6 +38,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--out", required=True, metavar="FILE", help=".csv or .parquet to write")
     parser.add_argument("--law", choices=_LAWS, default="transparent",
                         help="control law of a block (default transparent)")  # fmt: skip
+    parser.add_argument("--params", metavar="PARAMS.json",
+                        help="identified weight, for laws bc, fftf, ffcm")  # fmt: skip
+    parser.add_argument("--robot", metavar="ROBOT.json",
+                        help="robot compensation (default: the robot's design values)")  # fmt: skip
+    parser.add_argument("--ff", metavar="FF.json", help="learned terms (laws fftf, ffcm)")
+    parser.add_argument("--alpha", type=float, default=1.0, help="support level (default 1)")
     parser.add_argument("--seed", type=int, default=None,
                         help="seed of noise and variability (default: participant's)")  # fmt: skip
     parser.add_argument("--delay", type=int, default=1, metavar="K",
@@ -49,6 +55,21 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--duration", type=positive_float, default=60.0, metavar="S",
                         help="length of a robot excitation (default 60 s)")  # fmt: skip
     return parser
+
+
+def _law(args):
+    """The block's law from the files, through the public ``make_law``."""
+    from armweight.control import make_law
+    from armweight.sim.able import AbleRobot
+    from armweight.sim.protocols import nominal_compensation
+
+    robot = args.robot
+    if robot is None:
+        robot = {"kind": "robot_dynamics", **nominal_compensation(AbleRobot()).to_dict()}
+    if args.law == "transparent" and args.robot is None:
+        return None  # the protocol's default: transparent over the design compensation
+    return make_law(args.law, params=args.params, robot=robot, ff=args.ff, alpha=args.alpha,
+                    torque_limit=AbleRobot().torque_limit_Nm)  # fmt: skip
 
 
 def _emg_path(out):
@@ -84,8 +105,9 @@ def run(args) -> int:
     else:
         if args.movements < 1:
             raise ArmweightError(f"--movements must be at least 1, got {args.movements}")
+        law = _law(args)
         recording, emg = simulate_block(
-            participant, law_name=args.law, n_movements=args.movements, **common
+            participant, law, law_name=args.law, n_movements=args.movements, **common
         )
         emg_out = _emg_path(out)
         extra = {**recording.meta.extra, "emg_file": emg_out.name, "emg_rate_hz": 2000.0}

@@ -167,6 +167,7 @@ class ForceLaw:
         self.mode = "normal"
         self.reason = ""
         self.saturated = False
+        self.last_target = math.nan
         self._faulty = 0
         self._q_prev = math.nan
         self._F_prev = math.nan
@@ -225,6 +226,7 @@ class ForceLaw:
         self.mode, self.reason = "normal", ""
 
         F_hat = self.target_force(q)
+        self.last_target = F_hat
         error = F_hat - F
         torque = self.robot.torque(q, dq) + self.kp * error
         ff = self.feedforward

@@ -26,7 +26,7 @@ from scipy import signal, special
 from armweight.control.robot import RobotCompensation
 from armweight.errors import IdentificationError
 
-__all__ = ["ROBOT_PARAMETERS", "RobotFit", "identify_robot"]
+__all__ = ["ROBOT_PARAMETERS", "RobotFit", "identify_robot", "newey_west_covariance"]
 
 #: Parameter names of V(14), in the order of the regression.
 ROBOT_PARAMETERS = ("inertia_kgm2", "gravity_cos_Nm", "gravity_sin_Nm", "coulomb_Nm",
@@ -97,8 +97,22 @@ class RobotFit:
         }
 
 
-def _newey_west(X, e, lags):
-    """Heteroskedasticity and autocorrelation consistent covariance of OLS coefficients."""
+def newey_west_covariance(X, e, lags):
+    """Newey–West (Bartlett kernel) covariance of OLS coefficients.
+
+    Parameters
+    ----------
+    X : numpy.ndarray, shape (n, p)
+        Regressors.
+    e : numpy.ndarray, shape (n,)
+        Residuals.
+    lags : int
+        Bandwidth: autocovariances up to this lag, weighted ``1 − l / (lags + 1)``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (p, p)
+    """
     scores = X * e[:, None]
     meat = scores.T @ scores
     for lag in range(1, lags + 1):
@@ -178,7 +192,7 @@ def identify_robot(
     Xd, ed = X[::step], residual[::step]
     lags = max(1, round(4 * (rate / step) / (2 * np.pi * cutoff_hz)))
     # After the low-pass the decimated run carries the same information as the full one.
-    cov = _newey_west(Xd, ed, lags)
+    cov = newey_west_covariance(Xd, ed, lags)
     stderr = np.sqrt(np.diag(cov))
     z = float(special.ndtri(0.975))
     table = pd.DataFrame(

@@ -42,6 +42,7 @@ _COLUMNS = (
     "extensor_drive",
     "law_mode",
     "saturated",
+    "F_target",
 )
 
 
@@ -94,7 +95,8 @@ class SimulationLog:
     delayed and saturated) [N·m], and quantities a real device does not measure: ``theta_h``
     [rad], ``F_true`` [N], ``tau_muscle`` [N·m], ``flexor_drive``/``extensor_drive`` (neural
     drives in [0, 1]); ``law_mode`` (the law's ``mode_code``: 0 normal, 1 holding, 2
-    fallback) and ``saturated`` (1 when the motor or the law clipped the torque). ``labels``
+    fallback), ``saturated`` (1 when the motor or the law clipped the torque) and ``F_target``
+    (the law's target force F̂ when it exposes ``last_target``, else NaN) [N]. ``labels``
     holds per-row annotations added by the protocol.
     """
 
@@ -202,6 +204,7 @@ class ClosedLoop:
         noise = sensor.draw(n).tolist()
         has_mode = hasattr(law, "mode_code")
         has_saturated = hasattr(law, "saturated")
+        has_target = hasattr(law, "last_target")
         for k in range(n):
             t = plant.time
             q = self._encoder(plant.q)
@@ -215,10 +218,11 @@ class ClosedLoop:
             tau_motor = min(max(tau, -limit), limit) if tau == tau else 0.0
             mode = law.mode_code if has_mode else 0
             saturated = tau_motor != tau or (has_saturated and law.saturated)
+            target = law.last_target if has_target else np.nan
             theta = plant.theta_h
             muscle, flexor, extensor = human.step(t=t, theta=theta, dtheta=plant.dtheta_h, dt=dt)
             append((t, q, self._dq, F, tau_cmd, tau_motor, theta, F_true, muscle, flexor,
-                    extensor, mode, saturated))  # fmt: skip
+                    extensor, mode, saturated, target))  # fmt: skip
             plant.advance(tau_motor, muscle, substeps)
         table = np.array(rows, dtype=float).reshape(n, len(_COLUMNS))
         for j, column in enumerate(_COLUMNS):

@@ -266,8 +266,9 @@ def simulate_block(
     Returns
     -------
     recording : Recording
-        Columns ``t, q, dq, F, tau_motor, law, target, movement, pose, law_mode, saturated``:
-        ``target`` is the lit LED's angle [rad], ``movement`` the index of the movement (−1
+        Columns ``t, q, dq, F, F_target, tau_motor, law, target, movement, pose, law_mode,
+        saturated``: ``F_target`` the law's target force F̂ [N], ``target`` the lit LED's angle
+        [rad], ``movement`` the index of the movement (−1
         outside), ``pose`` the static hold's index (0: T_up, 1: T_bot, 2: T_mid; −1 outside),
         ``law_mode`` the law's mode (0 normal, 1 holding, 2 fallback) and ``saturated`` 1 where
         the torque was clipped.
@@ -318,8 +319,8 @@ def simulate_block(
         notes=f"block: V section 2.3.1, {n_movements} pointing movements, law {law_name}",
         extra={"protocol": "block", "law": law_name, "truth": truth},
     )
-    columns = ("t", "q", "dq", "F", "tau_motor", "law", "target", "movement", "pose",
-               "law_mode", "saturated")  # fmt: skip
+    columns = ("t", "q", "dq", "F", "F_target", "tau_motor", "law", "target", "movement",
+               "pose", "law_mode", "saturated")  # fmt: skip
     recording = _recording(log, columns=columns, meta=meta)
     t_emg, channels = synthesize_emg(
         log.columns["t"], log.columns["flexor_drive"], log.columns["extensor_drive"], seed=seed
