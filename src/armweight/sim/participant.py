@@ -33,7 +33,9 @@ from armweight.models.anthropometry import segment_table
 from armweight.models.sagittal import STANDARD_GRAVITY
 
 __all__ = [
+    "V_SESSION_1",
     "V_SESSION_2",
+    "V_SESSION_3",
     "ClosedChainGeometry",
     "Participant",
     "Population",
@@ -69,6 +71,22 @@ class Population:
 
 #: V Table 1, session 2 (the population of V Table 4).
 V_SESSION_2 = Population()
+#: V Table 1, session 1 (N = 29: 10 F / 19 M, 67.1 ± 11.8 kg, forearm 25.5 ± 1.6 cm, hand
+#: 18.8 ± 1.0 cm), the BC session from which FFTF was learned.
+V_SESSION_1 = Population(
+    female_fraction=10 / 29,
+    body_mass_kg=(67.1, 11.8),
+    forearm_length_m=(0.255, 0.016),
+    hand_length_m=(0.188, 0.010),
+)
+#: V Table 1, session 3 (N = 19: 6 F / 13 M, 70.7 ± 9.8 kg, forearm 26.4 ± 2.0 cm, hand
+#: 19.5 ± 1.2 cm), the validation session.
+V_SESSION_3 = Population(
+    female_fraction=6 / 19,
+    body_mass_kg=(70.7, 9.8),
+    forearm_length_m=(0.264, 0.020),
+    hand_length_m=(0.195, 0.012),
+)
 
 # Wrist joint centre to MET3 as a fraction of hand length measured wrist crease to fingertip
 # (how V measured it): de Leva's mean wrist–MET3 lengths, 86.2 mm (male) and 78.0 mm (female),
