@@ -13,6 +13,7 @@ example:
 
 import argparse
 import sys
+from pathlib import Path
 
 from armweight.cli._common import add_subcommand, check_output_path
 
@@ -41,7 +42,11 @@ def run(args) -> int:
     if args.stage == "ffcm" and not args.fftf:
         raise ArmweightError("--stage ffcm needs --fftf FF.json: FFCM is V(17), with both terms")
     previous = read_params(args.fftf, kind="feedforward") if args.fftf else None
-    recordings = [read_recording(path, required=("t", "q", "F")) for path in args.logs]
+    # `bc_P*.parquet` also matches the EMG companions of the blocks: leave them out, say so.
+    logs = [path for path in args.logs if not Path(path).stem.endswith("_emg")]
+    if len(logs) < len(args.logs):
+        print(f"skipped {len(args.logs) - len(logs)} EMG companion file(s) (*_emg)")
+    recordings = [read_recording(path, required=("t", "q", "F")) for path in logs]
     fit = learn_feedforward(recordings, stage=args.stage, subject=args.subject)
     terms = {"fftf": None, "ffcm": None}
     if previous is not None:
@@ -57,7 +62,7 @@ def run(args) -> int:
             "ffcm": "torque = l_m * (slope_N_rad * q + intercept_N), q in rad",
         },
         "provenance": provenance(
-            [*args.logs, *([args.fftf] if args.fftf else [])],
+            [*logs, *([args.fftf] if args.fftf else [])],
             sha256=[r.sha256 for r in recordings] + ([file_sha256(args.fftf)] if args.fftf else []),
         ),
     }
