@@ -43,11 +43,11 @@ def _block(job):
     from armweight.sim.participant import sample_participant
     from armweight.sim.protocols import simulate_block
 
-    seed, population, law_name, params, robot, ff, movements = job
+    seed, population, law_name, params, robot, ff, movements, ki, delay = job
     participant = sample_participant(seed, population)
-    law = make_law(law_name, params=params, robot=robot, ff=ff, torque_limit=20.0)
+    law = make_law(law_name, params=params, robot=robot, ff=ff, torque_limit=20.0, ki=ki)
     rec, _ = simulate_block(participant, law, law_name=law_name, n_movements=movements,
-                            seed=seed * 7 + len(law_name))  # fmt: skip
+                            delay_samples=delay, seed=seed * 7 + len(law_name))  # fmt: skip
     keep = ["t", "q", "F", "F_target", "movement", "law_mode", "saturated", "pose"]
     slim = type(rec)(data=rec.data[keep], meta=rec.meta)
     return slim, tracking_errors(rec, participant=f"P{seed}", law=law_name)
@@ -59,6 +59,13 @@ def main(argv=None):
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--scale", type=float, default=1.0)
     parser.add_argument("--movements", type=int, default=30)
+    parser.add_argument(
+        "--ki",
+        type=float,
+        default=0.005,
+        help="integral gain of every law [N·m/(N·s)] (ABLE: 0.001-0.01)",
+    )
+    parser.add_argument("--delay", type=int, default=1, help="loop delay [periods]")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -85,7 +92,8 @@ def main(argv=None):
                 params[seed] = p
 
         def blocks(seeds, population, law, ff):
-            jobs = [(s, population, law, params[s], robot, ff, args.movements) for s in seeds]
+            jobs = [(s, population, law, params[s], robot, ff, args.movements, args.ki,
+                     args.delay) for s in seeds]  # fmt: skip
             return list(pool.map(_block, jobs))
 
         def ff_file(fftf, ffcm=None):
@@ -102,7 +110,8 @@ def main(argv=None):
         for seed in sets[3][0]:
             for law in rng.permutation(["bc", "fftf", "ffcm"]):
                 ff = {"bc": None, "fftf": ff_fftf, "ffcm": ff_ffcm}[law]
-                jobs.append((seed, sets[3][1], str(law), params[seed], robot, ff, args.movements))
+                jobs.append((seed, sets[3][1], str(law), params[seed], robot, ff, args.movements,
+                             args.ki, args.delay))  # fmt: skip
         results = list(pool.map(_block, jobs))
     table = pd.concat([t for _, t in results], ignore_index=True)
     table.to_csv(out / "tracking.csv", index=False)

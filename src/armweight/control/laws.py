@@ -205,7 +205,7 @@ class ForceLaw:
             return self._limit(0.0, dt)
         return self._limit(self.robot.torque(q, 0.0), dt)
 
-    def step(self, *, q, dq, F, dt) -> float:
+    def step(self, q, dq, F, dt) -> float:
         """One control period: the motor torque [N·m] from the measured q [rad], q̇ [rad/s]
         and F [N], with the period dt [s]."""
         if self.mode == "fallback":
