@@ -295,3 +295,46 @@ def test_identify_robot_cli_writes_a_file_make_law_reads(tmp_path, capsys):
     law = make_law("transparent", robot=out)
     assert law.robot.gravity_cos_Nm == pytest.approx(2.0, rel=0.02)
     assert main(["identify-robot", str(tmp_path / "robot_run.json")]) == 2
+
+
+def test_a_sensor_pinned_at_its_range_is_a_fault():
+    law = _fresh(force_range=130.0)
+    _steady(law)
+    assert _run(law, [130.0])[0][1] == "holding"
+
+
+def test_intermittent_faults_still_lead_to_the_fallback():
+    law = _fresh(hold_samples=50)
+    _steady(law)
+    live = 18.0 + 0.1 * np.random.default_rng(4).standard_normal(5000)  # a live sensor
+    trace = _run(law, [math.nan if k % 2 else live[k] for k in range(400)])
+    assert trace[-1][1] == "fallback"
+    # A rare glitch, one period in fifty, never does.
+    law.reset()
+    _steady(law)
+    trace = _run(law, [math.nan if k % 50 == 0 else live[k] for k in range(5000)])
+    assert "fallback" not in {m for _, m, _ in trace}
+
+
+def test_the_rate_limit_counts_as_saturation_for_anti_windup():
+    law = _fresh(ki=5.0, rate_limit=1.0)  # 1 N·m/s: the output crawls
+    live = np.random.default_rng(3).normal(-50.0, 0.1, 2000)
+    for F in live:
+        law.step(q=0.0, dq=0.0, F=F, dt=DT)
+    assert law.saturated
+    assert abs(law.integral) < 1e-9  # nothing wound up while the output could not follow
+
+
+@pytest.mark.parametrize(
+    "broken",
+    [
+        {"support": SupportModel(m_eq_kg=math.nan)},
+        {"support": SupportModel(m_eq_kg=-1.0)},
+        {"robot": RobotCompensation(coulomb_Nm=0.05, coulomb_velocity_rad_s=0.0)},
+        {"feedforward": Feedforward(fftf_slope=math.inf)},
+    ],
+)
+def test_laws_refuse_parameters_that_would_give_nan(broken):
+    arguments = {"robot": ROBOT, "support": SUPPORT, "feedforward": FF, **broken}
+    with pytest.raises(ArmweightError):
+        ForceLaw(**arguments)

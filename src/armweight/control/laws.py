@@ -35,6 +35,9 @@ from armweight.models.sagittal import STANDARD_GRAVITY
 __all__ = ["Feedforward", "ForceLaw", "SupportModel"]
 
 _MODES = {"normal": 0, "holding": 1, "fallback": 2}
+# How much of the fault count one good sample removes: faults more frequent than about one in
+# eleven periods, sustained, lead to the fallback.
+_FAULT_LEAK = 0.1
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,13 @@ class Feedforward:
     fftf_intercept_N: float = 0.0
     ffcm_slope_N_rad: float = 0.0
     ffcm_intercept_N: float = 0.0
+
+
+def _check_finite(what, obj):
+    for name, value in vars(obj).items():
+        values = value if isinstance(value, tuple) else (value,)
+        if not all(isinstance(v, int | float) and math.isfinite(v) for v in values):
+            raise ArmweightError(f"{what}: {name} = {value!r} is not a finite number")
 
 
 class ForceLaw:
@@ -148,6 +158,15 @@ class ForceLaw:
             raise ArmweightError(f"fallback must be 'zero' or 'transparent', got {fallback!r}")
         if feedforward is not None and support is None:
             raise ArmweightError("feedforward terms need a weight model (PARAMS.json)")
+        _check_finite("robot compensation", robot)
+        if not robot.coulomb_velocity_rad_s > 0:
+            raise ArmweightError("coulomb_velocity_rad_s must be > 0 (the smooth Coulomb scale)")
+        if support is not None:
+            _check_finite("weight model", support)
+            if not support.m_eq_kg > 0 or not support.lever_m > 0:
+                raise ArmweightError("the weight model needs m_eq_kg > 0 and lever_m > 0")
+        if feedforward is not None:
+            _check_finite("feedforward terms", feedforward)
         self.robot, self.support, self.feedforward = robot, support, feedforward
         self.alpha = float(alpha)
         if lever_m is None:
@@ -168,7 +187,7 @@ class ForceLaw:
         self.reason = ""
         self.saturated = False
         self.last_target = math.nan
-        self._faulty = 0
+        self._faulty = 0.0
         self._q_prev = math.nan
         self._F_prev = math.nan
         self._same = 0
@@ -186,14 +205,15 @@ class ForceLaw:
 
     def _limit(self, torque: float, dt: float) -> float:
         limited = min(max(torque, -self.torque_limit), self.torque_limit)
-        self.saturated = limited != torque
         step = self.rate_limit * dt
         limited = min(max(limited, self.last_torque - step), self.last_torque + step)
+        self.saturated = limited != torque
         self.last_torque = limited
         return limited
 
     def _fault(self, why: str, q: float, dq: float, dt: float) -> float:
-        self._faulty += 1
+        self._faulty += 1.0
+        self.saturated = False
         if self._faulty <= self.hold_samples:
             self.mode, self.reason = "holding", why
             return self.last_torque
@@ -210,23 +230,22 @@ class ForceLaw:
         and F [N], with the period dt [s]."""
         if self.mode == "fallback":
             return self._fallback_torque(q, dq, dt)
-        if not (math.isfinite(q) and math.isfinite(dq) and math.isfinite(F)):
+        q_ok = math.isfinite(q)
+        jump = abs(q - self._q_prev) if (q_ok and self._q_prev == self._q_prev) else 0.0
+        if q_ok:
+            self._q_prev = q  # the reference for the next jump test, whatever else failed
+        if not (q_ok and math.isfinite(dq) and math.isfinite(F)):
             return self._fault("non-finite input", q, dq, dt)
-        if abs(F) > self.force_range:
-            return self._fault("force beyond the sensor range", q, dq, dt)
-        jump = abs(q - self._q_prev) if self._q_prev == self._q_prev else 0.0
-        self._q_prev = q
+        if abs(F) >= self.force_range:  # a saturated sensor reads exactly its range
+            return self._fault("force at or beyond the sensor range", q, dq, dt)
         if jump > self.max_speed * dt:
             return self._fault("angle jump beyond the joint's speed", q, dq, dt)
         self._same = self._same + 1 if self._F_prev == F else 0
         self._F_prev = F
         if self.stuck_samples and self._same >= self.stuck_samples:
             return self._fault("force reading frozen", q, dq, dt)
-        self._faulty = 0
-        self.mode, self.reason = "normal", ""
 
         F_hat = self.target_force(q)
-        self.last_target = F_hat
         error = F_hat - F
         torque = self.robot.torque(q, dq) + self.kp * error
         ff = self.feedforward
@@ -237,7 +256,18 @@ class ForceLaw:
                 + ff.ffcm_slope_N_rad * q
                 + ff.ffcm_intercept_N
             )
-        candidate = torque + self.ki * (self.integral + error * dt)
-        if abs(candidate) < self.torque_limit or candidate * error < 0:
-            self.integral += error * dt  # anti-windup: no growth into saturation
-        return self._limit(torque + self.ki * self.integral, dt)
+        increment = error * dt
+        wanted = torque + self.ki * (self.integral + increment)
+        if not math.isfinite(wanted):
+            return self._fault("non-finite output", q, dq, dt)
+        # Faults leak away slowly: an intermittent fault (every other sample, say) still
+        # accumulates towards the fallback, a rare glitch does not.
+        self._faulty = max(0.0, self._faulty - _FAULT_LEAK)
+        self.mode, self.reason = "normal", ""
+        self.last_target = F_hat
+        output = self._limit(wanted, dt)
+        # Anti-windup: keep the increment only if the output could follow it, or if it pulls
+        # the output back from the limit (magnitude or rate) it is pressed against.
+        if output == wanted or (wanted - output) * increment < 0:
+            self.integral += increment
+        return output
