@@ -23,9 +23,9 @@ def test_simulate_block_writes_the_recording_and_its_emg(tmp_path, capsys):
 
 def test_simulate_robot_excitation(tmp_path):
     out = tmp_path / "robot.csv"
-    assert main(["simulate", "robot-excitation", "--duration", "3", "--out", str(out)]) == 0
+    assert main(["simulate", "robot-excitation", "--duration", "10", "--out", str(out)]) == 0
     rec = read_recording(out, required=("t", "q", "tau_motor"))
-    assert len(rec.data) == 3000
+    assert len(rec.data) == 10000
     side = json.loads(out.with_suffix(".json").read_text())
     assert side["protocol"] == "robot-excitation"
 

@@ -4,6 +4,7 @@ import json
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from armweight import ArmweightError, IdentificationError
@@ -338,3 +339,23 @@ def test_laws_refuse_parameters_that_would_give_nan(broken):
     arguments = {"robot": ROBOT, "support": SUPPORT, "feedforward": FF, **broken}
     with pytest.raises(ArmweightError):
         ForceLaw(**arguments)
+
+
+def test_identify_robot_refuses_a_run_with_a_user(tmp_path, capsys):
+    calib = tmp_path / "calib.csv"
+    assert main(["synth-calibration", str(calib), "--poses", "4", "--hold", "1"]) == 0
+    frame = pd.read_csv(calib).assign(tau_motor=0.0)
+    frame.to_csv(calib, index=False)
+    capsys.readouterr()
+    assert main(["identify-robot", str(calib)]) == 2
+    assert "robot alone" in capsys.readouterr().err
+
+
+def test_identify_robot_does_not_replace_a_sidecar(tmp_path, capsys):
+    other = tmp_path / "calib.json"
+    other.write_text('{"sample_rate_hz": 1000}')
+    run = tmp_path / "run.csv"
+    assert main(["simulate", "robot-excitation", "--duration", "10", "--out", str(run)]) == 0
+    assert main(["identify-robot", str(run), "--out", str(other)]) == 2
+    assert "not a 'robot_dynamics' file" in capsys.readouterr().err
+    assert other.read_text() == '{"sample_rate_hz": 1000}'

@@ -42,7 +42,7 @@ def test_a_known_line_is_recovered_within_its_interval(stage):
     assert fit.intercept_N == pytest.approx(intercept, abs=0.15)
     lo, hi = fit.ci95["slope"]
     assert lo < fit.slope < hi and hi - lo < 0.2  # coverage itself: the test below
-    assert fit.ci_method == "cluster" and fit.n_recordings == 8
+    assert fit.ci_method == "cluster by recording" and fit.n_recordings == 8
     assert len(fit.per_recording) == 8
 
 
@@ -133,3 +133,20 @@ def test_a_weight_support_block_needs_the_identified_parameters(tmp_path, capsys
     argv = ["simulate", "block", "--law", "bc", "--out", str(tmp_path / "b.csv")]
     assert main(argv) == 2
     assert "needs params=" in capsys.readouterr().err
+
+
+def test_ffcm_is_learned_from_fftf_blocks_only():
+    block = _block(0)
+    bc = Recording(data=block.data.assign(law="bc"), meta=block.meta)
+    with pytest.raises(ArmweightError, match="under FFTF"):
+        learn_feedforward([bc, bc, bc], stage="ffcm")
+
+
+def test_simulate_does_not_overwrite_its_inputs(tmp_path, capsys):
+    params = tmp_path / "P03.json"
+    params.write_text('{"kind": "sagittal_weight"}')
+    argv = ["simulate", "block", "--law", "bc", "--params", str(params),
+            "--out", str(tmp_path / "P03.csv")]  # fmt: skip
+    assert main(argv) == 2
+    assert "would overwrite the input file" in capsys.readouterr().err
+    assert params.read_text() == '{"kind": "sagittal_weight"}'

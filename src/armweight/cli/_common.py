@@ -1,6 +1,7 @@
 """Helpers shared by the subcommands: argument types and output checks."""
 
 import argparse
+import json
 import os
 from pathlib import Path
 
@@ -37,14 +38,25 @@ def non_negative_float(text: str) -> float:
     return abs(value)
 
 
-def check_output_path(path, *, suffixes, protect=()) -> Path:
-    """Fail before any work if ``path`` cannot be written, has the wrong suffix or would
-    overwrite one of the ``protect`` files (an input, its sidecar)."""
+def check_output_path(path, *, suffixes, protect=(), kind=None) -> Path:
+    """Fail before any work if ``path`` cannot be written, has the wrong suffix, would
+    overwrite one of the ``protect`` files (an input, its sidecar), or (with ``kind``) would
+    replace an existing JSON file that is not a parameter file of that kind."""
     path = Path(path)
     for other in protect:
         if Path(other).resolve() == path.resolve():
             raise ArmweightError(
                 f"output {path} would overwrite the input file {other}; choose another name"
+            )
+    if kind is not None and path.is_file():
+        try:
+            existing = json.loads(path.read_text(encoding="utf-8-sig"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            existing = None
+        if not isinstance(existing, dict) or existing.get("kind") != kind:
+            raise ArmweightError(
+                f"output {path} exists and is not a '{kind}' file (a recording's sidecar?); "
+                "choose another name"
             )
     if path.suffix.lower() not in suffixes:
         wanted = " or ".join(sorted(suffixes))

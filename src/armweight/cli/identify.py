@@ -180,7 +180,11 @@ def run(args) -> int:
     from armweight.io import read_recording, sidecar_path, write_params
 
     protect = (args.calib, sidecar_path(args.calib))
-    out = check_output_path(args.out, suffixes={".json"}, protect=protect) if args.out else None
+    out = (
+        check_output_path(args.out, suffixes={".json"}, protect=protect, kind="sagittal_weight")
+        if args.out
+        else None
+    )
     recording = read_recording(args.calib)
     phi_order = args.phi_order if args.phi_order == "auto" else int(args.phi_order)
     ident = identify_sagittal(

@@ -30,12 +30,23 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     """Execute ``armweight identify-robot``."""
+    from armweight.errors import ArmweightError
     from armweight.identify.robot import identify_robot
     from armweight.io import read_recording, sidecar_path, write_params
 
     protect = (args.recording, sidecar_path(args.recording))
-    out = check_output_path(args.out, suffixes={".json"}, protect=protect) if args.out else None
+    out = (
+        check_output_path(args.out, suffixes={".json"}, protect=protect, kind="robot_dynamics")
+        if args.out
+        else None
+    )
     recording = read_recording(args.recording, required=("t", "q", "tau_motor"))
+    protocol = recording.meta.extra.get("protocol")
+    if "F" in recording.data or protocol not in (None, "robot-excitation"):
+        raise ArmweightError(
+            f"{recording.name}: this run has a user attached (an F column or a "
+            f"{protocol or 'user'} protocol); V(14) is identified from the robot alone"
+        )
     fit = identify_robot(
         recording.t, recording.q, recording.data["tau_motor"].to_numpy(), cutoff_hz=args.cutoff
     )

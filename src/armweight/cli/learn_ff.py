@@ -38,7 +38,12 @@ def run(args) -> int:
     from armweight.io import file_sha256, read_params, read_recording, write_params
     from armweight.io.params import SCHEMA_VERSION, provenance
 
-    out = check_output_path(args.out, suffixes={".json"}, protect=args.logs)
+    out = check_output_path(
+        args.out,
+        suffixes={".json"},
+        protect=[*args.logs, *([args.fftf] if args.fftf else [])],
+        kind="feedforward",
+    )
     if args.stage == "ffcm" and not args.fftf:
         raise ArmweightError("--stage ffcm needs --fftf FF.json: FFCM is V(17), with both terms")
     previous = read_params(args.fftf, kind="feedforward") if args.fftf else None

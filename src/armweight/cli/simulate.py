@@ -5,8 +5,8 @@ Protocols (V sections 2.1 and 2.3.1):
                      user relaxed; columns t, q, dq, F, tau_motor, pose
   block              30 pointing movements between -30° and +30° (LED 1 s, ~2 s holds) and 5 s
                      static holds at the three targets under a control law; columns t, q, dq,
-                     F, tau_motor, law, target, movement, pose; EMG at 2 kHz is written beside
-                     it as <stem>_emg.<suffix>
+                     F, F_target, tau_motor, law, target, movement, pose, law_mode, saturated;
+                     EMG at 2 kHz is written beside it as <stem>_emg.<suffix>
   robot-excitation   the robot alone on a multi-sine trajectory, for V(14); t, q, dq, tau_motor
 
 The participant is drawn from V Table 1 with --participant SEED; the sidecar's "truth" entry
@@ -89,6 +89,9 @@ def run(args) -> int:
 
     suffixes = {".csv", ".parquet", ".pq"}
     out = check_output_path(args.out, suffixes=suffixes)
+    inputs = [f for f in (args.params, args.robot, args.ff) if f]
+    for item in [out.with_suffix(".json"), _emg_path(out), _emg_path(out).with_suffix(".json")]:
+        check_output_path(item, suffixes={item.suffix}, protect=inputs)
     if args.delay < 0:
         raise ArmweightError(f"--delay must be ≥ 0 control periods, got {args.delay}")
     seed = args.participant if args.seed is None else args.seed

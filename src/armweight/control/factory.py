@@ -20,6 +20,8 @@ Files may be given as paths or as the dicts they hold. ``params`` is a ``sagitta
 import inspect
 from pathlib import Path
 
+import numpy as np
+
 from armweight.control.laws import Feedforward, ForceLaw, SupportModel
 from armweight.control.robot import RobotCompensation
 from armweight.errors import ArmweightError
@@ -45,8 +47,21 @@ def _load(source, kind):
     return read_params(Path(source), kind=kind)
 
 
+def _parse(kind, source, build):
+    try:
+        return build()
+    except (KeyError, TypeError, ValueError, AttributeError) as error:
+        where = source if not isinstance(source, dict) else "the dict"
+        detail = f"missing {error}" if isinstance(error, KeyError) else str(error)
+        raise ArmweightError(f"{where}: not a usable '{kind}' file ({detail})") from None
+
+
 def read_support(params, *, lever_m=None) -> SupportModel:
     """The weight model of a ``sagittal_weight`` file (path or dict)."""
+    return _parse("sagittal_weight", params, lambda: _support(params, lever_m))
+
+
+def _support(params, lever_m):
     p = _load(params, "sagittal_weight")
     lever = lever_m if lever_m is not None else p.get("l_m")
     if lever is None:
@@ -54,7 +69,7 @@ def read_support(params, *, lever_m=None) -> SupportModel:
             "the parameter file has no l_m (the recording had no sidecar lever arm): "
             "pass lever_m= (metres) to make_law"
         )
-    phi = tuple(float(c) for c in p.get("phi_poly_rad", [p.get("phi_rad", 0.0)]))
+    phi = tuple(float(c) for c in np.atleast_1d(p.get("phi_poly_rad", p.get("phi_rad", 0.0))))
     if p.get("model") == "nojm":
         phi = (0.0,)
     return SupportModel(
@@ -68,29 +83,30 @@ def read_support(params, *, lever_m=None) -> SupportModel:
 def read_robot(robot) -> RobotCompensation:
     """The V(14) compensation of a ``robot_dynamics`` file (path or dict)."""
     r = _load(robot, "robot_dynamics")
-    try:
-        return RobotCompensation(
-            inertia_kgm2=float(r["inertia_kgm2"]),
-            gravity_cos_Nm=float(r["gravity_cos_Nm"]),
-            gravity_sin_Nm=float(r["gravity_sin_Nm"]),
-            coulomb_Nm=float(r["coulomb_Nm"]),
-            viscous_Nms_rad=float(r["viscous_Nms_rad"]),
-            coulomb_velocity_rad_s=float(r.get("coulomb_velocity_rad_s", 0.02)),
-        )
-    except KeyError as missing:
-        raise ArmweightError(f"robot_dynamics file lacks {missing}") from None
+    return _parse("robot_dynamics", robot, lambda: RobotCompensation(
+        inertia_kgm2=float(r["inertia_kgm2"]),
+        gravity_cos_Nm=float(r["gravity_cos_Nm"]),
+        gravity_sin_Nm=float(r["gravity_sin_Nm"]),
+        coulomb_Nm=float(r["coulomb_Nm"]),
+        viscous_Nms_rad=float(r["viscous_Nms_rad"]),
+        coulomb_velocity_rad_s=float(r.get("coulomb_velocity_rad_s", 0.02)),
+    ))  # fmt: skip
 
 
 def read_feedforward(ff) -> Feedforward:
     """The learned terms of a ``feedforward`` file (path or dict)."""
     f = _load(ff, "feedforward")
-    fftf, ffcm = f.get("fftf") or {}, f.get("ffcm") or {}
-    return Feedforward(
-        fftf_slope=float(fftf.get("slope", 0.0)),
-        fftf_intercept_N=float(fftf.get("intercept_N", 0.0)),
-        ffcm_slope_N_rad=float(ffcm.get("slope_N_rad", 0.0)),
-        ffcm_intercept_N=float(ffcm.get("intercept_N", 0.0)),
-    )
+
+    def build():
+        fftf, ffcm = f.get("fftf") or {}, f.get("ffcm") or {}
+        return Feedforward(
+            fftf_slope=float(fftf.get("slope", 0.0)),
+            fftf_intercept_N=float(fftf.get("intercept_N", 0.0)),
+            ffcm_slope_N_rad=float(ffcm.get("slope_N_rad", 0.0)),
+            ffcm_intercept_N=float(ffcm.get("intercept_N", 0.0)),
+        )
+
+    return _parse("feedforward", ff, build)
 
 
 def make_law(name, params=None, robot=None, ff=None, alpha=1.0, **gains) -> ForceLaw:

@@ -121,7 +121,17 @@ def learn_feedforward(recordings, *, stage="fftf", subject=None) -> FeedforwardF
         if subject is not None and rec.meta.subject != subject:
             continue
         d = rec.data
-        trial = d["movement"].to_numpy() >= 0
+        expected = {"fftf": "bc", "ffcm": "fftf"}[stage]
+        if "law" in d and set(d["law"].astype(str)) - {expected}:
+            found = ", ".join(sorted(set(d["law"].astype(str))))
+            raise ArmweightError(
+                f"{rec.name}: ran under {found}; the {stage.upper()} line is learned from "
+                f"blocks under {expected.upper()} (V section 2.2)"
+            )
+        movement = pd.to_numeric(d["movement"], errors="coerce").to_numpy()
+        if np.isnan(movement).all():
+            raise ArmweightError(f"{rec.name}: the 'movement' column holds no movement index")
+        trial = np.nan_to_num(movement, nan=-1.0) >= 0
         ok = trial & np.isfinite(d["F_target"].to_numpy(dtype=float))
         if "law_mode" in d:
             ok &= d["law_mode"].to_numpy() == 0
@@ -136,7 +146,7 @@ def learn_feedforward(recordings, *, stage="fftf", subject=None) -> FeedforwardF
         _, beta = _line(x, error)
         rows.append({"recording": rec.name, "subject": rec.meta.subject,
                      "slope": beta[0], "intercept_N": beta[1], "n_samples": x.size})  # fmt: skip
-        chunks.append((x, error, index, d["t"].to_numpy()[ok]))
+        chunks.append((x, error, rec.meta.subject or f"#{index}", d["t"].to_numpy()[ok]))
     if not chunks:
         who = f" of subject {subject!r}" if subject is not None else ""
         raise ArmweightError(f"no usable pointing-trial samples in the recordings{who}")
@@ -147,22 +157,39 @@ def learn_feedforward(recordings, *, stage="fftf", subject=None) -> FeedforwardF
         )
     x = np.concatenate([c[0] for c in chunks])
     y = np.concatenate([c[1] for c in chunks])
-    groups = np.concatenate([np.full(c[0].size, k) for k, c in enumerate(chunks)])
     X, beta = _line(x, y)
     residual = y - X @ beta
     bread = np.linalg.inv(X.T @ X)
-    G = len(chunks)
+    # Clusters: participants when pooling over several (their blocks are alike), else blocks.
+    subjects = [c[2] for c in chunks]
+    by_subject = len(set(subjects)) >= 3
+    labels = subjects if by_subject else list(range(len(chunks)))
+    keys = sorted(set(labels), key=str)
+    G = len(keys)
     if G >= 3:
-        scores = np.stack(
-            [X[groups == g].T @ residual[groups == g] for g in range(G)]
-        )  # one score per recording
+        scores = np.zeros((G, 2))
+        start = 0
+        for chunk, label in zip(chunks, labels, strict=True):
+            stop = start + chunk[0].size
+            scores[keys.index(label)] += X[start:stop].T @ residual[start:stop]
+            start = stop
         cov = bread @ (scores.T @ scores) @ bread * G / (G - 1)
-        quantile, method = special.stdtrit(G - 1, 0.975), "cluster"
+        quantile = special.stdtrit(G - 1, 0.975)
+        method = "cluster by participant" if by_subject else "cluster by recording"
     else:
-        t = np.concatenate([c[3] for c in chunks])
-        step = max(1, round(0.02 / float(np.median(np.diff(t)))))
-        cov = newey_west_covariance(X[::step], residual[::step], lags=50)
-        quantile, method = float(special.ndtri(0.975)), "newey-west"
+        # Newey–West within each recording (no lags across the joins), summed.
+        step = max(1, round(0.02 / float(np.median(np.diff(chunks[0][3])))))
+        meat = np.zeros((2, 2))
+        start = 0
+        for chunk in chunks:
+            stop = start + chunk[0].size
+            Xc, ec = X[start:stop:step], residual[start:stop:step]
+            cov_c = newey_west_covariance(Xc, ec, lags=50)
+            inner = Xc.T @ Xc
+            meat += inner @ cov_c @ inner * step
+            start = stop
+        cov = bread @ meat @ bread
+        quantile, method = float(special.ndtri(0.975)), "newey-west within recordings"
     half = quantile * np.sqrt(np.diag(cov))
     return FeedforwardFit(
         stage=stage,

@@ -12,9 +12,12 @@ filtered: the Coulomb term is nonlinear in the velocity, and a low-passed ``tanh
 ``tanh`` of a low-passed ``q̇``, which would bias the friction estimates; its noise only widens
 the intervals. The first and last second (the filter's transients) are discarded.
 
-The residuals of such a regression are strongly correlated in time (everything was low-passed
-at 5 Hz), so the confidence intervals use the Newey–West (Bartlett kernel) covariance with a
-bandwidth of four filter time constants, computed on the data decimated to 50 Hz.
+The residuals of such a regression are correlated in time, so the confidence intervals use the
+Newey–West (Bartlett kernel) covariance with a bandwidth of four filter time constants,
+computed on the data decimated to 50 Hz. They cover the noise, not the model's own error: on a
+robot whose friction is not exactly ``tanh`` plus viscous (the simulated one), the Coulomb and
+viscous estimates trade off and can lie outside their intervals while the friction torque they
+predict is right within 15 %.
 """
 
 from dataclasses import dataclass
@@ -49,13 +52,13 @@ class RobotFit:
     rmse_Nm : float
         RMS of the residual torque [N·m].
     r2 : float
-        Share of the filtered torque's variance explained.
+        Share of the torque's variance explained.
     residual : numpy.ndarray
         Residual torque over the samples used [N·m].
     n_samples : int
         Samples in the regression.
     cutoff_hz : float
-        Low-pass cutoff used on velocity and torque [Hz].
+        Low-pass cutoff used on the velocity [Hz].
     condition_number : float
         Of the column-scaled regressor matrix: above ~1e3 the run does not excite every term.
     """

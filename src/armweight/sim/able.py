@@ -91,8 +91,10 @@ class AbleRobot:
     tool_mass_kg : float
         Mass between the sensing element and the ball centre [kg].
     cuff_stiffness_N_m, cuff_damping_Ns_m : float
-        Compliance of the cuff connection (soft tissue and foam), as the stiffness and damping
-        of the ball-joint constraint.
+        The ball-joint constraint's MuJoCo ``solref`` in its direct form (``-stiffness
+        -damping``), which MuJoCo scales by the constraint's effective mass and impedance: with
+        the defaults the joint yields about 0.06 mm under 19 N, an effective stiffness of about
+        3·10⁵ N/m, stiffer than foam on soft tissue (about 10⁴ N/m).
     sensor : ForceSensor
     """
 

@@ -353,6 +353,10 @@ def simulate_robot_excitation(
         Columns ``t, q, dq, tau_motor``.
     """
     robot = robot or AbleRobot()
+    if not duration_s >= 10.0 or not rate_hz >= 100.0:
+        raise ArmweightError("a robot excitation lasts at least 10 s at 100 Hz or more")
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise ArmweightError(f"seeds are integers ≥ 0, got {seed!r}")
     rng = np.random.default_rng([seed, 4])
     plant = AblePlant(robot, None)
     law = PositionLaw(nominal_compensation(robot))
