@@ -6,7 +6,7 @@ problem and its fix. The command-line interface turns these into one line on std
 code 2; anything else is a bug and keeps its traceback.
 """
 
-__all__ = ["ArmweightError", "IdentificationError", "RecordingError"]
+__all__ = ["ArmweightError", "IdentificationError", "RecordingError", "check_seed"]
 
 
 class ArmweightError(ValueError):
@@ -19,3 +19,10 @@ class RecordingError(ArmweightError):
 
 class IdentificationError(ArmweightError):
     """Data that cannot identify the requested model (too few holds, too small a range...)."""
+
+
+def check_seed(seed, what="seed") -> int:
+    """``seed`` as an int, or an :class:`ArmweightError` unless it is an integer ≥ 0."""
+    if isinstance(seed, bool) or not isinstance(seed, int | float) or int(seed) != seed or seed < 0:
+        raise ArmweightError(f"a {what} is an integer ≥ 0, got {seed!r}")
+    return int(seed)

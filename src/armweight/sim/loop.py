@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from armweight.errors import ArmweightError
+from armweight.errors import ArmweightError, check_seed
 
 __all__ = ["ClosedLoop", "SensorChain", "SimulationLog"]
 
@@ -145,8 +145,7 @@ class ClosedLoop:
     ):
         if rate_hz <= 0:
             raise ArmweightError(f"the control rate must be positive, got {rate_hz} Hz")
-        if isinstance(seed, bool) or int(seed) != seed or seed < 0:
-            raise ArmweightError(f"seeds are integers ≥ 0, got {seed!r}")
+        check_seed(seed)
         if int(delay_samples) != delay_samples or delay_samples < 0:
             raise ArmweightError(f"delay_samples must be an integer ≥ 0, got {delay_samples}")
         substeps = round(1.0 / (rate_hz * plant.timestep))

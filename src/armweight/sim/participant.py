@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from armweight.errors import ArmweightError
+from armweight.errors import ArmweightError, check_seed
 from armweight.models.anthropometry import segment_table
 from armweight.models.sagittal import STANDARD_GRAVITY
 
@@ -293,9 +293,8 @@ def sample_participant(seed: int, population: Population = V_SESSION_2) -> Parti
     >>> p == sample_participant(3)
     True
     """
-    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
-        raise ArmweightError(f"a participant seed is an integer ≥ 0, got {seed!r}")
-    rng = np.random.default_rng([int(seed), 0x5A617])  # a stream of its own for participants
+    seed = check_seed(seed, "participant seed")
+    rng = np.random.default_rng([seed, 0x5A617])  # a stream of its own for participants
     pop = population
     sex = "female" if rng.random() < pop.female_fraction else "male"
 

@@ -21,7 +21,7 @@ import pandas as pd
 
 from armweight.control.robot import RobotCompensation
 from armweight.control.transparent import TransparentLaw
-from armweight.errors import ArmweightError
+from armweight.errors import ArmweightError, check_seed
 from armweight.identify.sagittal import fit_sagittal
 from armweight.io.recording import Recording, RecordingMeta, validate_recording
 from armweight.models.sagittal import STANDARD_GRAVITY
@@ -355,8 +355,7 @@ def simulate_robot_excitation(
     robot = robot or AbleRobot()
     if not duration_s >= 10.0 or not rate_hz >= 100.0:
         raise ArmweightError("a robot excitation lasts at least 10 s at 100 Hz or more")
-    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
-        raise ArmweightError(f"seeds are integers ≥ 0, got {seed!r}")
+    check_seed(seed)
     rng = np.random.default_rng([seed, 4])
     plant = AblePlant(robot, None)
     law = PositionLaw(nominal_compensation(robot))
