@@ -1,0 +1,127 @@
+"""A robot described by a URDF and a device file, through Pinocchio.
+
+The URDF gives kinematics; gravity is −z of its base frame. The device file (TOML) names the
+frames armweight uses::
+
+    [cuffs]                 # URDF links whose origins are the force/torque sensor frames
+    upper_arm = "ua_cuff"
+    forearm = "fa_cuff"
+    [segments]              # origin at the human joint centre, x along the segment
+    upper_arm = "ua_segment"
+    forearm = "fa_segment"  # forearm and hand together, as J's lower arm
+
+The shipped ARMin-like 5-DoF robot (``armweight/data/armin5.urdf`` and ``armin5.toml``) is the
+default device.
+"""
+
+import tomllib
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+
+from armweight.errors import ArmweightError
+
+__all__ = ["SEGMENTS", "ArmRobot", "default_device"]
+
+#: The two arm segments of J: the upper arm, and the forearm with the hand.
+SEGMENTS = ("upper_arm", "forearm")
+
+
+def default_device() -> tuple[Path, Path]:
+    """Paths of the shipped ARMin-like URDF and its device file."""
+    data = files("armweight") / "data"
+    return Path(str(data / "armin5.urdf")), Path(str(data / "armin5.toml"))
+
+
+class ArmRobot:
+    """Kinematics and Jacobians of a URDF robot, with the frames of its device file.
+
+    Parameters
+    ----------
+    urdf : str or os.PathLike, optional
+        The robot; default the shipped ARMin-like robot.
+    device : str or os.PathLike, optional
+        The device file; default the shipped one.
+
+    Attributes
+    ----------
+    joint_names : list of str
+        Actuated joints, in the order of ``q`` and of the torques.
+    cuffs, segments : dict
+        Segment name → URDF frame name.
+    """
+
+    def __init__(self, urdf=None, device=None):
+        import pinocchio
+
+        self._pin = pinocchio
+        default_urdf, default_toml = default_device()
+        urdf = Path(urdf) if urdf is not None else default_urdf
+        device = Path(device) if device is not None else default_toml
+        if not urdf.is_file():
+            raise ArmweightError(f"{urdf}: no such URDF file; check the path")
+        try:
+            self.model = pinocchio.buildModelFromUrdf(str(urdf))
+        except (RuntimeError, ValueError) as error:
+            first = str(error).strip().splitlines()[0] if str(error).strip() else "invalid"
+            raise ArmweightError(f"{urdf.name}: not a readable URDF ({first})") from None
+        self.data = self.model.createData()
+        self.urdf = urdf
+        try:
+            spec = tomllib.loads(device.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ArmweightError(f"{device}: no such device file; check the path") from None
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+            raise ArmweightError(f"{device.name}: not a valid TOML device file ({error})") from None
+        self.device = device
+        self.cuffs = self._frames(spec, "cuffs", device)
+        self.segments = self._frames(spec, "segments", device)
+        self.joint_names = [self.model.names[i] for i in range(1, self.model.njoints)]
+        if self.model.nq != self.model.nv:
+            raise ArmweightError(f"{urdf.name}: only revolute and prismatic joints are supported")
+        self.gravity = np.array([0.0, 0.0, -9.80665])
+
+    def _frames(self, spec, table, device):
+        entries = spec.get(table)
+        if not isinstance(entries, dict) or set(entries) != set(SEGMENTS):
+            raise ArmweightError(
+                f"{device.name}: [{table}] must name a frame for each of {list(SEGMENTS)}"
+            )
+        for segment, frame in entries.items():
+            if not isinstance(frame, str) or not self.model.existFrame(frame):
+                raise ArmweightError(
+                    f"{device.name}: [{table}] {segment} = {frame!r} is not a frame of "
+                    f"{self.urdf.name}; frames are the URDF's links and joints"
+                )
+        return {segment: entries[segment] for segment in SEGMENTS}
+
+    @property
+    def nq(self) -> int:
+        """Number of actuated joints."""
+        return int(self.model.nq)
+
+    def _q(self, q):
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,):
+            raise ArmweightError(f"q must hold {self.nq} joint angles {self.joint_names}")
+        return q
+
+    def placement(self, q, frame: str):
+        """Pose of ``frame`` in the base frame: rotation (3, 3) and translation (3,) [m]."""
+        pin = self._pin
+        frame_id = self.model.getFrameId(frame)
+        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        oMf = self.data.oMf[frame_id]
+        return np.array(oMf.rotation), np.array(oMf.translation)
+
+    def jacobian(self, q, frame: str, *, local=True):
+        """Frame Jacobian (6, nq): linear then angular velocity, in the frame itself (J's
+        ``ᶜJ_c``) or, with ``local=False``, in axes parallel to the base (J's ``⁰J_c``)."""
+        pin = self._pin
+        frame_id = self.model.getFrameId(frame)
+        q = self._q(q)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        ref = pin.ReferenceFrame.LOCAL if local else pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        return np.array(pin.getFrameJacobian(self.model, self.data, frame_id, ref))
