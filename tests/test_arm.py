@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from armweight import ArmweightError
+from armweight import ArmweightError, IdentificationError
 from armweight.arm import ArmRobot, SegmentWeightModel, average_segments, default_device
 
 ROBOT = ArmRobot()
@@ -116,3 +116,94 @@ def test_the_shipped_robot_has_the_five_armin_joints():
     ]  # fmt: skip
     with pytest.raises(ArmweightError, match="5 joint angles"):
         ROBOT.placement([0.0, 0.0], "ua_cuff")
+
+
+# ------------------------------------------------------------------------------ Full, Equilibrium
+
+from armweight.arm.calibrated import fit_equilibrium, fit_full, measured_torque  # noqa: E402
+
+TRUE = SegmentWeightModel(
+    robot=ROBOT,
+    mass_kg={"upper_arm": 2.05, "forearm": 1.62},
+    com_cuff_m={"upper_arm": np.array([0.02, 0.01, -0.05]),
+                "forearm": np.array([0.05, -0.006, -0.04])},
+)  # fmt: skip
+PAIR = [np.array([0.2, 0.3, -0.4, 1.0, 0.5]), np.array([-0.3, 0.8, 0.6, 0.5, -0.4])]
+
+
+def _noisy_wrenches(model, poses, rng, force_sd=0.1, torque_sd=0.01):
+    return [
+        {s: model.cuff_wrench(q, s)
+            + np.r_[rng.normal(0, force_sd, 3), rng.normal(0, torque_sd, 3)]
+         for s in ("upper_arm", "forearm")}
+        for q in poses
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_full_recovers_mass_and_centre_of_mass_from_two_poses(seed):
+    rng = np.random.default_rng(seed)
+    fit = fit_full(ROBOT, PAIR, _noisy_wrenches(TRUE, PAIR, rng))
+    for s in ("upper_arm", "forearm"):
+        assert fit.mass_kg[s] == pytest.approx(TRUE.mass_kg[s], rel=0.01)
+        assert np.linalg.norm(fit.com_cuff_m[s] - TRUE.com_cuff_m[s]) < 0.002
+        assert fit.rank[s] == 4
+
+
+def test_full_compensation_cancels_the_weight_it_was_fitted_on():
+    fit = fit_full(ROBOT, PAIR, _noisy_wrenches(TRUE, PAIR, np.random.default_rng(0), 0, 0))
+    for q in POSES:
+        weight = sum(ROBOT.jacobian(q, ROBOT.cuffs[s]).T @ TRUE.cuff_wrench(q, s)
+                     for s in ("upper_arm", "forearm"))  # fmt: skip
+        np.testing.assert_allclose(fit.model(ROBOT).torque(q) + weight, 0.0, atol=1e-9)
+
+
+def test_a_pose_pair_that_does_not_turn_gravity_is_refused():
+    # Horizontal abduction turns the arm about the vertical: gravity is the same in the cuffs.
+    turned = PAIR[0] + np.array([0.7, 0, 0, 0, 0])
+    with pytest.raises(IdentificationError, match="do not determine"):
+        fit_full(ROBOT, [PAIR[0], turned], _noisy_wrenches(TRUE, [PAIR[0], turned],
+                                                           np.random.default_rng(1)))  # fmt: skip
+    with pytest.raises(IdentificationError, match="at least two poses"):
+        fit_full(ROBOT, PAIR[:1], _noisy_wrenches(TRUE, PAIR[:1], np.random.default_rng(1)))
+
+
+def _vertical_wrenches(q, forces):
+    out = {}
+    for s, f in forces.items():
+        R, _ = ROBOT.placement(q, ROBOT.cuffs[s])
+        out[s] = np.r_[R.T @ np.array([0.0, 0.0, -f]), 0.0, 0.0, 0.0]
+    return out
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_equilibrium_recovers_the_support_forces(seed):
+    rng = np.random.default_rng(seed)
+    forces = {"upper_arm": 11.0, "forearm": 8.5}
+    q = np.array([0.0, -0.8, 0.0, 0.8, 0.0])  # upper arm down 46°, forearm forward: J's kind
+    wrenches = _vertical_wrenches(q, forces)
+    # A 6-axis sensor of the ATI Mini45 class: about 0.02 N and 0.002 N·m of noise.
+    wrenches = {s: w + np.r_[rng.normal(0, 0.02, 3), rng.normal(0, 0.002, 3)]
+                for s, w in wrenches.items()}  # fmt: skip
+    fit = fit_equilibrium(ROBOT, q, wrenches)
+    for s, f in forces.items():
+        assert fit.support_N[s] == pytest.approx(f, rel=0.01)
+    # J(7): at the calibration pose the compensation cancels the measured torques.
+    np.testing.assert_allclose(fit.torque(ROBOT, q) + measured_torque(ROBOT, q, wrenches),
+                               fit.residual_Nm, atol=1e-9)  # fmt: skip
+    assert fit.weights.max() == 1.0 and fit.weights.min() >= 0.0
+
+
+def test_equilibrium_refuses_cuffs_that_act_alike(tmp_path):
+    # Both "cuffs" at the same frame: their support forces cannot be told apart.
+    urdf, _ = default_device()
+    same = tmp_path / "same.toml"
+    same.write_text(
+        '[cuffs]\nupper_arm = "fa_cuff"\nforearm = "fa_cuff"\n'
+        '[segments]\nupper_arm = "ua_segment"\nforearm = "fa_segment"\n'
+    )
+    robot = ArmRobot(urdf, same)
+    q = np.array([0.0, -0.8, 0.0, 0.8, 0.0])
+    wrenches = {s: np.r_[0.0, 0.0, -10.0, 0.0, 0.0, 0.0] for s in ("upper_arm", "forearm")}
+    with pytest.raises(IdentificationError, match="rank-deficient"):
+        fit_equilibrium(robot, q, wrenches)

@@ -1,19 +1,33 @@
 """Arm weight compensation on a multi-DoF robot described by a URDF (J).
 
 In progress (issue 5): the robot model (:class:`ArmRobot`: URDF and device file through
-Pinocchio, frame placements and Jacobians) and the Average method (:func:`average_segments`,
-:class:`SegmentWeightModel`, J(1)–J(2)). Full, Equilibrium, the sensitivity analysis,
-``armweight identify-arm`` and ``load_arm_model`` are still to come.
+Pinocchio, frame placements and Jacobians), the Average method (:func:`average_segments`,
+:class:`SegmentWeightModel`, J(1)–J(2)), and the Full (:func:`fit_full`, J(3)–J(4)) and
+Equilibrium (:func:`fit_equilibrium`, J(5)–J(7)) fits. The sensitivity analysis, Winter's
+tables, ``armweight identify-arm``, ``load_arm_model`` and the 5-DoF MuJoCo plant are still to
+come.
 """
 
 from armweight.arm.average import ArmSegment, SegmentWeightModel, average_segments
+from armweight.arm.calibrated import (
+    EquilibriumFit,
+    FullFit,
+    fit_equilibrium,
+    fit_full,
+    measured_torque,
+)
 from armweight.arm.robot import SEGMENTS, ArmRobot, default_device
 
 __all__ = [
     "SEGMENTS",
     "ArmRobot",
     "ArmSegment",
+    "EquilibriumFit",
+    "FullFit",
     "SegmentWeightModel",
     "average_segments",
     "default_device",
+    "fit_equilibrium",
+    "fit_full",
+    "measured_torque",
 ]
