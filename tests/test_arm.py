@@ -207,3 +207,38 @@ def test_equilibrium_refuses_cuffs_that_act_alike(tmp_path):
     wrenches = {s: np.r_[0.0, 0.0, -10.0, 0.0, 0.0, 0.0] for s in ("upper_arm", "forearm")}
     with pytest.raises(IdentificationError, match="rank-deficient"):
         fit_equilibrium(robot, q, wrenches)
+
+
+def test_winter_values_are_the_published_ones():
+    seg = average_segments(1.80, 80.0, "male", table="winter")
+    # Winter 2009 Table 4.1: upper arm 0.028 of body mass, CoM 0.436 from the shoulder; length
+    # 0.186 H (Fig. 4.1). Forearm and hand 0.022, CoM 0.682 of the forearm (0.146 H) from the
+    # elbow.
+    assert seg["upper_arm"].mass_kg == pytest.approx(0.028 * 80.0)
+    assert seg["upper_arm"].com_m == pytest.approx(0.436 * 0.186 * 1.80)
+    assert seg["forearm"].mass_kg == pytest.approx(0.022 * 80.0)
+    assert seg["forearm"].com_m == pytest.approx(0.682 * 0.146 * 1.80)
+
+
+def test_winters_combined_forearm_and_hand_agrees_with_its_parts():
+    # An independent check of the table: composing Winter's forearm (0.016 at 0.430) and hand
+    # (0.006 at 0.506 of 0.108 H beyond the wrist) gives the combined entry within 1 %.
+    from armweight.models.anthropometry import WINTER_2009
+
+    fa, hd, both = (WINTER_2009[k] for k in ("forearm", "hand", "forearm_hand"))
+    L_fa, L_hd = fa.mean_length_m, hd.mean_length_m
+    com = (fa.mass_fraction * fa.com_fraction * L_fa
+           + hd.mass_fraction * (L_fa + hd.com_fraction * L_hd)) / (fa.mass_fraction
+                                                                   + hd.mass_fraction)  # fmt: skip
+    assert fa.mass_fraction + hd.mass_fraction == pytest.approx(both.mass_fraction)
+    assert com / L_fa == pytest.approx(both.com_fraction, rel=0.01)
+
+
+def test_the_two_tables_differ_where_the_literature_says():
+    # Winter 2009 Table 4.1 puts the upper-arm CoM at 43.6 % of its length from the shoulder,
+    # de Leva 1996 Table 4 (male) at 57.72 %: each table keeps its own convention.
+    de_leva = average_segments(1.741, 73.0, "male")
+    winter = average_segments(1.741, 73.0, "male", table="winter")
+    ratio_dl = de_leva["upper_arm"].com_m / de_leva["upper_arm"].length_m
+    ratio_w = winter["upper_arm"].com_m / winter["upper_arm"].length_m
+    assert ratio_dl - ratio_w == pytest.approx(0.5772 - 0.436)

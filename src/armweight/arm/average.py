@@ -12,7 +12,7 @@ with ᶜr the centre of mass in the cuff frame, and the robot carries the arm wi
 
 scaled per segment by a support level in [0, 1].
 
-Masses and centres of mass come from de Leva (1996) Table 4
+Masses and centres of mass come from de Leva (1996) Table 4 or Winter (2009) Table 4.1
 (:mod:`armweight.models.anthropometry`): segment mass fractions of body mass, centre of mass as a
 fraction of the segment length from its proximal joint centre. Lengths are measured when given,
 else scaled from stature with de Leva's mean lengths (male stature 1741 mm, female 1735 mm).
@@ -25,7 +25,7 @@ import numpy as np
 
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError
-from armweight.models.anthropometry import segment_table
+from armweight.models.anthropometry import WINTER_2009, segment_table
 
 __all__ = ["ArmSegment", "SegmentWeightModel", "average_segments"]
 
@@ -52,8 +52,8 @@ class ArmSegment:
     length_m: float
 
 
-def average_segments(height_m, mass_kg, sex, *, upper_arm_length_m=None, forearm_length_m=None,
-                     hand_length_m=None) -> dict:  # fmt: skip
+def average_segments(height_m, mass_kg, sex, *, table="de_leva", upper_arm_length_m=None,
+                     forearm_length_m=None, hand_length_m=None) -> dict:  # fmt: skip
     """Upper arm and forearm+hand parameters from de Leva (1996) Table 4.
 
     Parameters
@@ -63,6 +63,10 @@ def average_segments(height_m, mass_kg, sex, *, upper_arm_length_m=None, forearm
     mass_kg : float
         Body mass [kg].
     sex : {"male", "female"}
+        Used by de Leva's table (Winter's does not depend on it).
+    table : {"de_leva", "winter"}, optional
+        de Leva (1996) Table 4, or Winter (2009) Table 4.1 with its combined forearm-and-hand
+        entry and the segment lengths of its Fig. 4.1.
     upper_arm_length_m, forearm_length_m, hand_length_m : float, optional
         Measured lengths (shoulder to elbow, elbow to wrist joint centres, wrist to MET3) [m];
         default scaled from stature.
@@ -84,6 +88,10 @@ def average_segments(height_m, mass_kg, sex, *, upper_arm_length_m=None, forearm
         raise ArmweightError(f"height {height_m} m is not a stature in metres")
     if not (20.0 < mass_kg < 300.0):
         raise ArmweightError(f"body mass {mass_kg} kg is not plausible; give it in kilograms")
+    if table == "winter":
+        return _winter_segments(height_m, mass_kg, upper_arm_length_m, forearm_length_m)
+    if table != "de_leva":
+        raise ArmweightError(f"table must be 'de_leva' or 'winter', got {table!r}")
     scale = height_m / _DE_LEVA_STATURE_M[sex]
     ua, fa, hd = (segment_table(s, sex) for s in ("upper_arm", "forearm", "hand"))
     L_ua = upper_arm_length_m or ua.mean_length_m * scale
@@ -97,6 +105,16 @@ def average_segments(height_m, mass_kg, sex, *, upper_arm_length_m=None, forearm
     return {
         "upper_arm": ArmSegment(mass_kg=m_ua, com_m=ua.com_fraction * L_ua, length_m=L_ua),
         "forearm": ArmSegment(mass_kg=m_fa + m_hd, com_m=com_fa, length_m=L_fa),
+    }
+
+
+def _winter_segments(height_m, mass_kg, upper_arm_length_m, forearm_length_m):
+    ua, fh = WINTER_2009["upper_arm"], WINTER_2009["forearm_hand"]
+    L_ua = upper_arm_length_m or ua.mean_length_m * height_m
+    L_fa = forearm_length_m or fh.mean_length_m * height_m
+    return {
+        "upper_arm": ArmSegment(ua.mass_fraction * mass_kg, ua.com_fraction * L_ua, L_ua),
+        "forearm": ArmSegment(fh.mass_fraction * mass_kg, fh.com_fraction * L_fa, L_fa),
     }
 
 

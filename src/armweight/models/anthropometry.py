@@ -11,17 +11,25 @@ them under those names and do not guess an axis mapping beyond what the paper st
 sagittal-plane simulator uses the larger of the two transverse-axis radii for the flexion axis
 (they differ by less than 5 % for forearm and upper arm).
 
+Winter's table (Winter 2009, Table 4.1, after Dempster) does not depend on sex; its segment
+lengths are fractions of stature from Drillis and Contini (Winter's Fig. 4.1): upper arm
+0.186 H, forearm 0.146 H, hand 0.108 H. Its hand runs from the wrist axis to the second knuckle
+of the middle finger, and its combined "forearm and hand" has its centre of mass at 0.682 of
+the *forearm* length (elbow axis to ulnar styloid) from the elbow.
+
 References
 ----------
 de Leva P. (1996). Adjustments to Zatsiorsky-Seluyanov's segment inertia parameters.
 J. Biomech. 29(9):1223–1230, doi:10.1016/0021-9290(95)00178-6. Table 4.
+Winter D. A. (2009). Biomechanics and Motor Control of Human Movement, 4th ed., Wiley,
+Table 4.1 and Fig. 4.1.
 """
 
 from dataclasses import dataclass
 
 from armweight.errors import ArmweightError
 
-__all__ = ["DE_LEVA_1996", "SegmentTable", "segment_table"]
+__all__ = ["DE_LEVA_1996", "WINTER_2009", "SegmentTable", "segment_table"]
 
 
 @dataclass(frozen=True)
@@ -94,6 +102,35 @@ DE_LEVA_1996 = {
     ("hand", "female"): SegmentTable(
         "hand", "female", 0.0056, 0.7474, "wrist joint centre", "MET3",
         0.531, 0.454, 0.335, 0.0780, _DE_LEVA,
+    ),
+}  # fmt: skip
+
+
+_WINTER = "Winter 2009, Biomechanics and Motor Control of Human Movement, Table 4.1 / Fig. 4.1"
+
+#: Winter (2009) Table 4.1 for the arm segments, keyed by segment (no sex difference). Radii of
+#: gyration are given about the centre of mass only (Winter's "C of G" column) in all three
+#: slots; ``mean_length_m`` holds the length as a fraction of stature (Fig. 4.1), not metres.
+WINTER_2009 = {
+    # Upper arm: glenohumeral axis → elbow axis; CoM 0.436 from the shoulder.
+    "upper_arm": SegmentTable(
+        "upper_arm", "any", 0.028, 0.436, "glenohumeral axis", "elbow axis",
+        0.322, 0.322, 0.322, 0.186, _WINTER,
+    ),
+    # Forearm: elbow axis → ulnar styloid; CoM 0.430 from the elbow.
+    "forearm": SegmentTable(
+        "forearm", "any", 0.016, 0.430, "elbow axis", "ulnar styloid",
+        0.303, 0.303, 0.303, 0.146, _WINTER,
+    ),
+    # Hand: wrist axis → knuckle II of the middle finger; CoM 0.506 from the wrist.
+    "hand": SegmentTable(
+        "hand", "any", 0.006, 0.506, "wrist axis", "knuckle II middle finger",
+        0.297, 0.297, 0.297, 0.108, _WINTER,
+    ),
+    # Forearm and hand together: CoM 0.682 of the forearm length from the elbow.
+    "forearm_hand": SegmentTable(
+        "forearm_hand", "any", 0.022, 0.682, "elbow axis", "ulnar styloid",
+        0.468, 0.468, 0.468, 0.146, _WINTER,
     ),
 }  # fmt: skip
 
