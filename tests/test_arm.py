@@ -242,3 +242,64 @@ def test_the_two_tables_differ_where_the_literature_says():
     ratio_dl = de_leva["upper_arm"].com_m / de_leva["upper_arm"].length_m
     ratio_w = winter["upper_arm"].com_m / winter["upper_arm"].length_m
     assert ratio_dl - ratio_w == pytest.approx(0.5772 - 0.436)
+
+
+# ------------------------------------------------------------------------------ files
+
+import json  # noqa: E402
+
+import pandas as pd  # noqa: E402
+
+from armweight.arm import identify_arm, load_arm_model, wrench_columns  # noqa: E402
+from armweight.io import Recording, RecordingMeta, read_params, write_params  # noqa: E402
+
+
+def _multidof_calibration(model, poses, seed=0, hold_s=2.0, rate=200.0):
+    rng = np.random.default_rng(seed)
+    rows = []
+    for label, q in enumerate(poses):
+        for k in range(round(hold_s * rate)):
+            row = {"t": (label * hold_s) + k / rate, "pose": label}
+            row.update({f"q_{j}": v for j, v in zip(ROBOT.joint_names, q, strict=True)})
+            for s in ("upper_arm", "forearm"):
+                w = model.cuff_wrench(q, s) + np.r_[rng.normal(0, 0.3, 3), rng.normal(0, 0.03, 3)]
+                row.update(dict(zip(wrench_columns(ROBOT.cuffs[s]), w, strict=True)))
+            rows.append(row)
+    data = pd.DataFrame(rows)
+    data["t"] = np.arange(len(data)) / rate
+    return Recording(data=data, meta=RecordingMeta(sample_rate_hz=rate))
+
+
+def test_identify_arm_and_load_arm_model_round_trip(tmp_path):
+    rec = _multidof_calibration(TRUE, [*PAIR, np.array([0.0, -0.8, 0.0, 0.8, 0.0])])
+    full = identify_arm(rec, ROBOT, method="full")
+    assert full["segments"]["forearm"]["mass_kg"] == pytest.approx(1.62, rel=0.01)
+    full.update({"schema_version": 1, "provenance": {}})
+    path = write_params(tmp_path / "arm.json", full)
+    loaded = load_arm_model(path)
+    q = POSES[1]
+    fitted = SegmentWeightModel(
+        robot=ROBOT,
+        mass_kg={s: full["segments"][s]["mass_kg"] for s in ("upper_arm", "forearm")},
+        com_cuff_m={
+            s: np.array(full["segments"][s]["com_cuff_m"]) for s in ("upper_arm", "forearm")
+        },
+    )
+    np.testing.assert_allclose(loaded.torque(q), fitted.torque(q), atol=1e-12)
+    assert json.loads(path.read_text())["kind"] == "arm_weight"
+    assert read_params(path, kind="arm_weight")["method"] == "full"
+
+    average = identify_arm(rec, ROBOT, method="average", height_m=1.76, mass_kg=70.7, sex="male")
+    assert set(average["segments"]["upper_arm"]) >= {"mass_kg", "com_m", "length_m"}
+    assert average["table"] == "de Leva 1996 Table 4 (male)"
+    equilibrium = identify_arm(rec, ROBOT, method="equilibrium", poses=[2])
+    assert set(equilibrium["support_N"]) == {"upper_arm", "forearm"}
+    # The support forces hold the calibration pose: its residual is the smallest.
+    assert np.argmin(equilibrium["residual_rms_Nm"]) == 2
+
+
+def test_a_multidof_calibration_without_wrench_columns_is_refused():
+    rec = _multidof_calibration(TRUE, PAIR)
+    broken = Recording(data=rec.data.drop(columns=["fa_cuff_tz"]), meta=rec.meta)
+    with pytest.raises(ArmweightError, match="fa_cuff_tz"):
+        identify_arm(broken, ROBOT, method="full")

@@ -3,9 +3,9 @@
 In progress (issue 5): the robot model (:class:`ArmRobot`: URDF and device file through
 Pinocchio, frame placements and Jacobians), the Average method (:func:`average_segments`,
 :class:`SegmentWeightModel`, J(1)–J(2)), and the Full (:func:`fit_full`, J(3)–J(4)) and
-Equilibrium (:func:`fit_equilibrium`, J(5)–J(7)) fits. The sensitivity analysis, Winter's
-tables, ``armweight identify-arm``, ``load_arm_model`` and the 5-DoF MuJoCo plant are still to
-come.
+Equilibrium (:func:`fit_equilibrium`, J(5)–J(7)) fits, multi-DoF calibrations and the
+``arm_weight`` file (:func:`identify_arm`, :func:`load_arm_model`). The sensitivity analysis,
+the ``armweight identify-arm`` command and the 5-DoF MuJoCo plant are still to come.
 """
 
 from armweight.arm.average import ArmSegment, SegmentWeightModel, average_segments
@@ -16,12 +16,20 @@ from armweight.arm.calibrated import (
     fit_full,
     measured_torque,
 )
+from armweight.arm.model import (
+    ArmWeightModel,
+    hold_means,
+    identify_arm,
+    load_arm_model,
+    wrench_columns,
+)
 from armweight.arm.robot import SEGMENTS, ArmRobot, default_device
 
 __all__ = [
     "SEGMENTS",
     "ArmRobot",
     "ArmSegment",
+    "ArmWeightModel",
     "EquilibriumFit",
     "FullFit",
     "SegmentWeightModel",
@@ -29,5 +37,9 @@ __all__ = [
     "default_device",
     "fit_equilibrium",
     "fit_full",
+    "hold_means",
+    "identify_arm",
+    "load_arm_model",
     "measured_torque",
+    "wrench_columns",
 ]

@@ -1,0 +1,198 @@
+"""Multi-DoF calibrations, the ``arm_weight`` file, and :func:`load_arm_model`.
+
+A calibration recording for a multi-DoF robot has ``t``, one ``q_<joint>`` column [rad] per
+actuated URDF joint, and for each cuff frame of the device file the wrench **exerted by the user
+on the robot** at the cuff frame origin, in the cuff frame: ``<cuff>_fx, <cuff>_fy, <cuff>_fz``
+[N] and ``<cuff>_tx, <cuff>_ty, <cuff>_tz`` [N·m], ``<cuff>`` being the cuff's frame name in
+the URDF (``ua_cuff``, ``fa_cuff`` for the shipped robot); ``pose`` labels the holds.
+
+:func:`hold_means` averages each labelled hold (trimmed as in the sagittal case);
+:func:`identify_arm` runs one method and returns the parameter dict of ``docs/formats.md``;
+:func:`load_arm_model` turns such a file back into a model whose ``torque(q)`` the robot adds to
+carry the arm.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from armweight.arm.average import SegmentWeightModel, average_segments
+from armweight.arm.calibrated import fit_equilibrium, fit_full
+from armweight.arm.robot import SEGMENTS, ArmRobot
+from armweight.errors import ArmweightError
+
+__all__ = ["ArmWeightModel", "hold_means", "identify_arm", "load_arm_model", "wrench_columns"]
+
+_AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
+
+
+def wrench_columns(cuff_frame: str) -> list:
+    """The six wrench column names of a cuff frame."""
+    return [f"{cuff_frame}_{axis}" for axis in _AXES]
+
+
+def hold_means(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
+    """Mean joint angles and cuff wrenches of each labelled hold.
+
+    Returns
+    -------
+    list of (numpy.ndarray, dict)
+        Per hold, in label order: ``q`` (nq,) and segment → wrench (6,).
+    """
+    d = recording.data
+    needed = [f"q_{j}" for j in robot.joint_names]
+    for segment in SEGMENTS:
+        needed += wrench_columns(robot.cuffs[segment])
+    missing = [c for c in needed if c not in d]
+    if missing:
+        raise ArmweightError(
+            f"{recording.name}: missing column(s) {missing[:6]}; a multi-DoF calibration has "
+            "q_<joint> per URDF joint and <cuff>_fx..tz per cuff (docs/formats.md)"
+        )
+    if "pose" not in d or not (d["pose"] >= 0).any():
+        raise ArmweightError(f"{recording.name}: label the held poses in a 'pose' column")
+    t = d["t"].to_numpy()
+    out = []
+    for label in sorted(set(d["pose"][d["pose"] >= 0])):
+        rows = d["pose"].to_numpy() == label
+        t0, t1 = t[rows].min(), t[rows].max()
+        rows &= (t >= t0 + trim_start_s) & (t <= t1 - trim_end_s)
+        if rows.sum() < 10:
+            raise ArmweightError(f"{recording.name}: hold {label} is too short once trimmed")
+        q = d.loc[rows, [f"q_{j}" for j in robot.joint_names]].to_numpy().mean(0)
+        wrenches = {
+            s: d.loc[rows, wrench_columns(robot.cuffs[s])].to_numpy().mean(0) for s in SEGMENTS
+        }
+        out.append((q, wrenches))
+    return out
+
+
+def identify_arm(recording, robot: ArmRobot, *, method, height_m=None, mass_kg=None, sex=None,
+                 table="de_leva", poses=None) -> dict:  # fmt: skip
+    """Identify the arm's weight with one of J's methods; the ``arm_weight`` parameters.
+
+    Parameters
+    ----------
+    recording : Recording
+        The calibration (its holds; Average only uses them to report residuals).
+    robot : ArmRobot
+    method : {"average", "full", "equilibrium"}
+    height_m, mass_kg, sex : optional
+        For Average: stature [m], body mass [kg], ``male`` or ``female``.
+    table : {"de_leva", "winter"}, optional
+        Anthropometric table of Average.
+    poses : sequence of int, optional
+        Hold indices to use: two for Full (default the first two), one for Equilibrium
+        (default the first).
+
+    Returns
+    -------
+    dict
+        JSON-ready; see ``docs/formats.md``.
+    """
+    holds = hold_means(recording, robot)
+    result = {"kind": "arm_weight", "method": method, "joints": list(robot.joint_names)}
+    if method == "average":
+        if None in (height_m, mass_kg, sex):
+            raise ArmweightError("Average needs --height-m, --mass-kg and --sex")
+        segments = average_segments(height_m, mass_kg, sex, table=table)
+        model = SegmentWeightModel.from_segments(robot, segments)
+        result["segments"] = {
+            s: {"mass_kg": seg.mass_kg, "com_m": seg.com_m, "length_m": seg.length_m,
+                "com_cuff_m": model.com_cuff_m[s].tolist()}
+            for s, seg in segments.items()
+        }  # fmt: skip
+        result["table"] = {"de_leva": "de Leva 1996 Table 4", "winter": "Winter 2009 Table 4.1"}[
+            table
+        ] + (f" ({sex})" if table == "de_leva" else "")
+        result["subject"] = {"height_m": height_m, "mass_kg": mass_kg, "sex": sex}
+    elif method == "full":
+        chosen = list(poses) if poses is not None else [0, 1]
+        if len(holds) < 2 or len(chosen) != 2 or max(chosen) >= len(holds):
+            raise ArmweightError(f"Full needs two holds (found {len(holds)}; chose {chosen})")
+        fit = fit_full(robot, [holds[k][0] for k in chosen], [holds[k][1] for k in chosen])
+        model = fit.model(robot)
+        result["segments"] = {
+            s: {"mass_kg": fit.mass_kg[s], "com_cuff_m": fit.com_cuff_m[s].tolist()}
+            for s in SEGMENTS
+        }
+        result["condition_number"] = fit.condition_number
+        result["poses_used"] = chosen
+    elif method == "equilibrium":
+        chosen = list(poses) if poses is not None else [0]
+        if len(chosen) != 1 or chosen[0] >= len(holds):
+            raise ArmweightError(f"Equilibrium uses one hold (found {len(holds)}; chose {chosen})")
+        q, wrenches = holds[chosen[0]]
+        fit = fit_equilibrium(robot, q, wrenches)
+        result["support_N"] = fit.support_N
+        result["weights"] = fit.weights.tolist()
+        result["poses_used"] = chosen
+        model = None
+    else:
+        raise ArmweightError(f"method must be average, full or equilibrium, got {method!r}")
+    # Per-cuff residuals: the model's joint torques against the measured ones at every hold.
+    from armweight.arm.calibrated import measured_torque
+
+    residuals = []
+    for q, wrenches in holds:
+        tau_meas = measured_torque(robot, q, wrenches)
+        tau = model.torque(q) if model is not None else fit.torque(robot, q)
+        residuals.append(float(np.sqrt(np.mean((tau + tau_meas) ** 2))))
+    result["residual_rms_Nm"] = residuals
+    result["support"] = dict.fromkeys(SEGMENTS, 1.0)
+    return result
+
+
+class ArmWeightModel:
+    """A loaded ``arm_weight`` file on a robot: ``torque(q)`` carries the arm, J(2)/J(4)/J(5)."""
+
+    def __init__(self, params: dict, robot: ArmRobot):
+        self.params, self.robot = params, robot
+        self.method = params["method"]
+        support = {s: float(params.get("support", {}).get(s, 1.0)) for s in SEGMENTS}
+        if self.method in ("average", "full"):
+            seg = params["segments"]
+            self._model = SegmentWeightModel(
+                robot=robot,
+                mass_kg={s: float(seg[s]["mass_kg"]) for s in SEGMENTS},
+                com_cuff_m={s: np.asarray(seg[s]["com_cuff_m"], dtype=float) for s in SEGMENTS},
+                support=support,
+            )
+        elif self.method == "equilibrium":
+            from armweight.arm.calibrated import EquilibriumFit
+
+            self._fit = EquilibriumFit(support_N=dict(params["support_N"]), weights=np.empty(0),
+                                       residual_Nm=np.empty(0))  # fmt: skip
+            self._support = support
+        else:
+            raise ArmweightError(f"unknown arm_weight method {self.method!r}")
+
+    def torque(self, q):
+        """Joint torques [N·m], in the URDF's actuated-joint order, that carry the arm."""
+        if self.method == "equilibrium":
+            return self._fit.torque(self.robot, q, support=self._support)
+        return self._model.torque(q)
+
+
+def load_arm_model(params, robot=None, device=None) -> ArmWeightModel:
+    """Load an ``arm_weight`` file (path or dict) on a robot (URDF and device file paths).
+
+    Examples
+    --------
+    >>> from armweight.arm import ArmRobot, SegmentWeightModel, average_segments
+    >>> arm = {"kind": "arm_weight", "method": "equilibrium",
+    ...        "support_N": {"upper_arm": 10.0, "forearm": 8.0}}
+    >>> load_arm_model(arm).torque([0.0, 0.0, 0.0, 0.5, 0.0]).shape
+    (5,)
+    """
+    from armweight.io.params import read_params
+
+    if not isinstance(params, dict):
+        params = read_params(Path(params), kind="arm_weight")
+    elif params.get("kind") != "arm_weight":
+        raise ArmweightError("expected an 'arm_weight' parameter dict")
+    arm_robot = robot if isinstance(robot, ArmRobot) else ArmRobot(robot, device)
+    try:
+        return ArmWeightModel(params, arm_robot)
+    except (KeyError, TypeError, ValueError) as error:
+        raise ArmweightError(f"not a usable arm_weight file ({error})") from None
