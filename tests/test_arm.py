@@ -303,3 +303,24 @@ def test_a_multidof_calibration_without_wrench_columns_is_refused():
     broken = Recording(data=rec.data.drop(columns=["fa_cuff_tz"]), meta=rec.meta)
     with pytest.raises(ArmweightError, match="fa_cuff_tz"):
         identify_arm(broken, ROBOT, method="full")
+
+
+def test_identify_arm_cli(tmp_path, capsys):
+    from armweight.cli import main
+    from armweight.io import write_recording
+
+    rec = _multidof_calibration(TRUE, [*PAIR, np.array([0.0, -0.8, 0.0, 0.8, 0.0])])
+    calib = write_recording(rec, tmp_path / "calib.parquet")
+    out = tmp_path / "arm.json"
+    assert main(["identify-arm", str(calib), "--method", "full", "--out", str(out)]) == 0
+    assert "forearm" in capsys.readouterr().out
+    model = load_arm_model(out)
+    assert model.method == "full" and model.torque(POSES[0]).shape == (5,)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[cuffs]\nupper_arm = "nope"\nforearm = "fa_cuff"\n'
+                   '[segments]\nupper_arm = "ua_segment"\nforearm = "fa_segment"\n')  # fmt: skip
+    argv = ["identify-arm", str(calib), "--method", "full", "--device", str(bad)]
+    assert main(argv) == 2
+    assert "'nope' is not a frame" in capsys.readouterr().err
+    assert main(["identify-arm", str(calib), "--method", "average"]) == 2
+    assert "--height-m" in capsys.readouterr().err

@@ -15,12 +15,19 @@ import argparse
 import os
 import sys
 
-from armweight.cli import identify, identify_robot, learn_ff, simulate, synth_calibration
+from armweight.cli import (
+    identify,
+    identify_arm,
+    identify_robot,
+    learn_ff,
+    simulate,
+    synth_calibration,
+)
 from armweight.errors import ArmweightError
 
 __all__ = ["main"]
 
-_COMMANDS = (identify, identify_robot, learn_ff, simulate, synth_calibration)
+_COMMANDS = (identify, identify_arm, identify_robot, learn_ff, simulate, synth_calibration)
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -1,0 +1,78 @@
+"""Identify a user's arm weight on a multi-DoF robot with one of J's methods.
+
+average      masses and centres of mass from anthropometric tables (de Leva 1996 or Winter 2009)
+             given --height-m, --mass-kg and --sex, centres of mass on the segment axes (J(1)-(2))
+full         mass and 3-D centre of mass per segment from the cuff wrenches of two holds (J(3)-(4))
+equilibrium  one vertical support force per cuff from one hold, weighted least squares (J(5)-(7))
+
+CALIB has t, q_<joint> for each actuated URDF joint, the wrench by the user on the robot at each
+cuff (<cuff>_fx, _fy, _fz [N], _tx, _ty, _tz [N·m], in the cuff frame) and pose labels. --robot
+and --device default to the shipped ARMin-like robot. --out writes the arm_weight file that
+`armweight.arm.load_arm_model` reads.
+
+example:
+  armweight identify-arm calib.csv --method full --out arm.json
+  armweight identify-arm calib.csv --method average --height-m 1.76 --mass-kg 70 --sex male
+"""
+
+import argparse
+import sys
+
+from armweight.cli._common import add_subcommand, check_output_path, positive_float
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``armweight identify-arm``."""
+    parser = add_subcommand(subparsers, "identify-arm", sys.modules[__name__])
+    parser.add_argument("calib", metavar="CALIB", help="multi-DoF calibration recording")
+    parser.add_argument("--method", choices=("average", "full", "equilibrium"), required=True)
+    parser.add_argument("--robot", metavar="ROBOT.urdf", help="default: the shipped ARMin-like")
+    parser.add_argument("--device", metavar="DEVICE.toml", help="frames of the cuffs, segments")
+    parser.add_argument("--height-m", type=positive_float, help="stature [m] (average)")
+    parser.add_argument("--mass-kg", type=positive_float, help="body mass [kg] (average)")
+    parser.add_argument("--sex", choices=("male", "female"), help="(average)")
+    parser.add_argument("--table", choices=("de_leva", "winter"), default="de_leva")
+    parser.add_argument("--poses", type=int, nargs="+", metavar="K",
+                        help="holds to use (full: two, equilibrium: one)")  # fmt: skip
+    parser.add_argument("--out", metavar="ARM.json", help="write the parameters here")
+    return parser
+
+
+def run(args) -> int:
+    """Execute ``armweight identify-arm``."""
+    from armweight.arm import ArmRobot, identify_arm
+    from armweight.identify.sagittal import _provenance
+    from armweight.io import read_recording, sidecar_path, write_params
+    from armweight.io.params import SCHEMA_VERSION
+
+    protect = (args.calib, sidecar_path(args.calib))
+    out = (
+        check_output_path(args.out, suffixes={".json"}, protect=protect, kind="arm_weight")
+        if args.out
+        else None
+    )
+    robot = ArmRobot(args.robot, args.device)
+    recording = read_recording(args.calib, required=("t",))
+    params = identify_arm(recording, robot, method=args.method, height_m=args.height_m,
+                          mass_kg=args.mass_kg, sex=args.sex, table=args.table,
+                          poses=args.poses)  # fmt: skip
+    print(f"{recording.name}: {args.method} on {robot.urdf.name} ({robot.nq} joints)")
+    if "segments" in params:
+        for name, seg in params["segments"].items():
+            com = ", ".join(f"{c * 1000:+.1f}" for c in seg["com_cuff_m"])
+            print(f"  {name:<10} mass {seg['mass_kg']:.3f} kg, CoM in cuff frame [{com}] mm")
+    if "support_N" in params:
+        for name, force in params["support_N"].items():
+            print(f"  {name:<10} support force {force:.2f} N")
+    rms = ", ".join(f"{r:.3f}" for r in params["residual_rms_Nm"])
+    print(f"  joint-torque residual per hold [N·m]: {rms}")
+    if out is not None:
+        params.update({"schema_version": SCHEMA_VERSION,
+                       "robot": {"urdf": str(robot.urdf.resolve()),
+                                 "device": str(robot.device.resolve())},
+                       "provenance": _provenance(recording.source, recording.sha256)})  # fmt: skip
+        write_params(out, params)
+        print(f"wrote {out}")
+    return 0
