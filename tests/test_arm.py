@@ -324,3 +324,32 @@ def test_identify_arm_cli(tmp_path, capsys):
     assert "'nope' is not a frame" in capsys.readouterr().err
     assert main(["identify-arm", str(calib), "--method", "average"]) == 2
     assert "--height-m" in capsys.readouterr().err
+
+
+def test_sensitivity_analysis_over_poses_and_pairs():
+    from armweight.arm.sensitivity import sensitivity_analysis
+
+    poses = [
+        PAIR[0],
+        PAIR[1],
+        np.array([0.0, -0.8, 0.0, 0.8, 0.0]),
+        np.array([0.4, 0.2, 0.3, 1.4, -0.2]),
+        np.array([-0.5, 0.5, -0.2, 0.6, 0.3]),
+        PAIR[0] + np.array([0.7, 0, 0, 0, 0]),
+    ]  # the last only turns about the vertical
+    rec = _multidof_calibration(TRUE, poses, hold_s=4.0)
+    result = sensitivity_analysis(rec, ROBOT)
+    table = result.estimates
+    assert (table["method"] == "equilibrium").sum() == 6
+    assert (table["method"] == "full").sum() == 15  # (6 choose 2), J: 351 for 27
+    # The pair (0, 5) does not turn gravity in the cuffs: singular, kept and marked.
+    assert bool(table.loc[table["poses"] == "0,5", "singular"].iloc[0])
+    full = table[(table["method"] == "full") & ~table["singular"]]
+    # Model-consistent data: every pair finds the true weight, m g, within sensor noise.
+    np.testing.assert_allclose(full["f_forearm_N"], 1.62 * 9.80665, rtol=0.03)
+    assert full["temporal_sd_forearm_N"].max() < 0.5
+    for _method, group in table.groupby("method"):
+        assert group["best"].sum() == 1
+    summary = result.summary.set_index("method")
+    assert summary.loc["full", "n_singular"] >= 1
+    assert summary.loc["full", "spatial_sd_forearm_N"] < 0.3

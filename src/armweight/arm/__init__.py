@@ -4,8 +4,9 @@ In progress (issue 5): the robot model (:class:`ArmRobot`: URDF and device file 
 Pinocchio, frame placements and Jacobians), the Average method (:func:`average_segments`,
 :class:`SegmentWeightModel`, J(1)–J(2)), and the Full (:func:`fit_full`, J(3)–J(4)) and
 Equilibrium (:func:`fit_equilibrium`, J(5)–J(7)) fits, multi-DoF calibrations and the
-``arm_weight`` file (:func:`identify_arm`, :func:`load_arm_model`). The sensitivity analysis,
-the ``armweight identify-arm`` command and the 5-DoF MuJoCo plant are still to come.
+``arm_weight`` file (:func:`identify_arm`, :func:`load_arm_model`, ``armweight identify-arm``),
+and the sensitivity analysis (:func:`sensitivity_analysis`). The ``armweight sensitivity``
+command with its figure and the 5-DoF MuJoCo plant are still to come.
 """
 
 from armweight.arm.average import ArmSegment, SegmentWeightModel, average_segments
@@ -24,6 +25,7 @@ from armweight.arm.model import (
     wrench_columns,
 )
 from armweight.arm.robot import SEGMENTS, ArmRobot, default_device
+from armweight.arm.sensitivity import SensitivityResult, sensitivity_analysis
 
 __all__ = [
     "SEGMENTS",
@@ -33,6 +35,7 @@ __all__ = [
     "EquilibriumFit",
     "FullFit",
     "SegmentWeightModel",
+    "SensitivityResult",
     "average_segments",
     "default_device",
     "fit_equilibrium",
@@ -41,5 +44,6 @@ __all__ = [
     "identify_arm",
     "load_arm_model",
     "measured_torque",
+    "sensitivity_analysis",
     "wrench_columns",
 ]

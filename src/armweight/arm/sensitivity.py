@@ -1,0 +1,177 @@
+"""Sensitivity analysis of the Full and Equilibrium estimates, J "Sensitivity analysis".
+
+J measured the relaxed arm in 27 poses and estimated Equilibrium at every pose and Full at every
+pose pair (351 for 27 poses), then looked at
+
+- **temporal sensitivity**: the standard deviation of an estimate over time, here over
+  consecutive windows (``window_s``, 1 s) of the holds;
+- **spatial sensitivity**: the standard deviation of the estimates over poses (Equilibrium) or
+  pose pairs (Full);
+- **the best pose / pose pair**: among the estimates whose support forces are within
+  ``δ_f = 4 N`` of the force measured directly in the direction of gravity at the cuffs (at both
+  poses of a pair), the one closest to the mean of all estimates, "so that singular estimation
+  poses are excluded that would bias the mean".
+
+The force parameters compared are the support forces: ``f̂`` of Equilibrium and ``m̂ g`` of
+Full; the directly measured one at a cuff is the upward component of the force the robot must
+return, ``−(R_c f_c)_z``, with ``f_c`` the user's force on the cuff. Singular pose pairs are
+kept in the table, marked, and left out of every statistic.
+"""
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+import pandas as pd
+
+from armweight.arm.calibrated import fit_equilibrium, fit_full
+from armweight.arm.model import wrench_columns
+from armweight.arm.robot import SEGMENTS, ArmRobot
+from armweight.errors import ArmweightError, IdentificationError
+
+__all__ = ["SensitivityResult", "sensitivity_analysis"]
+
+
+@dataclass(frozen=True)
+class SensitivityResult:
+    """Tables of :func:`sensitivity_analysis`.
+
+    Attributes
+    ----------
+    estimates : pandas.DataFrame
+        One row per Equilibrium pose and per Full pose pair: ``method``, ``poses``,
+        ``f_upper_arm_N``, ``f_forearm_N``, ``temporal_sd_upper_arm_N``,
+        ``temporal_sd_forearm_N``, ``singular``, ``within_delta``, ``distance_to_mean_N``,
+        ``best``.
+    summary : pandas.DataFrame
+        Per method: mean temporal and spatial standard deviations per segment, number of
+        estimates and of singular ones, the best pose or pair.
+    """
+
+    estimates: pd.DataFrame
+    summary: pd.DataFrame
+
+
+def _windows(recording, robot, *, window_s, trim_start_s, trim_end_s):
+    """Per hold: mean q, mean wrenches, and per-window mean wrenches."""
+    d = recording.data
+    q_cols = [f"q_{j}" for j in robot.joint_names]
+    w_cols = {s: wrench_columns(robot.cuffs[s]) for s in SEGMENTS}
+    t = d["t"].to_numpy()
+    holds = []
+    for label in sorted(set(d["pose"][d["pose"] >= 0])):
+        rows = d["pose"].to_numpy() == label
+        t0, t1 = t[rows].min(), t[rows].max()
+        rows &= (t >= t0 + trim_start_s) & (t <= t1 - trim_end_s)
+        index = np.flatnonzero(rows)
+        if index.size < 10:
+            raise ArmweightError(f"{recording.name}: hold {label} is too short once trimmed")
+        edges = t[index[0]] + window_s * np.arange(
+            1, 1 + int((t[index[-1]] - t[index[0]]) // window_s)
+        )
+        parts = np.split(index, np.searchsorted(t[index], edges)) if edges.size else [index]
+        parts = [p for p in parts if p.size >= 5]
+        holds.append({
+            "label": int(label),
+            "q": d.loc[index, q_cols].to_numpy().mean(0),
+            "wrench": {s: d.loc[index, w_cols[s]].to_numpy().mean(0) for s in SEGMENTS},
+            "windows": [{s: d.loc[p, w_cols[s]].to_numpy().mean(0) for s in SEGMENTS}
+                        for p in parts],
+        })  # fmt: skip
+    return holds
+
+
+def _measured_support(robot, q, wrenches):
+    out = {}
+    for s in SEGMENTS:
+        R, _ = robot.placement(q, robot.cuffs[s])
+        out[s] = float(-(R @ np.asarray(wrenches[s])[:3])[2])
+    return out
+
+
+def sensitivity_analysis(recording, robot: ArmRobot, *, window_s=1.0, delta_f_N=4.0,
+                         trim_start_s=0.5, trim_end_s=0.2) -> SensitivityResult:  # fmt: skip
+    """Temporal and spatial sensitivity of Equilibrium (per pose) and Full (per pose pair).
+
+    Parameters
+    ----------
+    recording : Recording
+        A multi-DoF calibration with labelled holds (J: 27 poses of 6 s).
+    robot : ArmRobot
+    window_s : float, optional
+        Window of the temporal analysis [s].
+    delta_f_N : float, optional
+        J's threshold between estimated and directly measured support forces [N].
+    trim_start_s, trim_end_s : float, optional
+        Cut from each hold's ends [s].
+
+    Returns
+    -------
+    SensitivityResult
+    """
+    holds = _windows(recording, robot, window_s=window_s, trim_start_s=trim_start_s,
+                     trim_end_s=trim_end_s)  # fmt: skip
+    if len(holds) < 2:
+        raise ArmweightError(f"{recording.name}: a sensitivity analysis needs several holds")
+    g = -float(robot.gravity[2])
+    measured = [_measured_support(robot, h["q"], h["wrench"]) for h in holds]
+    rows = []
+    for k, h in enumerate(holds):
+        fit = fit_equilibrium(robot, h["q"], h["wrench"])
+        over_time = [fit_equilibrium(robot, h["q"], w).support_N for w in h["windows"]]
+        rows.append(_row("equilibrium", (h["label"],), fit.support_N, over_time,
+                         [measured[k]], delta_f_N))  # fmt: skip
+    for i, j in combinations(range(len(holds)), 2):
+        hi, hj = holds[i], holds[j]
+        try:
+            fit = fit_full(robot, [hi["q"], hj["q"]], [hi["wrench"], hj["wrench"]])
+        except IdentificationError:
+            rows.append({"method": "full", "poses": f"{hi['label']},{hj['label']}",
+                         "singular": True})  # fmt: skip
+            continue
+        forces = {s: fit.mass_kg[s] * g for s in SEGMENTS}
+        over_time = []
+        for wi, wj in zip(hi["windows"], hj["windows"], strict=False):
+            try:
+                f = fit_full(robot, [hi["q"], hj["q"]], [wi, wj])
+                over_time.append({s: f.mass_kg[s] * g for s in SEGMENTS})
+            except IdentificationError:
+                continue
+        rows.append(_row("full", (hi["label"], hj["label"]), forces, over_time,
+                         [measured[i], measured[j]], delta_f_N))  # fmt: skip
+    table = pd.DataFrame(rows)
+    table["singular"] = table["singular"].fillna(False).astype(bool)
+    summaries = []
+    for method, group in table.groupby("method", sort=False):
+        ok = group[~group["singular"]]
+        mean = ok[[f"f_{s}_N" for s in SEGMENTS]].mean()
+        distance = np.sqrt(sum((ok[f"f_{s}_N"] - mean[f"f_{s}_N"]) ** 2 for s in SEGMENTS))
+        table.loc[ok.index, "distance_to_mean_N"] = distance
+        candidates = ok[ok["within_delta"].astype(bool)]
+        pool = candidates if len(candidates) else ok
+        best = pool.index[np.argmin(distance.loc[pool.index])]
+        table.loc[group.index, "best"] = False
+        table.loc[best, "best"] = True
+        summaries.append({
+            "method": method,
+            "n_estimates": len(group),
+            "n_singular": int(group["singular"].sum()),
+            **{f"temporal_sd_{s}_N": ok[f"temporal_sd_{s}_N"].mean() for s in SEGMENTS},
+            **{f"spatial_sd_{s}_N": ok[f"f_{s}_N"].std(ddof=1) for s in SEGMENTS},
+            "best_poses": table.loc[best, "poses"],
+            "best_within_delta": bool(len(candidates)),
+        })  # fmt: skip
+    table["best"] = table["best"].astype(bool)
+    return SensitivityResult(estimates=table, summary=pd.DataFrame(summaries))
+
+
+def _row(method, labels, forces, over_time, measured, delta_f_N):
+    row = {"method": method, "poses": ",".join(str(x) for x in labels), "singular": False}
+    for s in SEGMENTS:
+        row[f"f_{s}_N"] = forces[s]
+        series = [f[s] for f in over_time]
+        row[f"temporal_sd_{s}_N"] = float(np.std(series, ddof=1)) if len(series) > 1 else np.nan
+    row["within_delta"] = all(
+        abs(forces[s] - m[s]) <= delta_f_N for s in SEGMENTS for m in measured
+    )
+    return row
