@@ -353,3 +353,20 @@ def test_sensitivity_analysis_over_poses_and_pairs():
     summary = result.summary.set_index("method")
     assert summary.loc["full", "n_singular"] >= 1
     assert summary.loc["full", "spatial_sd_forearm_N"] < 0.3
+
+
+def test_sensitivity_cli_writes_a_table_and_a_figure(tmp_path, capsys):
+    from armweight.cli import main
+    from armweight.io import write_recording
+
+    poses = [PAIR[0], PAIR[1], np.array([0.0, -0.8, 0.0, 0.8, 0.0]),
+             np.array([0.4, 0.2, 0.3, 1.4, -0.2])]  # fmt: skip
+    calib = write_recording(_multidof_calibration(TRUE, poses, hold_s=3.0),
+                            tmp_path / "calib.parquet")  # fmt: skip
+    out, figure = tmp_path / "sens.csv", tmp_path / "sens.png"
+    argv = ["sensitivity", str(calib), "--out", str(out), "--figure", str(figure)]
+    assert main(argv) == 0
+    table = pd.read_csv(out)
+    assert len(table) == 4 + 6
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "equilibrium" in capsys.readouterr().out

@@ -20,6 +20,7 @@ from armweight.cli import (
     identify_arm,
     identify_robot,
     learn_ff,
+    sensitivity,
     simulate,
     synth_calibration,
 )
@@ -27,7 +28,15 @@ from armweight.errors import ArmweightError
 
 __all__ = ["main"]
 
-_COMMANDS = (identify, identify_arm, identify_robot, learn_ff, simulate, synth_calibration)
+_COMMANDS = (
+    identify,
+    identify_arm,
+    identify_robot,
+    learn_ff,
+    sensitivity,
+    simulate,
+    synth_calibration,
+)
 
 
 def _parser() -> argparse.ArgumentParser:
