@@ -370,3 +370,23 @@ def test_sensitivity_cli_writes_a_table_and_a_figure(tmp_path, capsys):
     assert len(table) == 4 + 6
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "equilibrium" in capsys.readouterr().out
+
+
+def test_identify_arm_support_levels(tmp_path, capsys):
+    from armweight.cli import main
+    from armweight.io import write_recording
+
+    rec = _multidof_calibration(TRUE, [*PAIR, np.array([0.0, -0.8, 0.0, 0.8, 0.0])])
+    calib = write_recording(rec, tmp_path / "calib.parquet")
+    full, half = tmp_path / "full.json", tmp_path / "half.json"
+    base = ["identify-arm", str(calib), "--method", "full"]
+    assert main([*base, "--out", str(full)]) == 0
+    assert main([*base, "--support-forearm", "0.5", "--out", str(half)]) == 0
+    assert json.loads(half.read_text())["support"] == {"upper_arm": 1.0, "forearm": 0.5}
+    q = POSES[2]
+    forearm_only = load_arm_model(full).torque(q) - load_arm_model(half).torque(q)
+    model = load_arm_model(full)
+    model._model.support = {"upper_arm": 0.0, "forearm": 0.5}
+    np.testing.assert_allclose(forearm_only, model.torque(q), atol=1e-12)
+    assert main([*base, "--support-forearm", "1.5"]) == 2
+    assert "support level" in capsys.readouterr().err

@@ -36,6 +36,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--table", choices=("de_leva", "winter"), default="de_leva")
     parser.add_argument("--poses", type=int, nargs="+", metavar="K",
                         help="holds to use (full: two, equilibrium: one)")  # fmt: skip
+    parser.add_argument("--support-upper-arm", type=float, default=1.0, metavar="ALPHA",
+                        help="support level of the upper arm in [0, 1] (default 1)")  # fmt: skip
+    parser.add_argument("--support-forearm", type=float, default=1.0, metavar="ALPHA",
+                        help="support level of forearm and hand (default 1)")  # fmt: skip
     parser.add_argument("--out", metavar="ARM.json", help="write the parameters here")
     return parser
 
@@ -43,6 +47,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     """Execute ``armweight identify-arm``."""
     from armweight.arm import ArmRobot, identify_arm
+    from armweight.errors import ArmweightError
     from armweight.identify.sagittal import _provenance
     from armweight.io import read_recording, sidecar_path, write_params
     from armweight.io.params import SCHEMA_VERSION
@@ -53,11 +58,16 @@ def run(args) -> int:
         if args.out
         else None
     )
+    support = {"upper_arm": args.support_upper_arm, "forearm": args.support_forearm}
+    for name, level in support.items():
+        if not 0.0 <= level <= 1.0:
+            raise ArmweightError(f"the {name} support level must be in [0, 1], got {level}")
     robot = ArmRobot(args.robot, args.device)
     recording = read_recording(args.calib, required=("t",))
     params = identify_arm(recording, robot, method=args.method, height_m=args.height_m,
                           mass_kg=args.mass_kg, sex=args.sex, table=args.table,
                           poses=args.poses)  # fmt: skip
+    params["support"] = support
     print(f"{recording.name}: {args.method} on {robot.urdf.name} ({robot.nq} joints)")
     if "segments" in params:
         for name, seg in params["segments"].items():
