@@ -348,9 +348,14 @@ def test_sensitivity_analysis_over_poses_and_pairs():
     # Model-consistent data: every pair finds the true weight, m g, within sensor noise.
     np.testing.assert_allclose(full["f_forearm_N"], 1.62 * 9.80665, rtol=0.03)
     assert full["temporal_sd_forearm_N"].max() < 0.5
-    for _method, group in table.groupby("method"):
-        assert group["best"].sum() == 1
     summary = result.summary.set_index("method")
+    for method, group in table.groupby("method"):
+        # A best estimate exists only among those within δ_f, and then exactly one.
+        within = int(group["within_delta"].sum())
+        assert summary.loc[method, "n_within_delta"] == within
+        assert group["best"].sum() == (1 if within else 0)
+        assert not (group["best"] & ~group["within_delta"]).any()
+    assert summary.loc["full", "best_poses"] is not None
     assert summary.loc["full", "n_singular"] >= 1
     assert summary.loc["full", "spatial_sd_forearm_N"] < 0.3
 
@@ -390,3 +395,16 @@ def test_identify_arm_support_levels(tmp_path, capsys):
     np.testing.assert_allclose(forearm_only, model.torque(q), atol=1e-12)
     assert main([*base, "--support-forearm", "1.5"]) == 2
     assert "support level" in capsys.readouterr().err
+
+
+def test_sensitivity_refuses_what_it_cannot_analyse():
+    from armweight.arm.sensitivity import sensitivity_analysis
+    from armweight.sim import synthetic_calibration
+
+    sagittal = synthetic_calibration(n_poses=4, pose_labels=True, seed=0)
+    with pytest.raises(ArmweightError, match="missing column"):
+        sensitivity_analysis(sagittal, ROBOT)
+    same = _multidof_calibration(TRUE, [PAIR[0], PAIR[0]], hold_s=3.0)
+    result = sensitivity_analysis(same, ROBOT)  # the only pair is singular: reported, no crash
+    assert result.estimates.loc[result.estimates["method"] == "full", "singular"].all()
+    assert result.summary.set_index("method").loc["full", "best_poses"] is None

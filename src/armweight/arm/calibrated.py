@@ -36,6 +36,9 @@ __all__ = ["EquilibriumFit", "FullFit", "fit_equilibrium", "fit_full", "measured
 
 # Above this condition number the pose pair does not separate mass and centre of mass.
 _MAX_CONDITION = 1e3
+# Above this condition number of the (weighted, column-scaled) Equilibrium design, sensor noise
+# and model error swamp the split between the two support forces.
+_MAX_EQUILIBRIUM_CONDITION = 30.0
 
 
 def _skew(v):
@@ -144,6 +147,7 @@ class EquilibriumFit:
     support_N: dict
     weights: np.ndarray
     residual_Nm: np.ndarray
+    condition_number: float = float("nan")
 
     def torque(self, robot: ArmRobot, q, *, support=None):
         """J(5): the compensation torques at ``q`` [N·m], scaled per segment by ``support``."""
@@ -191,9 +195,22 @@ def fit_equilibrium(robot: ArmRobot, q, wrenches) -> EquilibriumFit:
         )
     weights = norms / norms.max()
     root = np.sqrt(weights)
-    forces, *_ = np.linalg.lstsq(root[:, None] * A, -root * tau_meas, rcond=None)
+    design = root[:, None] * A
+    condition = float(np.linalg.cond(design / np.linalg.norm(design, axis=0)))
+    if condition > _MAX_EQUILIBRIUM_CONDITION:
+        raise IdentificationError(
+            f"at this pose the two support forces are hard to tell apart (condition "
+            f"{condition:.0f}): choose a pose where the forearm lever about the elbow is large"
+        )
+    forces, *_ = np.linalg.lstsq(design, -root * tau_meas, rcond=None)
+    if np.any(forces <= 0):
+        raise IdentificationError(
+            f"the support forces at this pose are not both positive ({forces[0]:.1f} N, "
+            f"{forces[1]:.1f} N): the pose does not suit Equilibrium, or the user was not relaxed"
+        )
     return EquilibriumFit(
         support_N={s: float(f) for s, f in zip(SEGMENTS, forces, strict=True)},
         weights=weights,
         residual_Nm=tau_meas + A @ forces,
+        condition_number=condition,
     )

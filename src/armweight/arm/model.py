@@ -21,7 +21,14 @@ from armweight.arm.calibrated import fit_equilibrium, fit_full
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError
 
-__all__ = ["ArmWeightModel", "hold_means", "identify_arm", "load_arm_model", "wrench_columns"]
+__all__ = [
+    "ArmWeightModel",
+    "check_calibration",
+    "hold_means",
+    "identify_arm",
+    "load_arm_model",
+    "wrench_columns",
+]
 
 _AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 
@@ -31,14 +38,8 @@ def wrench_columns(cuff_frame: str) -> list:
     return [f"{cuff_frame}_{axis}" for axis in _AXES]
 
 
-def hold_means(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
-    """Mean joint angles and cuff wrenches of each labelled hold.
-
-    Returns
-    -------
-    list of (numpy.ndarray, dict)
-        Per hold, in label order: ``q`` (nq,) and segment → wrench (6,).
-    """
+def check_calibration(recording, robot: ArmRobot) -> None:
+    """Refuse a recording that is not a labelled multi-DoF calibration for ``robot``."""
     d = recording.data
     needed = [f"q_{j}" for j in robot.joint_names]
     for segment in SEGMENTS:
@@ -51,6 +52,18 @@ def hold_means(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
         )
     if "pose" not in d or not (d["pose"] >= 0).any():
         raise ArmweightError(f"{recording.name}: label the held poses in a 'pose' column")
+
+
+def hold_means(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
+    """Mean joint angles and cuff wrenches of each labelled hold.
+
+    Returns
+    -------
+    list of (numpy.ndarray, dict)
+        Per hold, in label order: ``q`` (nq,) and segment → wrench (6,).
+    """
+    check_calibration(recording, robot)
+    d = recording.data
     t = d["t"].to_numpy()
     out = []
     for label in sorted(set(d["pose"][d["pose"] >= 0])):
@@ -160,6 +173,10 @@ class ArmWeightModel:
             )
         elif self.method == "equilibrium":
             from armweight.arm.calibrated import EquilibriumFit
+
+            missing = [s for s in SEGMENTS if s not in params["support_N"]]
+            if missing:
+                raise ArmweightError(f"the arm_weight file has no support_N for {missing}")
 
             self._fit = EquilibriumFit(support_N=dict(params["support_N"]), weights=np.empty(0),
                                        residual_Nm=np.empty(0))  # fmt: skip

@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from armweight.arm.calibrated import fit_equilibrium, fit_full
-from armweight.arm.model import wrench_columns
+from armweight.arm.model import check_calibration, wrench_columns
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError, IdentificationError
 
@@ -54,6 +54,7 @@ class SensitivityResult:
 
 def _windows(recording, robot, *, window_s, trim_start_s, trim_end_s):
     """Per hold: mean q, mean wrenches, and per-window mean wrenches."""
+    check_calibration(recording, robot)
     d = recording.data
     q_cols = [f"q_{j}" for j in robot.joint_names]
     w_cols = {s: wrench_columns(robot.cuffs[s]) for s in SEGMENTS}
@@ -117,8 +118,17 @@ def sensitivity_analysis(recording, robot: ArmRobot, *, window_s=1.0, delta_f_N=
     measured = [_measured_support(robot, h["q"], h["wrench"]) for h in holds]
     rows = []
     for k, h in enumerate(holds):
-        fit = fit_equilibrium(robot, h["q"], h["wrench"])
-        over_time = [fit_equilibrium(robot, h["q"], w).support_N for w in h["windows"]]
+        try:
+            fit = fit_equilibrium(robot, h["q"], h["wrench"])
+        except IdentificationError:
+            rows.append({"method": "equilibrium", "poses": str(h["label"]), "singular": True})
+            continue
+        over_time = []
+        for w in h["windows"]:
+            try:
+                over_time.append(fit_equilibrium(robot, h["q"], w).support_N)
+            except IdentificationError:
+                continue
         rows.append(_row("equilibrium", (h["label"],), fit.support_N, over_time,
                          [measured[k]], delta_f_N))  # fmt: skip
     for i, j in combinations(range(len(holds)), 2):
@@ -140,28 +150,40 @@ def sensitivity_analysis(recording, robot: ArmRobot, *, window_s=1.0, delta_f_N=
         rows.append(_row("full", (hi["label"], hj["label"]), forces, over_time,
                          [measured[i], measured[j]], delta_f_N))  # fmt: skip
     table = pd.DataFrame(rows)
-    table["singular"] = table["singular"].fillna(False).astype(bool)
+    table["singular"] = table["singular"].astype(object).fillna(False).astype(bool)
     summaries = []
+    table["best"] = False
+    expected = ["within_delta", "distance_to_mean_N"] + [
+        f"{kind}{s}_N" for s in SEGMENTS for kind in ("f_", "temporal_sd_")
+    ]
+    for column in expected:
+        if column not in table:
+            table[column] = np.nan
     for method, group in table.groupby("method", sort=False):
         ok = group[~group["singular"]]
-        mean = ok[[f"f_{s}_N" for s in SEGMENTS]].mean()
-        distance = np.sqrt(sum((ok[f"f_{s}_N"] - mean[f"f_{s}_N"]) ** 2 for s in SEGMENTS))
-        table.loc[ok.index, "distance_to_mean_N"] = distance
-        candidates = ok[ok["within_delta"].astype(bool)]
-        pool = candidates if len(candidates) else ok
-        best = pool.index[np.argmin(distance.loc[pool.index])]
-        table.loc[group.index, "best"] = False
-        table.loc[best, "best"] = True
+        # J: the threshold removes the estimates that would bias the mean; the best is the
+        # remaining one closest to the mean of the remaining ones.
+        candidates = ok[ok["within_delta"].astype(object).fillna(False).astype(bool)]
+        best = None
+        if len(candidates):
+            mean = candidates[[f"f_{s}_N" for s in SEGMENTS]].mean()
+            distance = np.sqrt(
+                sum((candidates[f"f_{s}_N"] - mean[f"f_{s}_N"]) ** 2 for s in SEGMENTS)
+            )
+            table.loc[candidates.index, "distance_to_mean_N"] = distance
+            best = distance.idxmin()
+            table.loc[best, "best"] = True
         summaries.append({
             "method": method,
             "n_estimates": len(group),
             "n_singular": int(group["singular"].sum()),
             **{f"temporal_sd_{s}_N": ok[f"temporal_sd_{s}_N"].mean() for s in SEGMENTS},
             **{f"spatial_sd_{s}_N": ok[f"f_{s}_N"].std(ddof=1) for s in SEGMENTS},
-            "best_poses": table.loc[best, "poses"],
-            "best_within_delta": bool(len(candidates)),
+            "n_within_delta": len(candidates),
+            "best_poses": table.loc[best, "poses"] if best is not None else None,
         })  # fmt: skip
     table["best"] = table["best"].astype(bool)
+    table["within_delta"] = table["within_delta"].astype(object).fillna(False).astype(bool)
     return SensitivityResult(estimates=table, summary=pd.DataFrame(summaries))
 
 
