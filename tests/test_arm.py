@@ -355,7 +355,8 @@ def test_sensitivity_analysis_over_poses_and_pairs():
         assert summary.loc[method, "n_within_delta"] == within
         assert group["best"].sum() == (1 if within else 0)
         assert not (group["best"] & ~group["within_delta"]).any()
-    assert summary.loc["full", "best_poses"] is not None
+    full_best = table[(table["method"] == "full") & table["best"]]
+    assert summary.loc["full", "best_poses"] == full_best["poses"].iloc[0]
     assert summary.loc["full", "n_singular"] >= 1
     assert summary.loc["full", "spatial_sd_forearm_N"] < 0.3
 
