@@ -27,6 +27,7 @@ __all__ = [
     "hold_means",
     "identify_arm",
     "load_arm_model",
+    "trimmed_holds",
     "wrench_columns",
 ]
 
@@ -54,6 +55,29 @@ def check_calibration(recording, robot: ArmRobot) -> None:
         raise ArmweightError(f"{recording.name}: label the held poses in a 'pose' column")
 
 
+def trimmed_holds(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
+    """Row positions of each labelled hold, trimmed at both ends, after checking the columns.
+
+    Returns
+    -------
+    list of (int, numpy.ndarray)
+        Per hold, in label order: its label and the row positions kept.
+    """
+    check_calibration(recording, robot)
+    d = recording.data
+    t = d["t"].to_numpy()
+    pose = d["pose"].to_numpy()
+    out = []
+    for label in sorted(set(pose[pose >= 0])):
+        rows = pose == label
+        t0, t1 = t[rows].min(), t[rows].max()
+        index = np.flatnonzero(rows & (t >= t0 + trim_start_s) & (t <= t1 - trim_end_s))
+        if index.size < 10:
+            raise ArmweightError(f"{recording.name}: hold {label} is too short once trimmed")
+        out.append((int(label), index))
+    return out
+
+
 def hold_means(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
     """Mean joint angles and cuff wrenches of each labelled hold.
 
@@ -62,19 +86,14 @@ def hold_means(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
     list of (numpy.ndarray, dict)
         Per hold, in label order: ``q`` (nq,) and segment → wrench (6,).
     """
-    check_calibration(recording, robot)
     d = recording.data
-    t = d["t"].to_numpy()
+    q_cols = [f"q_{j}" for j in robot.joint_names]
     out = []
-    for label in sorted(set(d["pose"][d["pose"] >= 0])):
-        rows = d["pose"].to_numpy() == label
-        t0, t1 = t[rows].min(), t[rows].max()
-        rows &= (t >= t0 + trim_start_s) & (t <= t1 - trim_end_s)
-        if rows.sum() < 10:
-            raise ArmweightError(f"{recording.name}: hold {label} is too short once trimmed")
-        q = d.loc[rows, [f"q_{j}" for j in robot.joint_names]].to_numpy().mean(0)
+    for _, index in trimmed_holds(recording, robot, trim_start_s=trim_start_s,
+                                  trim_end_s=trim_end_s):  # fmt: skip
+        q = d[q_cols].to_numpy()[index].mean(0)
         wrenches = {
-            s: d.loc[rows, wrench_columns(robot.cuffs[s])].to_numpy().mean(0) for s in SEGMENTS
+            s: d[wrench_columns(robot.cuffs[s])].to_numpy()[index].mean(0) for s in SEGMENTS
         }
         out.append((q, wrenches))
     return out

@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from armweight.arm.calibrated import fit_equilibrium, fit_full
-from armweight.arm.model import check_calibration, wrench_columns
+from armweight.arm.model import trimmed_holds, wrench_columns
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError, IdentificationError
 
@@ -54,29 +54,23 @@ class SensitivityResult:
 
 def _windows(recording, robot, *, window_s, trim_start_s, trim_end_s):
     """Per hold: mean q, mean wrenches, and per-window mean wrenches."""
-    check_calibration(recording, robot)
     d = recording.data
     q_cols = [f"q_{j}" for j in robot.joint_names]
     w_cols = {s: wrench_columns(robot.cuffs[s]) for s in SEGMENTS}
     t = d["t"].to_numpy()
     holds = []
-    for label in sorted(set(d["pose"][d["pose"] >= 0])):
-        rows = d["pose"].to_numpy() == label
-        t0, t1 = t[rows].min(), t[rows].max()
-        rows &= (t >= t0 + trim_start_s) & (t <= t1 - trim_end_s)
-        index = np.flatnonzero(rows)
-        if index.size < 10:
-            raise ArmweightError(f"{recording.name}: hold {label} is too short once trimmed")
+    for label, index in trimmed_holds(recording, robot, trim_start_s=trim_start_s,
+                                      trim_end_s=trim_end_s):  # fmt: skip
         edges = t[index[0]] + window_s * np.arange(
             1, 1 + int((t[index[-1]] - t[index[0]]) // window_s)
         )
         parts = np.split(index, np.searchsorted(t[index], edges)) if edges.size else [index]
         parts = [p for p in parts if p.size >= 5]
         holds.append({
-            "label": int(label),
-            "q": d.loc[index, q_cols].to_numpy().mean(0),
-            "wrench": {s: d.loc[index, w_cols[s]].to_numpy().mean(0) for s in SEGMENTS},
-            "windows": [{s: d.loc[p, w_cols[s]].to_numpy().mean(0) for s in SEGMENTS}
+            "label": label,
+            "q": d[q_cols].to_numpy()[index].mean(0),
+            "wrench": {s: d[w_cols[s]].to_numpy()[index].mean(0) for s in SEGMENTS},
+            "windows": [{s: d[w_cols[s]].to_numpy()[p].mean(0) for s in SEGMENTS}
                         for p in parts],
         })  # fmt: skip
     return holds
