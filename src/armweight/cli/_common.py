@@ -12,6 +12,7 @@ __all__ = [
     "check_output_path",
     "help_from_doc",
     "non_negative_float",
+    "params_output",
     "positive_float",
 ]
 
@@ -89,3 +90,14 @@ def add_subcommand(subparsers, name: str, module) -> argparse.ArgumentParser:
     )
     parser.set_defaults(run=module.run)
     return parser
+
+
+def params_output(out, source, kind):
+    """``--out`` of a command that writes a ``kind`` parameter file from recording ``source``:
+    checked before any work (never the recording or its sidecar), or None when not given."""
+    if not out:
+        return None
+    from armweight.io.recording import sidecar_path
+
+    return check_output_path(out, suffixes={".json"}, protect=(source, sidecar_path(source)),
+                             kind=kind)  # fmt: skip

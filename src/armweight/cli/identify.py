@@ -17,8 +17,8 @@ import numpy as np
 
 from armweight.cli._common import (
     add_subcommand,
-    check_output_path,
     non_negative_float,
+    params_output,
     positive_float,
 )
 
@@ -177,14 +177,9 @@ def run(args) -> int:
     """Execute ``armweight identify``."""
     # Imported here so that `armweight --help` does not pay for scipy.
     from armweight.identify import identify_sagittal
-    from armweight.io import read_recording, sidecar_path, write_params
+    from armweight.io import read_recording, write_params
 
-    protect = (args.calib, sidecar_path(args.calib))
-    out = (
-        check_output_path(args.out, suffixes={".json"}, protect=protect, kind="sagittal_weight")
-        if args.out
-        else None
-    )
+    out = params_output(args.out, args.calib, "sagittal_weight")
     recording = read_recording(args.calib)
     phi_order = args.phi_order if args.phi_order == "auto" else int(args.phi_order)
     ident = identify_sagittal(

@@ -18,7 +18,7 @@ example:
 import argparse
 import sys
 
-from armweight.cli._common import add_subcommand, check_output_path, positive_float
+from armweight.cli._common import add_subcommand, params_output, positive_float
 
 __all__ = ["add_parser", "run"]
 
@@ -48,16 +48,10 @@ def run(args) -> int:
     """Execute ``armweight identify-arm``."""
     from armweight.arm import ArmRobot, identify_arm
     from armweight.errors import ArmweightError
-    from armweight.identify.sagittal import _provenance
-    from armweight.io import read_recording, sidecar_path, write_params
-    from armweight.io.params import SCHEMA_VERSION
+    from armweight.io import read_recording, write_params
+    from armweight.io.params import SCHEMA_VERSION, recording_provenance
 
-    protect = (args.calib, sidecar_path(args.calib))
-    out = (
-        check_output_path(args.out, suffixes={".json"}, protect=protect, kind="arm_weight")
-        if args.out
-        else None
-    )
+    out = params_output(args.out, args.calib, "arm_weight")
     support = {"upper_arm": args.support_upper_arm, "forearm": args.support_forearm}
     for name, level in support.items():
         if not 0.0 <= level <= 1.0:
@@ -79,10 +73,9 @@ def run(args) -> int:
     rms = ", ".join(f"{r:.3f}" for r in params["residual_rms_Nm"])
     print(f"  joint-torque residual per hold [N·m]: {rms}")
     if out is not None:
-        params.update({"schema_version": SCHEMA_VERSION,
-                       "robot": {"urdf": str(robot.urdf.resolve()),
-                                 "device": str(robot.device.resolve())},
-                       "provenance": _provenance(recording.source, recording.sha256)})  # fmt: skip
+        params["schema_version"] = SCHEMA_VERSION
+        params["robot"] = {"urdf": str(robot.urdf.resolve()), "device": str(robot.device.resolve())}
+        params["provenance"] = recording_provenance(recording.source, recording.sha256)
         write_params(out, params)
         print(f"wrote {out}")
     return 0

@@ -13,7 +13,7 @@ example:
 import argparse
 import sys
 
-from armweight.cli._common import add_subcommand, check_output_path, positive_float
+from armweight.cli._common import add_subcommand, params_output, positive_float
 
 __all__ = ["add_parser", "run"]
 
@@ -32,14 +32,9 @@ def run(args) -> int:
     """Execute ``armweight identify-robot``."""
     from armweight.errors import ArmweightError
     from armweight.identify.robot import identify_robot
-    from armweight.io import read_recording, sidecar_path, write_params
+    from armweight.io import read_recording, write_params
 
-    protect = (args.recording, sidecar_path(args.recording))
-    out = (
-        check_output_path(args.out, suffixes={".json"}, protect=protect, kind="robot_dynamics")
-        if args.out
-        else None
-    )
+    out = params_output(args.out, args.recording, "robot_dynamics")
     recording = read_recording(args.recording, required=("t", "q", "tau_motor"))
     protocol = recording.meta.extra.get("protocol")
     if "F" in recording.data or protocol not in (None, "robot-excitation"):

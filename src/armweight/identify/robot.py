@@ -74,8 +74,7 @@ class RobotFit:
 
     def to_params(self, *, source=None, sha256=None) -> dict:
         """The ``robot_dynamics`` parameter file (see docs/formats.md)."""
-        from armweight.identify.sagittal import _provenance
-        from armweight.io.params import SCHEMA_VERSION
+        from armweight.io.params import SCHEMA_VERSION, recording_provenance
 
         values = dict(zip(self.table["parameter"], self.table["value"], strict=True))
         return {
@@ -96,7 +95,7 @@ class RobotFit:
                 "cutoff_hz": self.cutoff_hz,
                 "condition_number": self.condition_number,
             },
-            "provenance": _provenance(source, sha256),
+            "provenance": recording_provenance(source, sha256),
         }
 
 

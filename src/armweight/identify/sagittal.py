@@ -54,6 +54,7 @@ from scipy import optimize, special
 
 from armweight.errors import IdentificationError
 from armweight.identify.plateaus import Holds, find_holds
+from armweight.io.params import recording_provenance
 from armweight.models.sagittal import (
     STANDARD_GRAVITY,
     interaction_force,
@@ -466,22 +467,6 @@ def fit_sagittal(
     )
 
 
-def _provenance(source, sha256):
-    """Provenance of a result from a recording and, when it has one, its sidecar."""
-    from armweight.io.atomic import file_sha256
-    from armweight.io.params import provenance
-    from armweight.io.recording import sidecar_path
-
-    if source is None:
-        return provenance([])
-    inputs, hashes = [source], [sha256 if sha256 is not None else file_sha256(source)]
-    side = sidecar_path(source)
-    if side.exists():
-        inputs.append(side)
-        hashes.append(file_sha256(side))
-    return provenance(inputs, sha256=hashes)
-
-
 @dataclass(frozen=True)
 class SagittalIdentification:
     """A calibration identified with and without joint misalignment.
@@ -635,7 +620,7 @@ class SagittalIdentification:
                 "q": "rad from the horizontal, positive up",
                 "F": "N, positive when the robot carries weight (V(7))",
             },
-            "provenance": _provenance(source, sha256),
+            "provenance": recording_provenance(source, sha256),
         }
         return params
 

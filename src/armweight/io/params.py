@@ -15,7 +15,7 @@ from pathlib import Path
 from armweight.errors import ArmweightError
 from armweight.io.atomic import file_sha256, write_text_atomic
 
-__all__ = ["SCHEMA_VERSION", "provenance", "read_params", "write_params"]
+__all__ = ["SCHEMA_VERSION", "provenance", "read_params", "recording_provenance", "write_params"]
 
 #: Version of the parameter-file schemas written by this armweight.
 SCHEMA_VERSION = 1
@@ -50,6 +50,28 @@ def provenance(inputs=(), *, sha256=None) -> dict:
         "python": platform.python_version(),
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+
+
+def recording_provenance(source, sha256=None) -> dict:
+    """Provenance of a result from a recording file and, when it has one, its sidecar.
+
+    Parameters
+    ----------
+    source : str or os.PathLike or None
+        The recording; None for a result computed from memory.
+    sha256 : str, optional
+        Its already computed SHA-256.
+    """
+    from armweight.io.recording import sidecar_path
+
+    if source is None:
+        return provenance([])
+    inputs, hashes = [source], [sha256 if sha256 is not None else file_sha256(source)]
+    side = sidecar_path(source)
+    if side.exists():
+        inputs.append(side)
+        hashes.append(file_sha256(side))
+    return provenance(inputs, sha256=hashes)
 
 
 def write_params(path, params: dict) -> Path:
