@@ -12,11 +12,12 @@ import time
 
 import mujoco
 
+from armweight.control import make_law
 from armweight.sim.able import AblePlant, AbleRobot
 from armweight.sim.human import RelaxedUser
 from armweight.sim.loop import ClosedLoop
 from armweight.sim.participant import sample_participant
-from armweight.sim.protocols import simulate_block
+from armweight.sim.protocols import nominal_compensation, simulate_block
 
 
 class _Constant:
@@ -46,7 +47,9 @@ def run():
     bare = time.perf_counter() - start
 
     start = time.perf_counter()
-    recording, _ = simulate_block(participant, seed=0)
+    design = {"kind": "robot_dynamics", **nominal_compensation(robot).to_dict()}
+    law = make_law("transparent", robot=design, torque_limit=robot.torque_limit_Nm)
+    recording, _ = simulate_block(participant, law, law_name="transparent", seed=0)
     block_wall = time.perf_counter() - start
     simulated = float(recording.data["t"].iloc[-1])
     return [

@@ -1,10 +1,12 @@
 """The MuJoCo stand-in for the ABLE exoskeleton and its user: physics, participants, protocols."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from armweight import ArmweightError
-from armweight.control import RobotCompensation, TransparentLaw
+from armweight.control import RobotCompensation, TransparentLaw, make_law
 from armweight.identify import identify_sagittal
 from armweight.sim.able import AblePlant, AbleRobot
 from armweight.sim.human import PointingUser, RelaxedUser
@@ -17,6 +19,7 @@ from armweight.sim.protocols import (
     simulate_block,
     simulate_calibration,
     simulate_robot_excitation,
+    v7_projection,
 )
 
 ROBOT = AbleRobot()
@@ -108,6 +111,35 @@ def test_with_the_elbow_on_the_robot_axis_the_misalignment_is_constant():
 def test_participants_are_reproducible_and_distinct():
     assert sample_participant(4) == sample_participant(4)
     assert sample_participant(4) != sample_participant(5)
+
+
+def test_v7_projection_recovers_a_v7_curve_exactly():
+    q = np.linspace(-1.5, 0.7, 37)
+    m_eq, phi, g = 1.93, 0.21, 9.81
+    F = m_eq * g * np.cos(q + phi) / np.cos(phi)  # V(7)
+    fit = v7_projection(q, F, g=g)
+    np.testing.assert_allclose(fit, (m_eq, phi, 0.0), atol=1e-12)
+
+
+def test_ground_truth_of_an_aligned_relaxed_arm_is_its_weight_in_closed_form():
+    # Elbow centres on the robot axis, no passive torque, massless slider and tool: the force
+    # is exactly V(7) with the geometric φ_h, and m_eq = m x_g cos φ_h / lever (V(6)-V(7)).
+    p = replace(sample_participant(7), elbow_dx_m=0.0, elbow_dz_m=0.0,
+                passive_stiffness_Nm_rad=0.0)  # fmt: skip
+    robot = ROBOT.with_(tool_mass_kg=0.0, slider_mass_kg=0.0)
+    truth = ground_truth(p, robot)
+    geo = p.geometry(0.0, rail_offset_m=robot.rail_offset_m)
+    phi = float(geo.phi_h)
+    assert truth["phi_rad"] == pytest.approx(phi, abs=1e-12)
+    assert truth["phi_h_range_rad"] == pytest.approx([phi, phi], abs=1e-12)
+    m_eq = p.mass_kg * p.com_m * np.cos(phi) / float(geo.lever_m)
+    assert truth["m_eq_kg"] == pytest.approx(m_eq, rel=1e-12)
+    assert truth["weight_only"]["m_eq_kg"] == pytest.approx(m_eq, rel=1e-12)
+    assert truth["model_mae_N"] < 1e-12
+    # A passive elbow adds a torque the V(7) projection absorbs; the weight alone is unchanged.
+    stiff = ground_truth(replace(p, passive_stiffness_Nm_rad=0.5), robot)
+    assert stiff["weight_only"]["m_eq_kg"] == pytest.approx(m_eq, rel=1e-12)
+    assert stiff["model_mae_N"] > 0.01
 
 
 def test_the_population_reproduces_v_tables_1_2_and_4():
@@ -255,7 +287,11 @@ class _IdealSupport:
 @pytest.fixture(scope="module")
 def blocks():
     participant = sample_participant(2)
-    transparent, emg = simulate_block(participant, n_movements=8, seed=2)
+    robot = {"kind": "robot_dynamics", **nominal_compensation(ROBOT).to_dict()}
+    law = make_law("transparent", robot=robot, torque_limit=ROBOT.torque_limit_Nm)
+    transparent, emg = simulate_block(
+        participant, law, law_name="transparent", n_movements=8, seed=2
+    )
     supported, emg_ws = simulate_block(
         participant, _IdealSupport(participant, ROBOT), law_name="ideal", n_movements=8, seed=2
     )

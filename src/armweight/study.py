@@ -186,7 +186,7 @@ def v_block_task(item):
     law = make_law(law_name, params=params, robot=robot, ff=ff, torque_limit=20.0)
     rec, _ = simulate_block(
         participant,
-        law if law_name != "transparent" else None,
+        law,
         law_name=law_name,
         n_movements=movements,
         seed=seed * 7 + order,
@@ -209,15 +209,13 @@ def v_validation_task(item):
     participant = sample_participant(seed, _v_population(3))
     blocks, emgs, errors = [], [], []
     for order, law_name in enumerate(laws):
-        law = None
-        if law_name != "transparent":
-            law = make_law(
-                law_name,
-                params=params,
-                robot=robot,
-                ff=feedforward.get(law_name),
-                torque_limit=20.0,
-            )
+        law = make_law(
+            law_name,
+            params=params,
+            robot=robot,
+            ff=feedforward.get(law_name),
+            torque_limit=20.0,
+        )
         rec, emg = simulate_block(
             participant, law, law_name=law_name, n_movements=movements, seed=seed * 7 + order
         )

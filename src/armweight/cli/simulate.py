@@ -101,10 +101,8 @@ def _law(args):
     from armweight.sim.protocols import nominal_compensation
 
     robot = args.robot
-    if robot is None:
+    if robot is None:  # the device's design compensation, before any identification
         robot = {"kind": "robot_dynamics", **nominal_compensation(AbleRobot()).to_dict()}
-    if args.law == "transparent" and args.robot is None:
-        return None  # the protocol's default: transparent over the design compensation
     return make_law(args.law, params=args.params, robot=robot, ff=args.ff, alpha=args.alpha,
                     torque_limit=AbleRobot().torque_limit_Nm)  # fmt: skip
 

@@ -14,8 +14,8 @@ from armweight.control.factory import (
     read_support,
 )
 from armweight.control.laws import Feedforward, ForceLaw, SupportModel
-from armweight.control.robot import RobotCompensation
 from armweight.control.transparent import TransparentLaw
+from armweight.models.robot import RobotCompensation
 
 __all__ = [
     "LAW_NAMES",

@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from armweight.control.laws import Feedforward, ForceLaw, SupportModel
-from armweight.control.robot import RobotCompensation
 from armweight.errors import ArmweightError
 from armweight.io.params import read_params
+from armweight.models.robot import RobotCompensation
 
 __all__ = ["LAW_NAMES", "make_law", "read_feedforward", "read_robot", "read_support"]
 

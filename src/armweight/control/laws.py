@@ -28,8 +28,8 @@ no allocation, no I/O and no logging: Python floats and ``math`` only.
 import math
 from dataclasses import dataclass
 
-from armweight.control.robot import RobotCompensation
 from armweight.errors import ArmweightError
+from armweight.models.robot import RobotCompensation
 from armweight.models.sagittal import STANDARD_GRAVITY
 
 __all__ = ["Feedforward", "ForceLaw", "SupportModel"]

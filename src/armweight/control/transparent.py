@@ -6,7 +6,7 @@
 """
 
 from armweight.control.laws import ForceLaw
-from armweight.control.robot import RobotCompensation
+from armweight.models.robot import RobotCompensation
 
 __all__ = ["TransparentLaw"]
 

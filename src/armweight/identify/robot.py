@@ -26,8 +26,8 @@ import numpy as np
 import pandas as pd
 from scipy import signal, special
 
-from armweight.control.robot import RobotCompensation
 from armweight.errors import IdentificationError
+from armweight.models.robot import RobotCompensation
 
 __all__ = ["ROBOT_PARAMETERS", "RobotFit", "identify_robot", "newey_west_covariance"]
 

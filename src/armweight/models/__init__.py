@@ -1,8 +1,10 @@
-"""Weight models: how a user's arm weight appears at the robot.
+"""Weight models: how a user's arm weight appears at the robot, and the robot's own dynamics.
 
-Sagittal elbow with joint misalignment (:mod:`armweight.models.sagittal`, V(6)–V(12)) and the
-reduction of a 3-D misaligned segment to the vertical plane of the link
-(:mod:`armweight.models.misalignment`, V(1)–V(5)).
+- :mod:`~armweight.models.sagittal`: the sagittal elbow with joint misalignment, V(6)–V(12);
+- :mod:`~armweight.models.misalignment`: the reduction of a 3-D misaligned segment to the
+  vertical plane of the link, V(1)–V(5);
+- :mod:`~armweight.models.robot`: the robot-dynamics compensation of V(14);
+- :mod:`~armweight.models.anthropometry`: segment tables (de Leva 1996, Winter 2009).
 """
 
 from armweight.models.misalignment import (
@@ -14,6 +16,7 @@ from armweight.models.misalignment import (
     vertical_plane_frame,
     weight_torque_about_axis,
 )
+from armweight.models.robot import RobotCompensation
 from armweight.models.sagittal import (
     STANDARD_GRAVITY,
     equivalent_mass,
@@ -27,6 +30,7 @@ from armweight.models.sagittal import (
 __all__ = [
     "STANDARD_GRAVITY",
     "PlanarReduction",
+    "RobotCompensation",
     "equivalent_mass",
     "interaction_force",
     "interaction_force_jacobian",

@@ -10,8 +10,9 @@
 - :func:`simulate_robot_excitation`: the robot alone on a multi-sine trajectory, to identify
   its own dynamics (V(14)).
 
-Every recording's sidecar carries the ground truth under ``truth`` (the participant, the exact
-static force curve and its best V(7) approximation); no identification reads it.
+Every recording's sidecar carries the ground truth under ``truth``, computed from the plant's
+exact statics in closed form (:func:`ground_truth`), never by the estimators under test; no
+identification reads it.
 """
 
 from dataclasses import asdict
@@ -19,11 +20,9 @@ from dataclasses import asdict
 import numpy as np
 import pandas as pd
 
-from armweight.control.robot import RobotCompensation
-from armweight.control.transparent import TransparentLaw
 from armweight.errors import ArmweightError, check_seed
-from armweight.identify.sagittal import fit_sagittal
 from armweight.io.recording import Recording, RecordingMeta, validate_recording
+from armweight.models.robot import RobotCompensation
 from armweight.models.sagittal import STANDARD_GRAVITY
 from armweight.sim.able import AblePlant, AbleRobot
 from armweight.sim.emg import synthesize_emg
@@ -39,6 +38,7 @@ __all__ = [
     "simulate_block",
     "simulate_calibration",
     "simulate_robot_excitation",
+    "v7_projection",
 ]
 
 #: V section 2.3.1: the three LED targets, robot angle from the horizontal [rad].
@@ -103,15 +103,53 @@ class PositionLaw:
         )
 
 
+def v7_projection(q, F, *, g=STANDARD_GRAVITY) -> tuple:
+    """The V(7) curve closest to a force curve, in closed form.
+
+    V(7), ``F = m_eq g cos(q + φ_h) / cos φ_h = a cos q + b sin q`` with ``a = m_eq g`` and
+    ``b = −m_eq g tan φ_h``, is linear in ``(a, b)``, and ``(m_eq, φ_h) ↔ (a, b)`` is one to one
+    for ``|φ_h| < π/2``: the least-squares V(7) curve is the orthogonal projection of ``F`` on
+    ``cos q`` and ``sin q`` (2 × 2 normal equations), with no iterative fit.
+
+    Parameters
+    ----------
+    q : array_like
+        Robot angles [rad], at least two distinct ones.
+    F : array_like
+        Force at those angles [N].
+    g : float, optional
+        Gravity [m/s²].
+
+    Returns
+    -------
+    tuple
+        ``(m_eq_kg, phi_rad, mae_N)``: the parameters and the mean absolute deviation of the
+        curve from ``F``.
+    """
+    q, F = np.asarray(q, dtype=float), np.asarray(F, dtype=float)
+    basis = np.stack([np.cos(q), np.sin(q)], axis=1)
+    (a, b) = np.linalg.solve(basis.T @ basis, basis.T @ F)
+    return float(a / g), float(np.arctan2(-b, a)), float(np.mean(np.abs(basis @ (a, b) - F)))
+
+
 def ground_truth(participant, robot: AbleRobot, *, q_range=V_CALIBRATION_RANGE_RAD) -> dict:
-    """What identification should find, computed from the exact statics.
+    """What identification should find, from the plant's exact statics in closed form.
+
+    The relaxed user's static force (:meth:`~armweight.sim.participant.Participant.static_force`:
+    the arm's weight, the passive elbow torque, the slider and tool) is known exactly at every
+    angle; its V(7) projection (:func:`v7_projection`) over ``q_range`` is what a perfect V(10)
+    fit of noise-free holds spread over that range finds. The weight alone (no passive torque,
+    slider or tool) and the geometric misalignment φ_h(q) of V(4) are given beside it, so that
+    what the identification absorbs besides the arm's weight is visible.
 
     Returns
     -------
     dict
-        ``participant`` (all its attributes), ``m_eq_kg`` and ``phi_rad`` of the best V(7)
-        fit to the exact relaxed static force over ``q_range`` (200 angles), ``model_mae_N``
-        of that fit, ``phi_h_poly_rad`` (quadratic fit of the geometric φ_h(q)), and
+        ``participant`` (all its attributes); ``m_eq_kg``, ``phi_rad`` and ``model_mae_N``: the
+        V(7) projection of the exact relaxed force over ``q_range`` (200 angles); ``weight_only``
+        (``m_eq_kg``, ``phi_rad``: the projection of the arm's gravity force alone);
+        ``phi_h_range_rad`` (least and greatest geometric φ_h over ``q_range``);
+        ``phi_h_poly_rad`` (quadratic least-squares polynomial of φ_h(q), low order first);
         ``force_curve`` (``q_rad``, ``F_N``: 50 points of the exact force).
     """
     q = np.linspace(*q_range, 200)
@@ -121,15 +159,23 @@ def ground_truth(participant, robot: AbleRobot, *, q_range=V_CALIBRATION_RANGE_R
         tool_mass_kg=robot.tool_mass_kg,
         slider_mass_kg=robot.slider_mass_kg,
     )
-    fit = fit_sagittal(np.repeat(q, 3), np.repeat(F, 3), np.repeat(np.arange(q.size), 3))
-    phi_h = participant.geometry(q, rail_offset_m=robot.rail_offset_m).phi_h
+    m_eq, phi, mae = v7_projection(q, F)
+    geometry = participant.geometry(q, rail_offset_m=robot.rail_offset_m)
+    # The arm's weight alone: its torque about the human elbow over the cuff's lever, V(6)-V(7).
+    weight = (
+        participant.mass_kg * STANDARD_GRAVITY * participant.com_m * np.cos(geometry.theta_h)
+        / geometry.lever_m
+    )  # fmt: skip
+    m_eq_weight, phi_weight, _ = v7_projection(q, weight)
     coarse = np.linspace(*q_range, 50)
     return {
         "participant": participant.to_dict(),
-        "m_eq_kg": fit.m_eq_kg,
-        "phi_rad": fit.phi_rad,
-        "model_mae_N": fit.mae_N,
-        "phi_h_poly_rad": np.polynomial.polynomial.polyfit(q, phi_h, 2).tolist(),
+        "m_eq_kg": m_eq,
+        "phi_rad": phi,
+        "model_mae_N": mae,
+        "weight_only": {"m_eq_kg": m_eq_weight, "phi_rad": phi_weight},
+        "phi_h_range_rad": [float(geometry.phi_h.min()), float(geometry.phi_h.max())],
+        "phi_h_poly_rad": np.polynomial.polynomial.polyfit(q, geometry.phi_h, 2).tolist(),
         "force_curve": {
             "q_rad": coarse.tolist(),
             "F_N": np.interp(coarse, q, F).tolist(),
@@ -225,10 +271,10 @@ def simulate_calibration(
 
 def simulate_block(
     participant,
-    law=None,
+    law,
     robot: AbleRobot | None = None,
     *,
-    law_name="transparent",
+    law_name,
     n_movements=30,
     trial_s=3.0,
     static_hold_s=5.0,
@@ -242,13 +288,14 @@ def simulate_block(
     Parameters
     ----------
     participant : Participant
-    law : object, optional
-        ``step(q=, dq=, F=, dt=) -> tau``; default the transparent law over the robot's
-        nominal compensation.
+    law : object
+        ``step(q=, dq=, F=, dt=) -> tau``, e.g. from :func:`armweight.control.make_law`. Every
+        condition of a comparison, transparent included, should be built the same way (the
+        same identified robot model and limits), so that only the law differs.
     robot : AbleRobot, optional
         The device (default: :class:`AbleRobot` defaults).
-    law_name : str, optional
-        Written in the ``law`` column.
+    law_name : str
+        Written in the ``law`` column and the sidecar.
     n_movements : int, optional
         Pointing movements (V: 30, alternately up and down).
     trial_s : float, optional
@@ -276,10 +323,13 @@ def simulate_block(
         ``t`` and ``emg_brachioradialis, emg_biceps, emg_triceps_long, emg_triceps_lateral``
         [V] at 2 kHz.
     """
+    if not callable(getattr(law, "step", None)):
+        raise ArmweightError(
+            "simulate_block needs a law with step(q=, dq=, F=, dt=): build one with "
+            "armweight.control.make_law(name, params=, robot=, ...)"
+        )
     robot = robot or AbleRobot()
     plant = AblePlant(robot, participant)
-    if law is None:
-        law = TransparentLaw(nominal_compensation(robot), torque_limit=robot.torque_limit_Nm)
     rate = rate_hz
     targets = V_TARGETS_RAD
 
