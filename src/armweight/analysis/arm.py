@@ -1,0 +1,92 @@
+"""J's multi-DoF protocols: the sensitivity analysis and the efficacy comparison (J Figs 4–5)."""
+
+import numpy as np
+import pandas as pd
+
+from armweight.analysis._common import as_table
+from armweight.errors import ArmweightError
+
+__all__ = ["analyze_arm_calibration", "analyze_efficacy"]
+
+
+def analyze_arm_calibration(recording, robot=None) -> dict:
+    """J's sensitivity analysis of a multi-DoF calibration (Equilibrium per pose, Full per pair).
+
+    Parameters
+    ----------
+    recording : Recording
+        ``armweight simulate arm-calibration`` or a robot's log with labelled holds.
+    robot : ArmRobot, optional
+        Default the shipped ARMin-like robot.
+
+    Returns
+    -------
+    dict
+        ``sensitivity``: :func:`armweight.arm.sensitivity_analysis`'s estimates (support forces
+        [N] per pose or pose pair, their temporal SD, within J's δ_f, the best one) with the
+        subject.
+    """
+    from armweight.arm import ArmRobot, sensitivity_analysis
+
+    result = sensitivity_analysis(recording, robot if robot is not None else ArmRobot())
+    table = result.estimates.assign(subject=recording.meta.subject)
+    return {"sensitivity": as_table(table, "sensitivity")}
+
+
+def analyze_efficacy(recording, emg, *, subject=None) -> dict:
+    """Residual holding torques and the MEI of J's efficacy comparison (J Figs 4–5).
+
+    Parameters
+    ----------
+    recording : Recording
+        An efficacy recording (:func:`armweight.sim.arm_protocols.simulate_efficacy`): ``pose``
+        and ``condition`` codes, whose names the sidecar lists under ``poses`` and
+        ``conditions`` (``passive``, ``active``, then the methods), and the human torques
+        ``tau_h_*`` [N·m].
+    emg : Recording
+        Its EMG (:func:`armweight.sim.arm_protocols.efficacy_emg`): ``t``, ``pose``,
+        ``condition``, ``emg_<muscle>`` [V], covering each condition.
+    subject : str, optional
+        Default the sidecar's.
+
+    Returns
+    -------
+    dict
+        ``holding_torques`` (mean human joint torques per pose and condition [N·m], the middle
+        2/3 of each condition, and the norm of the shoulder and elbow components) and ``mei``
+        (J(8)–J(10) from the mean SRE of the middle 2/3 of each condition's EMG, negative J(10)
+        weights set to zero).
+    """
+    from armweight.evaluate.effort import effort_index
+    from armweight.signals import Signals, j_sre
+    from armweight.sim.arm_protocols import holding_torques
+
+    subject = subject if subject is not None else recording.meta.subject
+    meta = recording.meta.extra
+    for key in ("poses", "conditions"):
+        if key not in meta:
+            raise ArmweightError(f"{recording.name}: the sidecar lacks '{key}' (code → name)")
+    torques = holding_torques(recording).assign(subject=subject)
+    for column in ("pose", "condition"):
+        if column not in emg.data:
+            raise ArmweightError(f"{emg.name}: efficacy EMG needs a '{column}' column")
+    channels = emg.emg_channels
+    if not channels:
+        raise ArmweightError(f"{emg.name}: no emg_<muscle> columns")
+    rate = emg.meta.sample_rate_hz or 1.0 / float(np.median(np.diff(emg.t)))
+    rows = []
+    held = emg.data[(emg.data["condition"] >= 0) & (emg.data["pose"] >= 0)]
+    for (pose, condition), group in held.groupby(["pose", "condition"], sort=True):
+        x = Signals(
+            group[channels].to_numpy(),
+            rate_hz=rate,
+            channels=tuple(c.removeprefix("emg_") for c in channels),
+        )
+        sre = j_sre(x)
+        sre["subject"], sre["pose"] = subject, meta["poses"][int(pose)]
+        sre["condition"] = meta["conditions"][int(condition)]
+        rows.append(sre)
+    if not rows:
+        raise ArmweightError(f"{emg.name}: no EMG inside a condition")
+    mei = effort_index(pd.concat(rows, ignore_index=True), negative_weights="zero")
+    return {"holding_torques": as_table(torques, "holding_torques"), "mei": as_table(mei, "mei")}

@@ -1,0 +1,144 @@
+"""The statistics of both papers over the analysis tables (V section 2.3.2, J(11))."""
+
+import numpy as np
+
+from armweight.analysis._common import as_table
+from armweight.errors import ArmweightError
+
+__all__ = ["statistics_tables"]
+
+
+def _complete(table, factor):
+    """Rows of the subjects observed at every level of ``factor``; and the subjects dropped."""
+    levels = table[factor].nunique()
+    counts = table.groupby("subject")[factor].nunique()
+    keep = counts.index[counts == levels]
+    dropped = sorted(str(s) for s in counts.index[counts < levels])
+    return table[table["subject"].isin(keep)], dropped
+
+
+def _tracking_stats(tracking, static, *, min_subjects, notes):
+    from armweight.evaluate.statistics import pairwise_paired, rm_anova
+
+    records = []
+    designs = [("dynamic", tracking, "mae_N", "law")]
+    if static is not None and len(static):
+        dv = "mae_Nm" if static["mae_Nm"].notna().all() else "mae_N"
+        designs.append(("static", static, dv, ["law", "target"]))
+    for condition, table, dv, within in designs:
+        # Transparent mode targets no force (F̂ = 0): its "error" is the interaction force
+        # itself, not a tracking error of a weight-support law; V compares BC, FFTF, FFCM.
+        table = table[table["law"] != "transparent"]
+        if not len(table):
+            continue
+        data, dropped = _complete(table, "law")
+        if dropped:
+            notes.append(f"stats_tracking ({condition}): subjects {dropped} lack a law; left out")
+        n, k = data["subject"].nunique(), data["law"].nunique()
+        if n < min_subjects or k < 2:
+            notes.append(
+                f"stats_tracking ({condition}) skipped: {n} subject(s) with all of "
+                f"{k} law(s); needs ≥ {min_subjects} subjects and ≥ 2 laws"
+            )
+            continue
+        try:
+            anova = rm_anova(data, dv=dv, within=within, subject="subject", aggregate="mean")
+            post = pairwise_paired(
+                data, dv=dv, within="law", subject="subject", padjust="bonf", aggregate="mean"
+            )
+        except ArmweightError as error:
+            notes.append(f"stats_tracking ({condition}) skipped: {error}")
+            continue
+        records += [
+            {"condition": condition, "test": "rm_anova", "dv": dv, **r}
+            for r in anova.to_dict("records")
+        ]
+        records += [
+            {"condition": condition, "test": "posthoc_paired", "dv": dv, **r}
+            for r in post.to_dict("records")
+        ]
+    return as_table(records, "stats_tracking") if records else None
+
+
+def _mei_stats(mei, *, min_subjects, reference, notes):
+    from armweight.evaluate.statistics import dunnett_contrasts, mixed_model
+
+    n = mei["subject"].nunique()
+    if n < min_subjects or mei["method"].nunique() < 2:
+        notes.append(
+            f"stats_mei skipped: {n} subject(s), {mei['method'].nunique()} method(s); "
+            f"needs ≥ {min_subjects} subjects and ≥ 2 methods"
+        )
+        return None
+    methods = sorted(mei["method"].unique())
+    ref = reference if reference in methods else methods[0]
+    if reference is not None and reference not in methods:
+        notes.append(f"stats_mei: no method {reference!r}; Dunnett reference {ref!r}")
+    fixed = ("method", "pose") if mei["pose"].nunique() > 1 else ("method",)
+    try:
+        result = mixed_model(mei, dv="mei", fixed=fixed, group="subject", reference={"method": ref})
+        dunnett = dunnett_contrasts(result, factor="method", reference=ref)
+    except ArmweightError as error:
+        notes.append(f"stats_mei skipped: {error}")
+        return None
+    if result.messages:
+        notes.append(
+            f"stats_mei: {len(result.messages)} statsmodels warning(s) while fitting, "
+            f"the last: {result.messages[-1]}"
+        )
+    if not result.converged:
+        notes.append("stats_mei: a mixed-model fit did not converge; read its p-values with care")
+    lr = result.lr_tests.copy()
+    undefined = ~np.isfinite(lr["chi2"].to_numpy(float))
+    if undefined.any():
+        # An ML fit whose log-likelihood is not finite (a degenerate random-effect variance
+        # with few subjects) leaves no test: say so rather than print chi2 = -inf, p = 1.
+        notes.append(
+            f"stats_mei: LR test(s) of {lr.loc[undefined, 'Source'].tolist()} undefined "
+            "(an ML fit has a non-finite log-likelihood); chi2 and p_val left empty"
+        )
+        lr.loc[undefined, ["chi2", "p_val"]] = np.nan
+    records = [{"test": "lr_test", **r} for r in lr.to_dict("records")]
+    records += [{"test": "dunnett", **r} for r in dunnett.to_dict("records")]
+    return as_table(records, "stats_mei")
+
+
+def statistics_tables(tables, *, min_subjects=3, mei_reference="equilibrium"):
+    """The statistics of both papers over the analysis tables, when there are enough subjects.
+
+    Parameters
+    ----------
+    tables : mapping
+        Table name → DataFrame (``tracking``, ``static``, ``mei``).
+    min_subjects : int, optional
+        Fewest subjects (observed in every law, for the tracking tests) for a test to run.
+    mei_reference : str, optional
+        Method the others are compared with (J: Equilibrium); the first method in sorted order
+        when absent.
+
+    Returns
+    -------
+    stats : dict
+        ``stats_tracking`` — one-way rm-ANOVA of the dynamic MAE across laws and two-way (law ×
+        target) of the static MAE, Greenhouse–Geisser corrected, then Bonferroni-corrected
+        paired t-tests between laws (V section 2.3.2; paired, unlike V's own analysis);
+        ``stats_mei`` — likelihood-ratio tests of ``mei ~ method (+ pose) + (1|subject)``
+        (J(11), ML fits) and Dunnett contrasts of every method against the reference
+        (simultaneous, multivariate t). A table is absent when its test could not run.
+    notes : list of str
+        Why a test was skipped, subjects left out, fit warnings.
+    """
+    notes, stats = [], {}
+    tracking = tables.get("tracking")
+    if tracking is not None and len(tracking):
+        table = _tracking_stats(
+            tracking, tables.get("static"), min_subjects=min_subjects, notes=notes
+        )
+        if table is not None:
+            stats["stats_tracking"] = table
+    mei = tables.get("mei")
+    if mei is not None and len(mei):
+        table = _mei_stats(mei, min_subjects=min_subjects, reference=mei_reference, notes=notes)
+        if table is not None:
+            stats["stats_mei"] = table
+    return stats, notes
