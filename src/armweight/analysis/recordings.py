@@ -241,15 +241,40 @@ def analyze_recordings(
         A file given twice, an unreadable or unknown recording (every file is read and checked
         before any analysis). A listed EMG companion of a listed recording is skipped.
     """
+    paths = _distinct_paths(paths)
+    loaded, inputs, listing = _read_all(paths, progress=progress)
+    tables, notes = _analyze_loaded(loaded)
+    stats, stat_notes = statistics_tables(
+        tables, min_subjects=min_subjects, mei_reference=mei_reference
+    )
+    tables.update(stats)
+    notes += stat_notes
+    ordered = {name: tables[name] for name in TABLE_COLUMNS if name in tables}
+    unique_inputs = list(dict.fromkeys(p.resolve() for p in inputs))
+    return Analysis(tables=ordered, notes=notes, inputs=unique_inputs, recordings=listing)
+
+
+def _distinct_paths(paths) -> list:
+    """The paths given, as Paths; an ArmweightError when there is none or one is given twice."""
     paths = [Path(p) for p in paths]
     if not paths:
         raise ArmweightError("no recording given")
-    seen = {}
+    seen = set()
     for path in paths:
         key = path.resolve()
         if key in seen:
             raise ArmweightError(f"{path} is given twice")
-        seen[key] = path
+        seen.add(key)
+    return paths
+
+
+def _read_all(paths, *, progress):
+    """Read and check every recording before any analysis; listed EMG companions are skipped.
+
+    Returns ``(loaded, inputs, listing)``: ``(recording, kind, emg)`` per recording, every file
+    read (:func:`_inputs_of`) and the ``path, protocol, subject`` records of
+    :attr:`Analysis.recordings`.
+    """
     companions = _listed_companions(paths)
     loaded, inputs, listing = [], [], []
     for path in paths:
@@ -264,50 +289,56 @@ def analyze_recordings(
         if progress is not None:
             extra = f" + EMG {emg.name}" if emg is not None else ""
             progress(f"read {path.name}: {kind}, subject {recording.meta.subject}{extra}")
+    return loaded, inputs, listing
+
+
+def _analyze_loaded(loaded):
+    """Each recording analysed by kind, the tables pooled over recordings: ``(tables, notes)``.
+
+    The blocks of a subject are analysed together (:func:`analyze_blocks`), and so are all the
+    workspace recordings (:func:`analyze_workspace`).
+    """
     frames, notes = {}, []
-
-    def add(result):
-        for name, table in result.items():
-            if isinstance(table, pd.DataFrame):
-                frames.setdefault(name, []).append(table)
-
-    by_subject = {}
-    workspace = []
+    by_subject, workspace = {}, []
     for recording, kind, emg in loaded:
         if kind == "calibration":
-            add(analyze_calibration(recording))
+            _collect(frames, analyze_calibration(recording))
         elif kind == "arm-calibration":
-            add(analyze_arm_calibration(recording))
+            _collect(frames, analyze_arm_calibration(recording))
         elif kind == "efficacy":
-            add(analyze_efficacy(recording, emg))
+            _collect(frames, analyze_efficacy(recording, emg))
         elif kind == "workspace":
             workspace.append(recording)
         else:
             by_subject.setdefault(recording.meta.subject, []).append((recording, emg))
     for subject, items in by_subject.items():
-        result = analyze_blocks([r for r, _ in items], emg=[e for _, e in items])
-        missing = [r.name for r, e in items if e is None]
-        if missing:
-            notes.append(f"subject {subject}: no EMG for {missing}; left out of the EMG tables")
-        if result["n_emg_outliers"]:
-            notes.append(
-                f"subject {subject}: {result['n_emg_outliers']} EMG burst row(s) beyond "
-                "3 SD removed from emg_dynamic"
-            )
-        add(result)
+        _collect(frames, _subject_blocks(subject, items, notes=notes))
     if workspace:
         result = analyze_workspace(workspace)
         notes += result["notes"]
-        add(result)
-    tables = {name: concat_tables(parts, name) for name, parts in frames.items()}
-    stats, stat_notes = statistics_tables(
-        tables, min_subjects=min_subjects, mei_reference=mei_reference
-    )
-    tables.update(stats)
-    notes += stat_notes
-    ordered = {name: tables[name] for name in TABLE_COLUMNS if name in tables}
-    unique_inputs = list(dict.fromkeys(p.resolve() for p in inputs))
-    return Analysis(tables=ordered, notes=notes, inputs=unique_inputs, recordings=listing)
+        _collect(frames, result)
+    return {name: concat_tables(parts, name) for name, parts in frames.items()}, notes
+
+
+def _collect(frames, result):
+    """Append the tables (DataFrames) of one result to ``frames`` (name → list of tables)."""
+    for name, table in result.items():
+        if isinstance(table, pd.DataFrame):
+            frames.setdefault(name, []).append(table)
+
+
+def _subject_blocks(subject, items, *, notes):
+    """:func:`analyze_blocks` of one subject's ``(block, emg)`` pairs; notes what it left out."""
+    result = analyze_blocks([r for r, _ in items], emg=[e for _, e in items])
+    missing = [r.name for r, e in items if e is None]
+    if missing:
+        notes.append(f"subject {subject}: no EMG for {missing}; left out of the EMG tables")
+    if result["n_emg_outliers"]:
+        notes.append(
+            f"subject {subject}: {result['n_emg_outliers']} EMG burst row(s) beyond "
+            "3 SD removed from emg_dynamic"
+        )
+    return result
 
 
 def output_paths(directory) -> dict:
