@@ -1,0 +1,550 @@
+"""The sections of the HTML report: one builder per group of analysis tables.
+
+Each builder takes the tables of its section that are present (name → DataFrame, see
+:data:`SECTIONS`) and returns HTML fragments: figures drawn with matplotlib's object API
+(``matplotlib.figure.Figure``, rendered by Agg, embedded as base64 PNG) and tables. The page
+around them (template, table of contents, provenance) is :mod:`armweight.report.html`.
+"""
+
+import base64
+import html
+import io
+from functools import partial
+
+import numpy as np
+import pandas as pd
+
+from armweight.errors import ArmweightError
+
+__all__ = ["HEADLINE_COLUMNS", "SECTIONS", "headline_section", "html_table", "section_parts"]
+
+#: Columns of the optional headline table (the first section of the page).
+HEADLINE_COLUMNS = ("quantity", "paper", "paper_value", "study_value", "note")
+
+#: Section id → (title, the tables it draws from).
+SECTIONS = {
+    "identification": (
+        "Identification with and without joint misalignment",
+        ("identification", "calibration_holds", "calibration_fits"),
+    ),
+    "tracking": ("Force tracking", ("tracking", "static", "tracking_samples")),
+    "movements": ("Pointing movements", ("movements", "traces")),
+    "emg": ("Muscle activity (V)", ("emg_static", "emg_dynamic")),
+    "sensitivity": ("Sensitivity analysis (J)", ("sensitivity",)),
+    "efficacy": ("Efficacy of the weight compensation methods (J)", ("mei", "holding_torques")),
+    "workspace": ("Horizontal workspace (J)", ("workspace", "workspace_outlines")),
+    "statistics": ("Statistics", ("stats_tracking", "stats_mei")),
+}
+
+
+# --------------------------------------------------------------------------------------------
+# pieces of a section
+# --------------------------------------------------------------------------------------------
+
+
+def _png(fig) -> str:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=100)
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def _figure(fig, *, ident, caption) -> str:
+    return (
+        f'<figure id="{ident}"><img alt="{html.escape(caption)}" '
+        f'src="data:image/png;base64,{_png(fig)}"><figcaption>{caption}</figcaption>'
+        "</figure>"
+    )
+
+
+def _grid(n, *, ncols, size):
+    from matplotlib.figure import Figure
+
+    ncols = max(1, min(ncols, n))
+    nrows = int(np.ceil(n / ncols))
+    fig = Figure(figsize=(size[0] * ncols, size[1] * nrows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False).ravel())
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig, axes[:n]
+
+
+def _panel_figure(panels, *, ncols, size, ident, caption) -> str:
+    """A figure of titled panels: per ``(draw, title)``, ``draw(ax=ax)`` then the title."""
+    fig, axes = _grid(len(panels), ncols=ncols, size=size)
+    for ax, (draw, title) in zip(axes, panels, strict=True):
+        draw(ax=ax)
+        ax.set_title(title, fontsize=10)
+    return _figure(fig, ident=ident, caption=caption)
+
+
+def html_table(frame, *, digits=4) -> str:
+    """An HTML table: numbers right-aligned with ``digits`` significant digits, text left.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+    digits : int, optional
+        Significant digits of the floats (NaN is an empty cell, booleans are yes/no).
+
+    Returns
+    -------
+    str
+    """
+
+    def cell(x):
+        if isinstance(x, bool | np.bool_):
+            return "<td>" + ("yes" if x else "no") + "</td>"
+        if isinstance(x, int | np.integer):
+            return f'<td class="num">{x}</td>'
+        if isinstance(x, float | np.floating):
+            return '<td class="num">' + ("" if np.isnan(x) else f"{x:.{digits}g}") + "</td>"
+        if x is None or (isinstance(x, str) and x == "") or x is pd.NA:
+            return "<td></td>"
+        return f"<td>{html.escape(str(x))}</td>"
+
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in frame.columns)
+    rows = "".join(
+        "<tr>" + "".join(cell(x) for x in row) + "</tr>" for row in frame.itertuples(index=False)
+    )
+    return f'<table class="data"><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>'
+
+
+def _mean_sd(frame, by, columns) -> pd.DataFrame:
+    grouped = frame.groupby(by, sort=False)[list(columns)]
+    mean, sd = grouped.mean(), grouped.std(ddof=1)
+    out = pd.DataFrame(index=mean.index)
+    for c in columns:
+        out[c] = [
+            f"{m:.3g} ± {s:.2g}" if np.isfinite(s) else f"{m:.3g}"
+            for m, s in zip(mean[c], sd[c], strict=True)
+        ]
+    out = out.reset_index()
+    if "law" in out:
+        from armweight.report._common import LAW_ORDER, ordered
+
+        rank = {law: k for k, law in enumerate(ordered(out["law"], LAW_ORDER))}
+        keys = [c for c in by if c != "law"]
+        out = out.sort_values(
+            by=[*keys, "law"],
+            key=lambda col: col.map(rank) if col.name == "law" else col,
+            kind="stable",
+        )
+    return out
+
+
+def headline_section(headline) -> str:
+    """The headline section: a study's key numbers beside the papers'.
+
+    Parameters
+    ----------
+    headline : pandas.DataFrame
+        With the columns :data:`HEADLINE_COLUMNS` (others are left out).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ArmweightError
+        Not a DataFrame, or a column missing.
+    """
+    if not isinstance(headline, pd.DataFrame):
+        raise ArmweightError(
+            f"the headline is a pandas DataFrame with columns {list(HEADLINE_COLUMNS)}"
+        )
+    missing = [c for c in HEADLINE_COLUMNS if c not in headline]
+    if missing:
+        raise ArmweightError(f"the headline table lacks the column(s) {missing}")
+    return (
+        '<section id="headline"><h2>Headline: this study beside the papers</h2>'
+        + html_table(headline[list(HEADLINE_COLUMNS)])
+        + "</section>"
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# sections
+# --------------------------------------------------------------------------------------------
+
+
+def _identification(t):
+    from armweight.report.identification import plot_calibration_fits
+
+    parts = []
+    ident = t.get("identification")
+    if "calibration_holds" in t and "calibration_fits" in t:
+        subjects = list(dict.fromkeys(t["calibration_holds"]["subject"].astype(str)))
+        shown = subjects[:6]
+        fig, axes = _grid(len(shown), ncols=3, size=(4.2, 3.3))
+        for ax, subject in zip(axes, shown, strict=True):
+            plot_calibration_fits(
+                t["calibration_holds"],
+                t["calibration_fits"],
+                subject=subject,
+                identification=ident,
+                ax=ax,
+            )
+        more = f" (the first 6 of {len(subjects)} subjects)" if len(subjects) > 6 else ""
+        parts.append(
+            _figure(
+                fig,
+                ident="fig-v6",
+                caption=(
+                    f"V Fig. 6 — calibration{more}: mean interaction force of each hold and the "
+                    f"model "
+                    "V(7) fitted with joint misalignment (solid) and without (φ ≡ 0, dashed)."
+                ),
+            )
+        )
+    if ident is not None:
+        show = ident[
+            [
+                "subject",
+                "model",
+                "m_eq_kg",
+                "m_eq_ci95_low_kg",
+                "m_eq_ci95_high_kg",
+                "phi_rad",
+                "mae_N",
+                "n_poses",
+            ]
+        ].copy()
+        show.insert(6, "phi_deg", np.rad2deg(show["phi_rad"]))
+        wide = ident.pivot_table(index="subject", columns="model", values="mae_N")
+        ratio = ""
+        if {"jm", "no_jm"} <= set(wide.columns):
+            r = (wide["no_jm"] / wide["jm"]).to_numpy(float)
+            ratio = (
+                f"<p>MAE without JM / with JM: mean {np.mean(r):.2f} over {r.size} "
+                "subject(s) (V Table 3: 1.9 N / 0.62 N ≈ 3.1).</p>"
+            )
+        parts.append("<h3>Identified parameters (V Tables 3–4)</h3>" + html_table(show) + ratio)
+    return parts
+
+
+def _tracking(t):
+    from armweight.report.tracking import plot_error_vs, plot_mae_per_law
+
+    parts = []
+    if "tracking_samples" in t:
+        samples = t["tracking_samples"]
+        by_force = partial(plot_error_vs, samples, x="F_theory_N")
+        by_angle = partial(plot_error_vs, samples, x="q_rad")
+        panels = [
+            (by_force, "(a) against the theoretical force"),
+            (by_angle, "(b) against the robot angle"),
+        ]
+        parts.append(
+            _panel_figure(
+                panels,
+                ncols=2,
+                size=(5.4, 4.0),
+                ident="fig-v3",
+                caption=(
+                    "V Fig. 3 — signed tracking error F − F̂ during the movements (samples "
+                    "thinned) and "
+                    "each law's least-squares line: the affine trends FFTF and FFCM learn."
+                ),
+            )
+        )
+    if "static" in t or "tracking" in t:
+        panels = []
+        if "static" in t:
+            static = t["static"]
+            value = "mae_Nm" if static["mae_Nm"].notna().all() else "mae_N"
+            draw = partial(plot_mae_per_law, static, value=value, by="target")
+            panels.append((draw, "static holds, per target (V Fig. 7)"))
+        if "tracking" in t:
+            draw = partial(plot_mae_per_law, t["tracking"], value="mae_N")
+            panels.append((draw, "dynamic, per block (V Fig. 8)"))
+        parts.append(
+            _panel_figure(
+                panels,
+                ncols=2,
+                size=(5.4, 3.8),
+                ident="fig-v7-8",
+                caption=(
+                    "V Figs 7–8 — mean absolute error |F − F̂| per law: bars the mean over "
+                    "subjects, "
+                    "error bars the SD, dots the subjects. In transparent mode F̂ = 0, so its "
+                    "“error” is the interaction force itself."
+                ),
+            )
+        )
+        rows = []
+        if "tracking" in t:
+            rows.append(_mean_sd(t["tracking"], ["law"], ["mae_N"]).assign(condition="dynamic"))
+        if "static" in t:
+            rows.append(_mean_sd(t["static"], ["law"], ["mae_N"]).assign(condition="static"))
+        summary = pd.concat(rows, ignore_index=True)[["condition", "law", "mae_N"]]
+        parts.append("<h3>MAE per law, mean ± SD over blocks [N]</h3>" + html_table(summary))
+    return parts
+
+
+def _movements(t):
+    from armweight.report._common import LAW_ORDER, ordered
+    from armweight.report.movements import plot_traces
+
+    parts = []
+    if "traces" in t:
+        laws = ordered(t["traces"]["law"], LAW_ORDER)
+        fig, axes = _grid(len(laws), ncols=4, size=(3.6, 3.2))
+        for ax, law in zip(axes, laws, strict=True):
+            plot_traces(t["traces"], law=law, ax=ax)
+        parts.append(
+            _figure(
+                fig,
+                ident="fig-v9",
+                caption=(
+                    "V Fig. 9 — angle of the first upward (solid) and downward (dashed) "
+                    "movements of "
+                    "each block against normalised time: 0 at the onset, 1 at the offset (speed "
+                    "5 % "
+                    "of its peak)."
+                ),
+            )
+        )
+    if "movements" in t:
+        m = t["movements"].copy()
+        columns = [
+            "duration_s",
+            "peak_velocity_rad_s",
+            "peak_acceleration_rad_s2",
+            "amplitude_rad",
+            "first_submovement_rad",
+        ]
+        summary = _mean_sd(m.dropna(subset=["duration_s"]), ["law", "direction"], columns)
+        parts.append(
+            "<h3>Kinematics per law and direction, mean ± SD over movements "
+            "(V Table 5; SI units: s, rad/s, rad/s², rad)</h3>" + html_table(summary)
+        )
+    return parts
+
+
+def _emg(t):
+    from armweight.report.emg import plot_emg_dynamic, plot_emg_static
+
+    panels = []
+    if "emg_static" in t:
+        for group in ("flexors", "extensors"):
+            draw = partial(plot_emg_static, t["emg_static"], group=group)
+            panels.append((draw, f"static holds, {group} (V Fig. 10)"))
+    if "emg_dynamic" in t:
+        draw = partial(plot_emg_dynamic, t["emg_dynamic"])
+        panels.append((draw, "acceleration phase (V Fig. 11)"))
+    if not panels:
+        return []
+    return [
+        _panel_figure(
+            panels,
+            ncols=3,
+            size=(4.4, 3.6),
+            ident="fig-v10-11",
+            caption=(
+                "V Figs 10–11 — EMG envelopes normalised by each muscle's maximum over the "
+                "subject's "
+                "experiment: RMS in the 5-s static holds per muscle group, and the peak of the "
+                "agonist "
+                "group from the onset to the peak velocity (outliers beyond 3 SD removed)."
+            ),
+        )
+    ]
+
+
+def _sensitivity(t):
+    from types import SimpleNamespace
+
+    from armweight.report.sensitivity import plot_sensitivity
+
+    table = t["sensitivity"]
+    subjects = list(dict.fromkeys(table["subject"].astype(str)))[:3]
+    fig, axes = _grid(2 * len(subjects), ncols=2, size=(5.0, 4.0))
+    for k, subject in enumerate(subjects):
+        rows = table[table["subject"].astype(str) == subject]
+        rows = rows.assign(
+            singular=rows["singular"].astype(bool),
+            within_delta=rows["within_delta"].astype(bool),
+            best=rows["best"].astype(bool),
+        )
+        for j, method in enumerate(("equilibrium", "full")):
+            ax = axes[2 * k + j]
+            if (rows["method"] == method).any():
+                plot_sensitivity(SimpleNamespace(estimates=rows), method=method, ax=ax)
+                ax.set_title(f"{subject}: {ax.get_title()}", fontsize=9)
+            else:
+                ax.set_visible(False)
+    return [
+        _figure(
+            fig,
+            ident="fig-j-sensitivity",
+            caption=(
+                "J sensitivity analysis — support forces estimated at each pose (Equilibrium) "
+                "and pose "
+                "pair (Full), with their temporal SD; filled: within δ_f of the measured force."
+            ),
+        )
+    ]
+
+
+def _efficacy(t):
+    from armweight.report.effort import plot_holding_torques, plot_mei, plot_mei_means
+
+    parts = []
+    panels = []
+    if "mei" in t:
+        panels.append((partial(plot_mei, t["mei"]), "MEI per pose and method (J Fig. 4)"))
+    if "holding_torques" in t:
+        draw = partial(plot_holding_torques, t["holding_torques"])
+        panels.append((draw, "residual human holding torque"))
+    parts.append(
+        _panel_figure(
+            panels,
+            ncols=2,
+            size=(5.6, 3.8),
+            ident="fig-j4",
+            caption=(
+                "J Fig. 4 — mean effort index J(9) per pose and method over subjects (0: as "
+                "relaxed as "
+                "the passive reference, 1: as the unsupported active hold), beside the human joint "
+                "torque left to hold the pose (norm of the shoulder and elbow components)."
+            ),
+        )
+    )
+    if "mei" in t:
+        fig, axes = _grid(1, ncols=1, size=(5.0, 2.6))
+        plot_mei_means(t["mei"], ax=axes[0])
+        parts.append(
+            _figure(
+                fig,
+                ident="fig-j5",
+                caption=(
+                    "J Fig. 5 — MEI per method, mean over subjects (poses averaged) with a 95 % t "
+                    "interval; the contrasts of the mixed model are in the statistics section."
+                ),
+            )
+        )
+        from armweight.report._common import METHOD_ORDER, ordered
+
+        pivot = t["mei"].pivot_table(index="pose", columns="method", values="mei")
+        pivot = pivot[ordered(pivot.columns, METHOD_ORDER)].reset_index()
+        pivot.columns.name = None
+        parts.append("<h3>Mean MEI per pose and method</h3>" + html_table(pivot))
+    return parts
+
+
+def _workspace(t):
+    import shapely
+
+    from armweight.report.workspace import plot_workspace
+
+    parts = []
+    if "workspace_outlines" in t:
+        o = t["workspace_outlines"]
+        keys = list(
+            dict.fromkeys(zip(o["subject"].astype(str), o["height"].astype(str), strict=True))
+        )[:9]
+        fig, axes = _grid(len(keys), ncols=3, size=(4.0, 4.8))
+        for ax, (subject, height) in zip(axes, keys, strict=True):
+            part = o[(o["subject"].astype(str) == subject) & (o["height"].astype(str) == height)]
+            outlines = {
+                c: shapely.Polygon(g.sort_values("vertex")[["x_m", "y_m"]].to_numpy())
+                for c, g in part.groupby("condition", sort=False)
+            }
+            plot_workspace(outlines, ax=ax, title=f"{subject}, {height}")
+        parts.append(
+            _figure(
+                fig,
+                ident="fig-j7",
+                caption=(
+                    "J Fig. 7 — outline of the horizontal hand path per condition (MATLAB "
+                    "<code>boundary</code>, shrink 0.5) and its area."
+                ),
+            )
+        )
+    if "workspace" in t:
+        parts.append("<h3>Areas (J Table 4)</h3>" + html_table(t["workspace"]))
+    return parts
+
+
+def _statistics(t):
+    parts = []
+    if "stats_tracking" in t:
+        s = t["stats_tracking"]
+        cols = [
+            "condition",
+            "test",
+            "dv",
+            "Source",
+            "A",
+            "B",
+            "n",
+            "F",
+            "ddof1",
+            "ddof2",
+            "eps",
+            "p_GG",
+            "np2",
+            "mean_diff",
+            "T",
+            "dof",
+            "p_adj",
+        ]
+        parts.append(
+            "<h3>Tracking error across laws: repeated-measures ANOVA "
+            "(Greenhouse–Geisser) and Bonferroni-corrected paired t-tests</h3>"
+            + html_table(s[cols])
+        )
+    if "stats_mei" in t:
+        s = t["stats_mei"]
+        cols = [
+            "test",
+            "Source",
+            "A",
+            "B",
+            "chi2",
+            "dof",
+            "estimate",
+            "SE",
+            "T",
+            "p_val",
+            "p_adj",
+            "p_holm",
+            "CI95_low",
+            "CI95_high",
+        ]
+        parts.append(
+            "<h3>MEI: likelihood-ratio tests of the mixed model J(11) and Dunnett "
+            "contrasts against the reference method</h3>" + html_table(s[cols])
+        )
+    return parts
+
+
+_BUILDERS = {
+    "identification": _identification,
+    "tracking": _tracking,
+    "movements": _movements,
+    "emg": _emg,
+    "sensitivity": _sensitivity,
+    "efficacy": _efficacy,
+    "workspace": _workspace,
+    "statistics": _statistics,
+}
+
+
+def section_parts(ident, tables) -> list:
+    """The HTML fragments of one section of the page.
+
+    Parameters
+    ----------
+    ident : str
+        A key of :data:`SECTIONS`.
+    tables : mapping
+        Table name → DataFrame: the section's tables that are present and not empty.
+
+    Returns
+    -------
+    list of str
+        Figures and tables, in page order.
+    """
+    return _BUILDERS[ident](tables)
