@@ -26,12 +26,12 @@ from armweight.arm import (
 )
 from armweight.errors import IdentificationError
 from armweight.evaluate.effort import effort_index
+from armweight.evaluate.holding import holding_torques
 from armweight.signals import Signals, j_sre
 from armweight.sim.arm_participant import J_SENSITIVITY, sample_arm_participant
 from armweight.sim.arm_protocols import (
     J_SENSITIVITY_POSES_DEG,
     efficacy_emg,
-    holding_torques,
     simulate_arm_calibration,
     simulate_efficacy,
 )

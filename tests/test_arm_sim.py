@@ -8,6 +8,7 @@ import pinocchio as pin
 import pytest
 
 from armweight.arm import ArmRobot, SegmentWeightModel, identify_arm, load_arm_model
+from armweight.evaluate.holding import holding_torques
 from armweight.sim.arm_participant import sample_arm_participant
 from armweight.sim.arm_protocols import (
     HUMAN_TORQUE_COLUMNS,
@@ -16,7 +17,6 @@ from armweight.sim.arm_protocols import (
     anatomical_to_joints,
     anatomical_torques,
     efficacy_emg,
-    holding_torques,
     simulate_arm_calibration,
     simulate_efficacy,
 )

@@ -4,18 +4,11 @@ from types import MappingProxyType
 
 import pandas as pd
 
+from armweight.evaluate.holding import HUMAN_TORQUE_COLUMNS
 from armweight.signals.kinematics import KINEMATICS_COLUMNS
 
-__all__ = ["TABLE_COLUMNS", "TAU_H", "as_table", "concat_tables"]
+__all__ = ["TABLE_COLUMNS", "as_table", "concat_tables"]
 
-#: The human torque columns of an efficacy recording and of ``holding_torques`` [N·m].
-TAU_H = (
-    "tau_h_adduction",
-    "tau_h_elevation",
-    "tau_h_internal_rotation",
-    "tau_h_elbow_flexion",
-    "tau_h_pronation",
-)
 _STATS_TRACKING = (
     "condition",
     "test",
@@ -115,7 +108,7 @@ TABLE_COLUMNS = MappingProxyType(
             "distance_to_mean_N",
             "best",
         ),
-        "holding_torques": ("subject", "pose", "condition", *TAU_H, "tau_h_norm_Nm"),
+        "holding_torques": ("subject", "pose", "condition", *HUMAN_TORQUE_COLUMNS, "tau_h_norm_Nm"),
         "mei": ("subject", "pose", "method", "mei", "n_muscles", "sum_weights"),
         "workspace": (
             "subject",

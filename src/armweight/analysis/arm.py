@@ -39,13 +39,11 @@ def analyze_efficacy(recording, emg, *, subject=None) -> dict:
     Parameters
     ----------
     recording : Recording
-        An efficacy recording (:func:`armweight.sim.arm_protocols.simulate_efficacy`): ``pose``
-        and ``condition`` codes, whose names the sidecar lists under ``poses`` and
-        ``conditions`` (``passive``, ``active``, then the methods), and the human torques
-        ``tau_h_*`` [N·m].
+        An efficacy recording: ``pose`` and ``condition`` codes, whose names the sidecar lists
+        under ``poses`` and ``conditions`` (``passive``, ``active``, then the methods), and the
+        human torques ``tau_h_*`` [N·m] (:func:`armweight.evaluate.holding.holding_torques`).
     emg : Recording
-        Its EMG (:func:`armweight.sim.arm_protocols.efficacy_emg`): ``t``, ``pose``,
-        ``condition``, ``emg_<muscle>`` [V], covering each condition.
+        Its EMG: ``t``, ``pose``, ``condition``, ``emg_<muscle>`` [V], covering each condition.
     subject : str, optional
         Default the sidecar's.
 
@@ -58,8 +56,8 @@ def analyze_efficacy(recording, emg, *, subject=None) -> dict:
         weights set to zero).
     """
     from armweight.evaluate.effort import effort_index
+    from armweight.evaluate.holding import holding_torques
     from armweight.signals import Signals, j_sre
-    from armweight.sim.arm_protocols import holding_torques
 
     subject = subject if subject is not None else recording.meta.subject
     meta = recording.meta.extra

@@ -15,13 +15,14 @@ from pathlib import Path
 
 import pandas as pd
 
-from armweight.analysis._common import TABLE_COLUMNS, TAU_H, concat_tables
+from armweight.analysis._common import TABLE_COLUMNS, concat_tables
 from armweight.analysis.arm import analyze_arm_calibration, analyze_efficacy
 from armweight.analysis.blocks import analyze_blocks
 from armweight.analysis.calibration import analyze_calibration
 from armweight.analysis.statistics import statistics_tables
 from armweight.analysis.workspace import analyze_workspace
 from armweight.errors import ArmweightError
+from armweight.evaluate.holding import HUMAN_TORQUE_COLUMNS
 
 __all__ = [
     "KINDS",
@@ -42,7 +43,7 @@ _REQUIRED = {
     "calibration": ("t", "q", "F"),
     "block": ("t", "q", "F", "F_target", "movement", "pose"),
     "arm-calibration": ("t", "pose"),
-    "efficacy": ("t", "pose", "condition", "t_condition", *TAU_H),
+    "efficacy": ("t", "pose", "condition", "t_condition", *HUMAN_TORQUE_COLUMNS),
     "workspace": ("t", "x", "y"),
 }
 

@@ -2,12 +2,15 @@
 
 - :mod:`~armweight.evaluate.tracking`: force-tracking errors (V section 3.2);
 - :mod:`~armweight.evaluate.effort`: J's mean effort index from mean SRE, J(8)–J(10);
+- :mod:`~armweight.evaluate.holding`: the residual human holding torques of an efficacy
+  recording (the torque side of J's efficacy comparison);
 - :mod:`~armweight.evaluate.statistics`: paired t-tests, repeated-measures ANOVA with
   Greenhouse–Geisser, paired post-hoc tests, the mixed model of J(11) with Dunnett contrasts;
 - :mod:`~armweight.evaluate.workspace`: the area of a horizontal hand path (MATLAB ``boundary``).
 """
 
 from armweight.evaluate.effort import EFFORT_COLUMNS, effort_index, mei, mei_weights, nsre
+from armweight.evaluate.holding import HUMAN_TORQUE_COLUMNS, holding_torques
 from armweight.evaluate.statistics import (
     MixedModelResult,
     dunnett_contrasts,
@@ -27,11 +30,13 @@ from armweight.evaluate.workspace import (
 
 __all__ = [
     "EFFORT_COLUMNS",
+    "HUMAN_TORQUE_COLUMNS",
     "REFERENCE_CONDITION",
     "TARGET_NAMES",
     "MixedModelResult",
     "dunnett_contrasts",
     "effort_index",
+    "holding_torques",
     "mei",
     "mei_weights",
     "mixed_model",

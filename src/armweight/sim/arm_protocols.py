@@ -42,7 +42,6 @@ __all__ = [
     "anatomical_to_joints",
     "anatomical_torques",
     "efficacy_emg",
-    "holding_torques",
     "simulate_arm_calibration",
     "simulate_efficacy",
 ]
@@ -459,42 +458,6 @@ def _condition_windows(recording):
         raise ArmweightError(f"{recording.name}: not an efficacy recording (no condition column)")
     held = d[d["condition"] >= 0]
     return held.groupby(["pose", "condition"], sort=True)
-
-
-def holding_torques(recording, *, fraction=1 / 6) -> pd.DataFrame:
-    """The residual human joint torque needed to hold each pose, per condition.
-
-    The mean of the user's active joint torques over each condition, without the first and
-    last ``fraction`` of it (J's trimming of its EMG recordings).
-
-    Parameters
-    ----------
-    recording : Recording
-        From :func:`simulate_efficacy`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per pose × condition: ``pose`` and ``condition`` (names), the mean of each of
-        :data:`HUMAN_TORQUE_COLUMNS` [N·m], and ``tau_h_norm_Nm``, the magnitude of the mean
-        shoulder torque vector and the elbow torque together, ``√(|τ_shoulder|² + τ_elbow²)``.
-    """
-    meta = recording.meta.extra
-    rows = []
-    for (pose, condition), group in _condition_windows(recording):
-        n = len(group)
-        cut = int(np.floor(n * fraction))
-        kept = group.iloc[cut : n - cut]
-        means = kept[list(HUMAN_TORQUE_COLUMNS)].mean()
-        shoulder = kept[list(SHOULDER_TORQUE_COLUMNS)].mean().to_numpy()
-        rows.append({
-            "pose": meta["poses"][int(pose)],
-            "condition": meta["conditions"][int(condition)],
-            **means.to_dict(),
-            "tau_h_norm_Nm": float(np.hypot(np.linalg.norm(shoulder),
-                                            means["tau_h_elbow_flexion"])),
-        })  # fmt: skip
-    return pd.DataFrame(rows)
 
 
 def efficacy_emg(recording, participant, *, rate_hz=1500.0, co_contraction=0.02,
