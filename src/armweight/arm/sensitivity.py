@@ -108,8 +108,27 @@ def sensitivity_analysis(recording, robot: ArmRobot, *, window_s=1.0, delta_f_N=
                      trim_end_s=trim_end_s)  # fmt: skip
     if len(holds) < 2:
         raise ArmweightError(f"{recording.name}: a sensitivity analysis needs several holds")
-    g = -float(robot.gravity[2])
     measured = [_measured_support(robot, h["q"], h["wrench"]) for h in holds]
+    rows = _equilibrium_rows(robot, holds, measured, delta_f_N=delta_f_N)
+    rows += _full_rows(robot, holds, measured, delta_f_N=delta_f_N)
+    table = pd.DataFrame(rows)
+    table["singular"] = table["singular"].astype(object).fillna(False).astype(bool)
+    table["best"] = False
+    expected = ["within_delta", "distance_to_mean_N"] + [
+        f"{kind}{s}_N" for s in SEGMENTS for kind in ("f_", "temporal_sd_")
+    ]
+    for column in expected:
+        if column not in table:
+            table[column] = np.nan
+    summaries = [_choose_best(table, method, group)
+                 for method, group in table.groupby("method", sort=False)]  # fmt: skip
+    table["best"] = table["best"].astype(bool)
+    table["within_delta"] = table["within_delta"].astype(object).fillna(False).astype(bool)
+    return SensitivityResult(estimates=table, summary=pd.DataFrame(summaries))
+
+
+def _equilibrium_rows(robot, holds, measured, *, delta_f_N) -> list:
+    """One estimate row per hold: Equilibrium on its mean wrenches, and on each window."""
     rows = []
     for k, h in enumerate(holds):
         try:
@@ -125,6 +144,13 @@ def sensitivity_analysis(recording, robot: ArmRobot, *, window_s=1.0, delta_f_N=
                 continue
         rows.append(_row("equilibrium", (h["label"],), fit.support_N, over_time,
                          [measured[k]], delta_f_N))  # fmt: skip
+    return rows
+
+
+def _full_rows(robot, holds, measured, *, delta_f_N) -> list:
+    """One estimate row per pair of holds: Full's support forces ``m̂ g`` [N], and per window."""
+    g = -float(robot.gravity[2])
+    rows = []
     for i, j in combinations(range(len(holds)), 2):
         hi, hj = holds[i], holds[j]
         try:
@@ -143,42 +169,31 @@ def sensitivity_analysis(recording, robot: ArmRobot, *, window_s=1.0, delta_f_N=
                 continue
         rows.append(_row("full", (hi["label"], hj["label"]), forces, over_time,
                          [measured[i], measured[j]], delta_f_N))  # fmt: skip
-    table = pd.DataFrame(rows)
-    table["singular"] = table["singular"].astype(object).fillna(False).astype(bool)
-    summaries = []
-    table["best"] = False
-    expected = ["within_delta", "distance_to_mean_N"] + [
-        f"{kind}{s}_N" for s in SEGMENTS for kind in ("f_", "temporal_sd_")
-    ]
-    for column in expected:
-        if column not in table:
-            table[column] = np.nan
-    for method, group in table.groupby("method", sort=False):
-        ok = group[~group["singular"]]
-        # J: the threshold removes the estimates that would bias the mean; the best is the
-        # remaining one closest to the mean of the remaining ones.
-        candidates = ok[ok["within_delta"].astype(object).fillna(False).astype(bool)]
-        best = None
-        if len(candidates):
-            mean = candidates[[f"f_{s}_N" for s in SEGMENTS]].mean()
-            distance = np.sqrt(
-                sum((candidates[f"f_{s}_N"] - mean[f"f_{s}_N"]) ** 2 for s in SEGMENTS)
-            )
-            table.loc[candidates.index, "distance_to_mean_N"] = distance
-            best = distance.idxmin()
-            table.loc[best, "best"] = True
-        summaries.append({
-            "method": method,
-            "n_estimates": len(group),
-            "n_singular": int(group["singular"].sum()),
-            **{f"temporal_sd_{s}_N": ok[f"temporal_sd_{s}_N"].mean() for s in SEGMENTS},
-            **{f"spatial_sd_{s}_N": ok[f"f_{s}_N"].std(ddof=1) for s in SEGMENTS},
-            "n_within_delta": len(candidates),
-            "best_poses": table.loc[best, "poses"] if best is not None else None,
-        })  # fmt: skip
-    table["best"] = table["best"].astype(bool)
-    table["within_delta"] = table["within_delta"].astype(object).fillna(False).astype(bool)
-    return SensitivityResult(estimates=table, summary=pd.DataFrame(summaries))
+    return rows
+
+
+def _choose_best(table, method, group) -> dict:
+    """Mark the method's best estimate in ``table`` (and its distances); its summary row."""
+    ok = group[~group["singular"]]
+    # J: the threshold removes the estimates that would bias the mean; the best is the
+    # remaining one closest to the mean of the remaining ones.
+    candidates = ok[ok["within_delta"].astype(object).fillna(False).astype(bool)]
+    best = None
+    if len(candidates):
+        mean = candidates[[f"f_{s}_N" for s in SEGMENTS]].mean()
+        distance = np.sqrt(sum((candidates[f"f_{s}_N"] - mean[f"f_{s}_N"]) ** 2 for s in SEGMENTS))
+        table.loc[candidates.index, "distance_to_mean_N"] = distance
+        best = distance.idxmin()
+        table.loc[best, "best"] = True
+    return {
+        "method": method,
+        "n_estimates": len(group),
+        "n_singular": int(group["singular"].sum()),
+        **{f"temporal_sd_{s}_N": ok[f"temporal_sd_{s}_N"].mean() for s in SEGMENTS},
+        **{f"spatial_sd_{s}_N": ok[f"f_{s}_N"].std(ddof=1) for s in SEGMENTS},
+        "n_within_delta": len(candidates),
+        "best_poses": table.loc[best, "poses"] if best is not None else None,
+    }
 
 
 def _row(method, labels, forces, over_time, measured, delta_f_N):

@@ -21,6 +21,7 @@ Newey–West over 1 s of lags on the samples decimated to 50 Hz instead.
 """
 
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 import pandas as pd
@@ -120,76 +121,19 @@ def learn_feedforward(recordings, *, stage="fftf", subject=None) -> FeedforwardF
             )
         if subject is not None and rec.meta.subject != subject:
             continue
-        d = rec.data
-        expected = {"fftf": "bc", "ffcm": "fftf"}[stage]
-        if "law" in d and set(d["law"].astype(str)) - {expected}:
-            found = ", ".join(sorted(set(d["law"].astype(str))))
-            raise ArmweightError(
-                f"{rec.name}: ran under {found}; the {stage.upper()} line is learned from "
-                f"blocks under {expected.upper()} (V section 2.2)"
-            )
-        movement = pd.to_numeric(d["movement"], errors="coerce").to_numpy()
-        if np.isnan(movement).all():
-            raise ArmweightError(f"{rec.name}: the 'movement' column holds no movement index")
-        trial = np.nan_to_num(movement, nan=-1.0) >= 0
-        ok = trial & np.isfinite(d["F_target"].to_numpy(dtype=float))
-        if "law_mode" in d:
-            ok &= d["law_mode"].to_numpy() == 0
-        if "saturated" in d:
-            ok &= d["saturated"].to_numpy() == 0
-        excluded += int(trial.sum() - ok.sum())
-        F_hat = d["F_target"].to_numpy(dtype=float)[ok]
-        error = F_hat - d["F"].to_numpy(dtype=float)[ok]
-        x = F_hat if stage == "fftf" else d["q"].to_numpy(dtype=float)[ok]
+        x, error, t, n_excluded = _trial_samples(rec, stage=stage)
+        excluded += n_excluded
         if x.size < 100:
             continue
         _, beta = _line(x, error)
         rows.append({"recording": rec.name, "subject": rec.meta.subject,
                      "slope": beta[0], "intercept_N": beta[1], "n_samples": x.size})  # fmt: skip
-        chunks.append((x, error, rec.meta.subject or f"#{index}", d["t"].to_numpy()[ok]))
-    if not chunks:
-        who = f" of subject {subject!r}" if subject is not None else ""
-        raise ArmweightError(f"no usable pointing-trial samples in the recordings{who}")
-    if stage == "fftf" and all(np.ptp(x) < 1.0 for x, *_ in chunks):
-        raise ArmweightError(
-            "the theoretical force barely varies in these blocks: FFTF needs blocks under a "
-            "weight-support law (BC), not transparent mode"
-        )
+        chunks.append((x, error, rec.meta.subject or f"#{index}", t))
+    _check_usable(chunks, stage=stage, subject=subject)
     x = np.concatenate([c[0] for c in chunks])
     y = np.concatenate([c[1] for c in chunks])
     X, beta = _line(x, y)
-    residual = y - X @ beta
-    bread = np.linalg.inv(X.T @ X)
-    # Clusters: participants when pooling over several (their blocks are alike), else blocks.
-    subjects = [c[2] for c in chunks]
-    by_subject = len(set(subjects)) >= 3
-    labels = subjects if by_subject else list(range(len(chunks)))
-    keys = sorted(set(labels), key=str)
-    G = len(keys)
-    if G >= 3:
-        scores = np.zeros((G, 2))
-        start = 0
-        for chunk, label in zip(chunks, labels, strict=True):
-            stop = start + chunk[0].size
-            scores[keys.index(label)] += X[start:stop].T @ residual[start:stop]
-            start = stop
-        cov = bread @ (scores.T @ scores) @ bread * G / (G - 1)
-        quantile = special.stdtrit(G - 1, 0.975)
-        method = "cluster by participant" if by_subject else "cluster by recording"
-    else:
-        # Newey–West within each recording (no lags across the joins), summed.
-        step = max(1, round(0.02 / float(np.median(np.diff(chunks[0][3])))))
-        meat = np.zeros((2, 2))
-        start = 0
-        for chunk in chunks:
-            stop = start + chunk[0].size
-            Xc, ec = X[start:stop:step], residual[start:stop:step]
-            cov_c = newey_west_covariance(Xc, ec, lags=50)
-            inner = Xc.T @ Xc
-            meat += inner @ cov_c @ inner * step
-            start = stop
-        cov = bread @ meat @ bread
-        quantile, method = float(special.ndtri(0.975)), "newey-west within recordings"
+    cov, quantile, method, G = _line_covariance(X, y - X @ beta, chunks)
     half = quantile * np.sqrt(np.diag(cov))
     return FeedforwardFit(
         stage=stage,
@@ -206,3 +150,93 @@ def learn_feedforward(recordings, *, stage="fftf", subject=None) -> FeedforwardF
         ci_method=method,
         per_recording=pd.DataFrame(rows),
     )
+
+
+def _trial_samples(rec, *, stage):
+    """Regressor, force deficit ``F̂ − F`` [N] and time [s] of a block's usable trial samples.
+
+    Returns
+    -------
+    x, error, t : numpy.ndarray
+        Over the pointing-trial samples in the law's normal mode and not saturated: ``F_target``
+        [N] (FFTF) or ``q`` [rad] (FFCM), ``F_target − F`` and ``t``.
+    n_excluded : int
+        Trial samples left out (fault, fallback, saturation).
+    """
+    d = rec.data
+    expected = {"fftf": "bc", "ffcm": "fftf"}[stage]
+    if "law" in d and set(d["law"].astype(str)) - {expected}:
+        found = ", ".join(sorted(set(d["law"].astype(str))))
+        raise ArmweightError(
+            f"{rec.name}: ran under {found}; the {stage.upper()} line is learned from "
+            f"blocks under {expected.upper()} (V section 2.2)"
+        )
+    movement = pd.to_numeric(d["movement"], errors="coerce").to_numpy()
+    if np.isnan(movement).all():
+        raise ArmweightError(f"{rec.name}: the 'movement' column holds no movement index")
+    trial = np.nan_to_num(movement, nan=-1.0) >= 0
+    ok = trial & np.isfinite(d["F_target"].to_numpy(dtype=float))
+    if "law_mode" in d:
+        ok &= d["law_mode"].to_numpy() == 0
+    if "saturated" in d:
+        ok &= d["saturated"].to_numpy() == 0
+    F_hat = d["F_target"].to_numpy(dtype=float)[ok]
+    error = F_hat - d["F"].to_numpy(dtype=float)[ok]
+    x = F_hat if stage == "fftf" else d["q"].to_numpy(dtype=float)[ok]
+    return x, error, d["t"].to_numpy()[ok], int(trial.sum() - ok.sum())
+
+
+def _check_usable(chunks, *, stage, subject) -> None:
+    """Refuse to fit without samples, or FFTF on blocks whose target force barely varies."""
+    if not chunks:
+        who = f" of subject {subject!r}" if subject is not None else ""
+        raise ArmweightError(f"no usable pointing-trial samples in the recordings{who}")
+    if stage == "fftf" and all(np.ptp(x) < 1.0 for x, *_ in chunks):
+        raise ArmweightError(
+            "the theoretical force barely varies in these blocks: FFTF needs blocks under a "
+            "weight-support law (BC), not transparent mode"
+        )
+
+
+def _line_covariance(X, residual, chunks):
+    """Covariance of the pooled line's coefficients, robust to the correlation within blocks.
+
+    Clusters are the participants when the blocks pool three or more of them, else the
+    recordings; with three clusters or more the covariance is cluster-robust (t quantile with
+    G − 1 degrees of freedom), else Newey–West within each recording (normal quantile).
+
+    Returns
+    -------
+    cov : numpy.ndarray, shape (2, 2)
+    quantile : float
+        Of the 95 % interval.
+    method : str
+    G : int
+        Number of clusters.
+    """
+    bread = np.linalg.inv(X.T @ X)
+    # Clusters: participants when pooling over several (their blocks are alike), else blocks.
+    subjects = [c[2] for c in chunks]
+    by_subject = len(set(subjects)) >= 3
+    labels = subjects if by_subject else list(range(len(chunks)))
+    keys = sorted(set(labels), key=str)
+    G = len(keys)
+    bounds = np.cumsum([0] + [c[0].size for c in chunks])
+    spans = list(pairwise(bounds))
+    if G >= 3:
+        scores = np.zeros((G, 2))
+        for (start, stop), label in zip(spans, labels, strict=True):
+            scores[keys.index(label)] += X[start:stop].T @ residual[start:stop]
+        cov = bread @ (scores.T @ scores) @ bread * G / (G - 1)
+        quantile = special.stdtrit(G - 1, 0.975)
+        method = "cluster by participant" if by_subject else "cluster by recording"
+        return cov, quantile, method, G
+    # Newey–West within each recording (no lags across the joins), summed.
+    step = max(1, round(0.02 / float(np.median(np.diff(chunks[0][3])))))
+    meat = np.zeros((2, 2))
+    for start, stop in spans:
+        Xc, ec = X[start:stop:step], residual[start:stop:step]
+        cov_c = newey_west_covariance(Xc, ec, lags=50)
+        inner = Xc.T @ Xc
+        meat += inner @ cov_c @ inner * step
+    return bread @ meat @ bread, float(special.ndtri(0.975)), "newey-west within recordings", G

@@ -272,6 +272,18 @@ def validate_recording(
         inf, a time that is not strictly increasing, angles that look like degrees, an invalid
         ``pose`` label, or a sidecar rate that contradicts the time column.
     """
+    data = _checked_columns(data, required=required, name=name)
+    out = _channels(data, required=required, name=name)
+    if "t" in out:
+        _check_time(out["t"], meta=meta, name=name)
+    _check_angles(out, name=name)
+    if "pose" in data.columns:
+        out["pose"] = _pose_labels(data, name=name)
+    return pd.DataFrame({c: out[c] for c in data.columns})
+
+
+def _checked_columns(data, *, required, name) -> pd.DataFrame:
+    """The table with stripped column names: each required one, none twice, two rows or more."""
     if not isinstance(data, pd.DataFrame):
         _fail(name, "a recording must be a pandas DataFrame")
     columns = [str(c).strip() for c in data.columns]
@@ -288,7 +300,11 @@ def validate_recording(
         )
     if len(data) < 2:
         _fail(name, f"has {len(data)} data row(s); a recording needs at least 2 samples")
+    return data
 
+
+def _channels(data, *, required, name) -> dict:
+    """Column → values, every column but ``pose``: float64 for the required and strict ones."""
     out = {}
     for column in data.columns:
         if column == "pose":
@@ -298,34 +314,39 @@ def validate_recording(
         else:
             # Extra channels (a law name, a target that is NaN while moving...) pass through.
             out[column] = data[column].to_numpy()
+    return out
 
-    t = out.get("t")
-    if t is not None:
-        steps = np.diff(t)
-        if np.any(steps <= 0):
-            row = int(np.flatnonzero(steps <= 0)[0]) + 1
+
+def _check_time(t, *, meta, name) -> None:
+    """Refuse a time [s] that does not increase, is in ms or contradicts the sidecar's rate."""
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        row = int(np.flatnonzero(steps <= 0)[0]) + 1
+        _fail(
+            name,
+            f"time 't' is not strictly increasing at row {row} "
+            f"(t = {float(t[row - 1])!r} then {float(t[row])!r}); "
+            "sort the file or drop repeated samples",
+        )
+    median_step = float(np.median(steps))
+    if median_step >= 0.5 and t.size > 1000:
+        _fail(
+            name,
+            f"time 't' looks like milliseconds (median step {median_step:g}); "
+            "t is in seconds: divide it by 1000",
+        )
+    if meta is not None and meta.sample_rate_hz is not None:
+        measured = 1.0 / float(np.median(steps))
+        if abs(measured - meta.sample_rate_hz) > _RATE_TOLERANCE * meta.sample_rate_hz:
             _fail(
                 name,
-                f"time 't' is not strictly increasing at row {row} "
-                f"(t = {float(t[row - 1])!r} then {float(t[row])!r}); "
-                "sort the file or drop repeated samples",
+                f"the sidecar says sample_rate_hz = {meta.sample_rate_hz:g} but the time "
+                f"column has a median rate of {measured:.6g} Hz; is 't' in seconds?",
             )
-        median_step = float(np.median(steps))
-        if median_step >= 0.5 and t.size > 1000:
-            _fail(
-                name,
-                f"time 't' looks like milliseconds (median step {median_step:g}); "
-                "t is in seconds: divide it by 1000",
-            )
-        if meta is not None and meta.sample_rate_hz is not None:
-            measured = 1.0 / float(np.median(steps))
-            if abs(measured - meta.sample_rate_hz) > _RATE_TOLERANCE * meta.sample_rate_hz:
-                _fail(
-                    name,
-                    f"the sidecar says sample_rate_hz = {meta.sample_rate_hz:g} but the time "
-                    f"column has a median rate of {measured:.6g} Hz; is 't' in seconds?",
-                )
 
+
+def _check_angles(out, *, name) -> None:
+    """Refuse an angle channel (``q``, ``q_<joint>``) that looks like degrees."""
     for column in [c for c in out if c == "q" or c.startswith("q_")]:
         peak = float(np.max(np.abs(out[column])))
         if peak > 2 * np.pi:
@@ -335,18 +356,18 @@ def validate_recording(
                 "angles are in radians: convert with numpy.deg2rad",
             )
 
-    if "pose" in data.columns:
-        pose = _numeric_column(data, "pose", name)
-        if np.any(pose != np.round(pose)) or np.any(pose < -1):
-            row = int(np.flatnonzero((pose != np.round(pose)) | (pose < -1))[0])
-            _fail(
-                name,
-                f"column 'pose' must hold integers ≥ 0 for held poses and −1 while moving "
-                f"(row {row}: {float(pose[row])!r})",
-            )
-        out["pose"] = pose.astype(np.int64)
 
-    return pd.DataFrame({c: out[c] for c in data.columns})
+def _pose_labels(data, *, name) -> np.ndarray:
+    """The ``pose`` column as int64: ≥ 0 for a held pose, −1 while moving."""
+    pose = _numeric_column(data, "pose", name)
+    if np.any(pose != np.round(pose)) or np.any(pose < -1):
+        row = int(np.flatnonzero((pose != np.round(pose)) | (pose < -1))[0])
+        _fail(
+            name,
+            f"column 'pose' must hold integers ≥ 0 for held poses and −1 while moving "
+            f"(row {row}: {float(pose[row])!r})",
+        )
+    return pose.astype(np.int64)
 
 
 def read_recording(path, *, required=SAGITTAL_COLUMNS) -> Recording:
