@@ -208,10 +208,10 @@ def efficacy(tmp_path_factory):
         p = sample_arm_participant(seed)
         poses = [J_EFFICACY_POSES_DEG["P1"], J_EFFICACY_POSES_DEG["P2"]]
         calib = simulate_arm_calibration(p, robot, poses=poses, hold_s=2.0, seed=seed)
-        params = identify_arm(
+        fit = identify_arm(
             calib, robot, method="average", height_m=p.height_m, mass_kg=p.body_mass_kg, sex=p.sex
         )
-        average = load_arm_model(params, robot=robot).torque
+        average = load_arm_model(fit.to_params(), robot=robot).torque
 
         def half(q, average=average):
             return 0.5 * average(q)
@@ -328,6 +328,60 @@ def test_workspace_areas_against_the_circle(tmp_path):
     assert table.loc["equilibrium", "percent_of_reference"] == pytest.approx(25.0, rel=1e-3)
     outlines = _table(out, "workspace_outlines")
     assert set(outlines["condition"]) == {"haptic_table", "equilibrium"}
+
+
+def test_workspace_tables_count_a_missing_or_short_path_as_area_zero():
+    from armweight.analysis import analyze_workspace, workspace_tables
+
+    # The corners and centre of a unit square enclose 1 m² (MATLAB boundary keeps the square).
+    square = pd.DataFrame({"x": [0.0, 1.0, 1.0, 0.0, 0.5], "y": [0.0, 0.0, 1.0, 1.0, 0.5]})
+    given = {
+        ("chest", "haptic_table"): square,
+        ("chest", "equilibrium"): square / 2,  # 0.25 m²
+        ("shoulder", "haptic_table"): square,
+        ("shoulder", "transparent"): square.iloc[:2],  # cut short: the start was not held
+    }  # and no transparent path at the chest, no equilibrium at the shoulder
+    paths = pd.concat(
+        [p.assign(subject="S1", height=h, condition=c) for (h, c), p in given.items()],
+        ignore_index=True,
+    )
+    notes = []
+    tables = workspace_tables(paths, notes=notes)
+    table = tables["workspace"]
+    assert list(table.columns) == list(TABLE_COLUMNS["workspace"])
+    assert table[["height", "condition", "n_points"]].values.tolist() == [
+        ["chest", "equilibrium", 5],
+        ["chest", "haptic_table", 5],
+        ["chest", "transparent", 0],
+        ["shoulder", "equilibrium", 0],
+        ["shoulder", "haptic_table", 5],
+        ["shoulder", "transparent", 2],
+    ]
+    np.testing.assert_allclose(table["area_m2"], [0.25, 1.0, 0.0, 0.0, 1.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(table["percent_of_reference"], [25.0, 100.0, 0, 0, 100.0, 0])
+    assert sum("counted as area 0" in n for n in notes) == 3
+    outlines = tables["workspace_outlines"]
+    assert list(outlines.columns) == list(TABLE_COLUMNS["workspace_outlines"])
+    drawn = outlines.groupby(["height", "condition"])
+    assert sorted(drawn.groups) == sorted(k for k, p in given.items() if len(p) >= 3)
+    corners = {(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)}
+    chest = drawn.get_group(("chest", "haptic_table"))
+    assert set(zip(chest["x_m"], chest["y_m"], strict=True)) == corners
+    assert chest["vertex"].tolist() == [0, 1, 2, 3, 4]  # a closed ring
+    # analyze_workspace reads recordings into the same paths frame and gives the same tables.
+    recordings = [
+        Recording(
+            p.assign(t=np.arange(len(p)) * 0.01)[["t", "x", "y"]],
+            RecordingMeta(
+                subject="S1", extra={"protocol": "workspace", "height": h, "condition": c}
+            ),
+        )
+        for (h, c), p in given.items()
+    ]
+    result = analyze_workspace(recordings)
+    for name in ("workspace", "workspace_outlines"):
+        pd.testing.assert_frame_equal(result[name], tables[name])
+    assert result["notes"] == notes
 
 
 def test_unknown_protocol_is_one_clear_line(tmp_path, capsys):

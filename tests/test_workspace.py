@@ -179,6 +179,61 @@ def test_table_errors():
         workspace_table(flat)
 
 
+def square_path(side, *, subject, height, condition):
+    """The corners and the centre of a square of ``side`` [m]: area side² exactly (its four
+    Delaunay triangles have one circumradius, so every shrink factor keeps them all)."""
+    x = side * np.array([0.0, 1.0, 1.0, 0.0, 0.5])
+    y = side * np.array([0.0, 0.0, 1.0, 1.0, 0.5])
+    return pd.DataFrame({"subject": subject, "height": height, "condition": condition,
+                         "x": x, "y": y})  # fmt: skip
+
+
+def test_a_missing_or_short_path_has_area_zero():
+    # J's protocol ends a trial when the start cannot be held: a condition may leave no samples
+    # (or a few) at one height and a path at another. That is a workspace of area 0, not an
+    # error and not a missing row; a subject who never did a condition has no row for it.
+    paths = pd.concat([
+        square_path(1.0, subject="P1", height="chest", condition="haptic_table"),
+        square_path(0.5, subject="P1", height="chest", condition="equilibrium"),
+        square_path(1.0, subject="P1", height="chest", condition="transparent").iloc[:2],
+        square_path(1.0, subject="P1", height="shoulder", condition="haptic_table"),
+        square_path(1.0, subject="P2", height="chest", condition="haptic_table"),
+        square_path(0.5, subject="P2", height="chest", condition="transparent"),
+    ], ignore_index=True)  # fmt: skip
+    table = workspace_table(paths).set_index(["subject", "height", "condition"])
+    expected = {  # (n_points, area_m2, percent_of_reference), by hand from the squares
+        ("P1", "chest", "equilibrium"): (5, 0.25, 25.0),
+        ("P1", "chest", "haptic_table"): (5, 1.0, 100.0),
+        ("P1", "chest", "transparent"): (2, 0.0, 0.0),  # cut short
+        ("P1", "shoulder", "equilibrium"): (0, 0.0, 0.0),  # not held at the shoulder
+        ("P1", "shoulder", "haptic_table"): (5, 1.0, 100.0),
+        ("P1", "shoulder", "transparent"): (0, 0.0, 0.0),
+        ("P2", "chest", "haptic_table"): (5, 1.0, 100.0),
+        ("P2", "chest", "transparent"): (5, 0.25, 25.0),
+        ("P2", "shoulder", "haptic_table"): (0, 0.0, np.nan),  # an empty reference: no percent
+        ("P2", "shoulder", "transparent"): (0, 0.0, np.nan),
+    }
+    assert list(table.index) == sorted(expected)  # P2 did no equilibrium: no row for it
+    got = table[["n_points", "area_m2", "percent_of_reference"]].to_numpy(float)
+    np.testing.assert_allclose(got, [expected[k] for k in table.index], rtol=1e-12, atol=1e-15)
+    assert table["n_points"].dtype.kind == "i"
+
+
+def test_a_subject_without_the_reference_raises_or_gets_nan():
+    paths = pd.concat([
+        square_path(1.0, subject="P1", height="chest", condition="haptic_table"),
+        square_path(0.5, subject="P2", height="chest", condition="transparent"),
+    ], ignore_index=True)  # fmt: skip
+    with pytest.raises(ArmweightError, match=r"no 'haptic_table' path.*'subject': 'P2'"):
+        workspace_table(paths)
+    table = workspace_table(paths, missing_reference="nan").set_index("subject")
+    assert table.loc["P1", "percent_of_reference"] == 100.0
+    assert table.loc["P2", "area_m2"] == pytest.approx(0.25, rel=1e-12)
+    assert np.isnan(table.loc["P2", "percent_of_reference"])
+    with pytest.raises(ArmweightError, match="missing_reference"):
+        workspace_table(paths, missing_reference="zero")
+
+
 @pytest.mark.parametrize(
     ("points", "message"),
     [

@@ -25,6 +25,9 @@ protocol           function (module)                     tables
                    (:mod:`~.workspace`)                  (J Table 4, Fig. 7)
 =================  ====================================  =========================================
 
+:func:`workspace_tables` gives the two workspace tables from a long table of hand paths
+(``subject, height, condition, x, y``) rather than from recordings.
+
 Statistics
 ==========
 
@@ -63,7 +66,7 @@ from armweight.analysis.recordings import (
     write_analysis,
 )
 from armweight.analysis.statistics import statistics_tables
-from armweight.analysis.workspace import analyze_workspace
+from armweight.analysis.workspace import analyze_workspace, workspace_tables
 
 __all__ = [
     "KINDS",
@@ -80,5 +83,6 @@ __all__ = [
     "output_paths",
     "recording_kind",
     "statistics_tables",
+    "workspace_tables",
     "write_analysis",
 ]

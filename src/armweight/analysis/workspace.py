@@ -5,8 +5,103 @@ import pandas as pd
 
 from armweight.analysis._common import as_table, concat_tables
 from armweight.errors import ArmweightError
+from armweight.evaluate.workspace import REFERENCE_CONDITION, workspace_boundary, workspace_table
 
-__all__ = ["analyze_workspace"]
+__all__ = ["analyze_workspace", "workspace_tables"]
+
+_PATH = ["subject", "height", "condition"]
+
+
+def workspace_tables(paths, *, reference=REFERENCE_CONDITION, shrink=0.5, notes=None) -> dict:
+    """J Table 4 and the outlines of J Fig. 7 from a long table of hand paths.
+
+    Parameters
+    ----------
+    paths : pandas.DataFrame
+        One row per sample: ``subject``, ``height``, ``condition``, ``x``, ``y`` [m]. All samples
+        of a subject, height and condition are one path; a condition a subject did at another
+        height but not at this one (the start could not be held) may have no samples.
+    reference : str, optional
+        Condition the areas are a percent of (J: the haptic table).
+    shrink : float, optional
+        MATLAB ``boundary`` shrink factor (J: 0.5).
+    notes : list, optional
+        Receives a line for each path counted as area 0 and each subject and height whose
+        percentages are left empty.
+
+    Returns
+    -------
+    dict
+        ``workspace``: :func:`armweight.evaluate.workspace.workspace_table` (``n_points``,
+        ``area_m2`` [m²], ``percent_of_reference`` [%]; a missing or cut-short path has area 0,
+        and a subject and height without a reference area get NaN percentages);
+        ``workspace_outlines``: the vertices ``x_m``, ``y_m`` [m] of
+        :func:`~armweight.evaluate.workspace.workspace_boundary` of every path of 3 samples or
+        more. Both with the columns of :data:`~armweight.analysis.TABLE_COLUMNS`.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> square = pd.DataFrame({"x": [0, 1, 1, 0, 0.5], "y": [0, 0, 1, 1, 0.5]})
+    >>> paths = pd.concat([
+    ...     square.assign(subject="P1", height="chest", condition="haptic_table"),
+    ...     (square / 2).assign(subject="P1", height="chest", condition="equilibrium"),
+    ...     square.assign(subject="P1", height="shoulder", condition="haptic_table"),
+    ... ])
+    >>> tables = workspace_tables(paths)
+    >>> tables["workspace"][["height", "condition", "n_points", "area_m2",
+    ...                      "percent_of_reference"]]
+         height     condition  n_points  area_m2  percent_of_reference
+    0     chest   equilibrium         5     0.25                  25.0
+    1     chest  haptic_table         5     1.00                 100.0
+    2  shoulder   equilibrium         0     0.00                   0.0
+    3  shoulder  haptic_table         5     1.00                 100.0
+    >>> len(tables["workspace_outlines"])  # three closed squares, 5 vertices each
+    15
+    """
+    table = workspace_table(paths, reference=reference, shrink=shrink, missing_reference="nan")
+    if notes is not None:
+        notes += _notes(table, reference)
+    outlines = []
+    for (subject, height, condition), path in paths.groupby(_PATH, sort=True):
+        if len(path) < 3:
+            continue  # no outline: the table has area 0
+        x, y = np.asarray(workspace_boundary(path["x"], path["y"], shrink=shrink).exterior.xy)
+        outlines.append(
+            pd.DataFrame(
+                {
+                    "subject": subject,
+                    "height": height,
+                    "condition": condition,
+                    "vertex": np.arange(x.size),
+                    "x_m": x,
+                    "y_m": y,
+                }
+            )
+        )
+    return {
+        "workspace": as_table(table, "workspace"),
+        "workspace_outlines": concat_tables(outlines, "workspace_outlines"),
+    }
+
+
+def _notes(table, reference):
+    """Lines for the paths counted as area 0 and the percentages left empty."""
+    notes = [
+        f"workspace: subject {r.subject}, {r.height}, {r.condition}: {r.n_points} sample(s), "
+        "counted as area 0"
+        for r in table[table["n_points"] < 3].itertuples(index=False)
+    ]
+    for (subject, height), group in table.groupby(["subject", "height"], sort=True):
+        ref = group[group["condition"] == reference]
+        if ref.empty:
+            why = f"no '{reference}' path to normalise by"
+        elif not ref["area_m2"].iloc[0] > 0:
+            why = f"its '{reference}' path has area 0"
+        else:
+            continue
+        notes.append(f"workspace: subject {subject}, {height}: {why}; percentages left empty")
+    return notes
 
 
 def analyze_workspace(recordings, *, reference=None, shrink=0.5) -> dict:
@@ -27,17 +122,11 @@ def analyze_workspace(recordings, *, reference=None, shrink=0.5) -> dict:
     Returns
     -------
     dict
-        ``workspace`` (``n_points``, ``area_m2``, ``percent_of_reference``), ``workspace_outlines``
-        (the boundary's vertices ``x_m``, ``y_m`` [m]) and ``notes`` (list of str).
+        ``workspace`` and ``workspace_outlines`` (:func:`workspace_tables`: ``n_points``,
+        ``area_m2``, ``percent_of_reference``; the boundary's vertices ``x_m``, ``y_m`` [m]) and
+        ``notes`` (list of str). A path with fewer than 3 samples, or none where the subject has
+        the condition at another height, has area 0.
     """
-    from armweight.evaluate.workspace import (
-        REFERENCE_CONDITION,
-        workspace_area,
-        workspace_boundary,
-        workspace_table,
-    )
-
-    reference = reference or REFERENCE_CONDITION
     paths = []
     for rec in recordings:
         extra = rec.meta.extra
@@ -55,38 +144,11 @@ def analyze_workspace(recordings, *, reference=None, shrink=0.5) -> dict:
                 }
             )
         )
-    paths = pd.concat(paths, ignore_index=True)
     notes = []
-    try:
-        table = workspace_table(paths, reference=reference, shrink=shrink)
-    except ArmweightError as error:
-        if "to normalise by" not in str(error):
-            raise
-        notes.append(f"workspace: {error}; percentages left empty")
-        rows = [
-            (*key, len(p), workspace_area(p["x"], p["y"], shrink=shrink))
-            for key, p in paths.groupby(["subject", "height", "condition"], sort=True)
-        ]
-        table = pd.DataFrame(
-            rows, columns=["subject", "height", "condition", "n_points", "area_m2"]
-        ).assign(percent_of_reference=np.nan)
-    outlines = []
-    for (subject, height, condition), p in paths.groupby(["subject", "height", "condition"]):
-        x, y = np.asarray(workspace_boundary(p["x"], p["y"], shrink=shrink).exterior.coords).T
-        outlines.append(
-            pd.DataFrame(
-                {
-                    "subject": subject,
-                    "height": height,
-                    "condition": condition,
-                    "vertex": np.arange(x.size),
-                    "x_m": x,
-                    "y_m": y,
-                }
-            )
-        )
-    return {
-        "workspace": as_table(table, "workspace"),
-        "workspace_outlines": concat_tables(outlines, "workspace_outlines"),
-        "notes": notes,
-    }
+    tables = workspace_tables(
+        pd.concat(paths, ignore_index=True),
+        reference=reference or REFERENCE_CONDITION,
+        shrink=shrink,
+        notes=notes,
+    )
+    return {**tables, "notes": notes}

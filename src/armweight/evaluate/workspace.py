@@ -254,6 +254,7 @@ def workspace_table(
     by=("subject", "height", "condition"),
     x="x",
     y="y",
+    missing_reference="raise",
 ) -> pd.DataFrame:
     """One row per hand path with its area and its percent of the reference condition (J Table 4).
 
@@ -268,20 +269,34 @@ def workspace_table(
     shrink : float, optional
         MATLAB's shrink factor; see :func:`workspace_boundary`.
     by : sequence of str, optional
-        Columns that identify a path; the last one is the condition.
+        Columns that identify a path; the first one is the subject, the last one the condition.
     x, y : str, optional
         Names of the coordinate columns [m].
+    missing_reference : {"raise", "nan"}, optional
+        What a subject who never did the ``reference`` condition gets: an error, or NaN
+        percentages.
 
     Returns
     -------
     pandas.DataFrame
-        The ``by`` columns, ``n_points``, ``area_m2`` and ``percent_of_reference`` (the area as a
-        percent of the ``reference`` area of the same subject and height; 100 for the reference).
+        The ``by`` columns, ``n_points``, ``area_m2`` [m²] and ``percent_of_reference`` [%] (the
+        area as a percent of the ``reference`` area of the same subject and height; 100 for the
+        reference, NaN where the reference area is 0), sorted by the ``by`` columns.
 
     Raises
     ------
     ArmweightError
-        Missing columns, a group without the reference condition, or a path that encloses no area.
+        Missing columns, a subject and height without the reference condition (with
+        ``missing_reference="raise"``), or a path of 3 samples or more that encloses no area.
+
+    Notes
+    -----
+    A path may be missing or cut short: in J's protocol the patient starts from a point at each
+    height and the trial ends when the arm cannot be held there, so a condition can leave no
+    samples at one height and a path at another. The table therefore has a row for every
+    combination of the ``by`` levels in ``paths`` for which the subject has that condition at
+    some level, and a path with fewer than 3 samples has area 0 (``n_points`` tells how many it
+    has). A subject who never did a condition has no row for it.
 
     Examples
     --------
@@ -292,19 +307,25 @@ def workspace_table(
     ...                    for c, r in [("haptic_table", 0.2), ("equilibrium", 0.1)]])
     >>> workspace_table(paths)["percent_of_reference"].round(1).tolist()
     [25.0, 100.0]
+
+    A condition held at the chest but not at the shoulder has area 0 there:
+
+    >>> shoulder = paths[paths["condition"] == "haptic_table"].assign(height="shoulder")
+    >>> table = workspace_table(pd.concat([paths, shoulder]))
+    >>> table[["height", "condition", "n_points", "percent_of_reference"]].round(1)
+         height     condition  n_points  percent_of_reference
+    0     chest   equilibrium       200                  25.0
+    1     chest  haptic_table       200                 100.0
+    2  shoulder   equilibrium         0                   0.0
+    3  shoulder  haptic_table       200                 100.0
     """
     by = list(by)
     missing = [c for c in [*by, x, y] if c not in paths]
     if missing:
         raise ArmweightError(f"hand paths need the columns {missing} (have {list(paths.columns)})")
-    rows = []
-    for key, path in paths.groupby(by, sort=True):
-        try:
-            area = workspace_area(path[x], path[y], shrink=shrink)
-        except ArmweightError as error:
-            raise ArmweightError(f"{dict(zip(by, key, strict=True))}: {error}") from None
-        rows.append((*key, len(path), area))
-    table = pd.DataFrame(rows, columns=[*by, "n_points", "area_m2"])
+    if missing_reference not in ("raise", "nan"):
+        raise ArmweightError(f"missing_reference is 'raise' or 'nan', got {missing_reference!r}")
+    table = _path_areas(paths, by=by, x=x, y=y, shrink=shrink)
     condition, groups = by[-1], by[:-1]
     references = table.loc[table[condition] == reference, [*groups, "area_m2"]]
     references = references.rename(columns={"area_m2": "reference_m2"})
@@ -313,8 +334,33 @@ def workspace_table(
     else:
         table["reference_m2"] = references["reference_m2"].iloc[0] if len(references) else np.nan
     lacking = table[table["reference_m2"].isna()]
-    if len(lacking):
+    if len(lacking) and missing_reference == "raise":
         where = f" for {dict(zip(groups, lacking.iloc[0][groups], strict=True))}" if groups else ""
         raise ArmweightError(f"no '{reference}' path to normalise by{where}")
-    table["percent_of_reference"] = workspace_percent(table["area_m2"], table["reference_m2"])
+    area, reference_m2 = table["area_m2"].to_numpy(float), table["reference_m2"].to_numpy(float)
+    usable = reference_m2 > 0  # NaN (no reference) and an empty reference path give no percent
+    percent = np.full(len(table), np.nan)
+    percent[usable] = workspace_percent(area[usable], reference_m2[usable])
+    table["percent_of_reference"] = percent
     return table.drop(columns="reference_m2")
+
+
+def _path_areas(paths, *, by, x, y, shrink):
+    """``by``, ``n_points``, ``area_m2`` of every path a subject has a condition for (Notes of
+    :func:`workspace_table`): the product of the levels, kept where the subject (``by[0]``) has
+    the condition (``by[-1]``) somewhere; fewer than 3 samples have area 0."""
+    samples = dict(iter(paths.groupby(by, sort=True)))
+    done = set(zip(paths[by[0]], paths[by[-1]], strict=True))
+    levels = pd.MultiIndex.from_product([sorted(paths[c].unique()) for c in by], names=by)
+    rows = []
+    for key in levels:
+        if (key[0], key[-1]) not in done:
+            continue
+        path = samples.get(key)
+        n = 0 if path is None else len(path)
+        try:
+            area = workspace_area(path[x], path[y], shrink=shrink) if n >= 3 else 0.0
+        except ArmweightError as error:
+            raise ArmweightError(f"{dict(zip(by, key, strict=True))}: {error}") from None
+        rows.append((*key, n, area))
+    return pd.DataFrame(rows, columns=[*by, "n_points", "area_m2"])
