@@ -36,9 +36,9 @@ def run_participant(seed, robot, hold_s):
     )
     models = {}
     for method in METHODS:
-        params = identify_arm(calib, robot, method=method, height_m=p.height_m,
-                              mass_kg=p.body_mass_kg, sex=p.sex)  # fmt: skip
-        models[method] = load_arm_model(params, robot=robot).torque
+        fit = identify_arm(calib, robot, method=method, height_m=p.height_m,
+                           mass_kg=p.body_mass_kg, sex=p.sex)  # fmt: skip
+        models[method] = load_arm_model(fit.to_params(), robot=robot).torque
     rec = simulate_efficacy(p, models, robot, hold_s=hold_s, seed=seed)
     # The tables of `armweight analyze` for an efficacy recording and its EMG.
     tables = analyze_efficacy(rec, efficacy_emg(rec, p, seed=seed), subject=seed)

@@ -86,14 +86,14 @@ def main(argv=None):
             use = {"full": [index[k] for k in chosen["full"]],
                    "equilibrium": [index[chosen["equilibrium"][0]]]}.get(method)  # fmt: skip
             try:
-                params = identify_arm(calib, robot, method=method, height_m=p.height_m,
-                                      mass_kg=p.body_mass_kg, sex=p.sex, poses=use)  # fmt: skip
+                fit = identify_arm(calib, robot, method=method, height_m=p.height_m,
+                                   mass_kg=p.body_mass_kg, sex=p.sex, poses=use)  # fmt: skip
             except IdentificationError as error:
                 # A refused calibration is reported, as a clinician would see it.
                 print(f"participant {seed}: {method} refused: {error}", file=sys.stderr)
                 failures.append((seed, method))
                 continue
-            models[method] = load_arm_model(params, robot=robot).torque
+            models[method] = load_arm_model(fit.to_params(), robot=robot).torque
         rec = simulate_efficacy(p, models, robot, seed=seed)
         torques.append(holding_torques(rec).assign(subject=seed))
         meis.append(mei_of(efficacy_emg(rec, p, seed=seed), seed))

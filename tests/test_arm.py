@@ -285,7 +285,7 @@ def _multidof_calibration(model, poses, seed=0, hold_s=2.0, rate=200.0):
 
 def test_identify_arm_and_load_arm_model_round_trip(tmp_path):
     rec = _multidof_calibration(TRUE, [*PAIR, np.array([0.0, -0.8, 0.0, 0.8, 0.0])])
-    full = identify_arm(rec, ROBOT, method="full")
+    full = identify_arm(rec, ROBOT, method="full").to_params()
     assert full["segments"]["forearm"]["mass_kg"] == pytest.approx(1.62, rel=0.01)
     full.update({"schema_version": 1, "provenance": {}})
     path = write_params(tmp_path / "arm.json", full)
@@ -302,13 +302,67 @@ def test_identify_arm_and_load_arm_model_round_trip(tmp_path):
     assert json.loads(path.read_text())["kind"] == "arm_weight"
     assert read_params(path, kind="arm_weight")["method"] == "full"
 
-    average = identify_arm(rec, ROBOT, method="average", height_m=1.76, mass_kg=70.7, sex="male")
+    average = identify_arm(
+        rec, ROBOT, method="average", height_m=1.76, mass_kg=70.7, sex="male"
+    ).to_params()
     assert set(average["segments"]["upper_arm"]) >= {"mass_kg", "com_m", "length_m"}
     assert average["table"] == "de Leva 1996 Table 4 (male)"
-    equilibrium = identify_arm(rec, ROBOT, method="equilibrium", poses=[2])
+    equilibrium = identify_arm(rec, ROBOT, method="equilibrium", poses=[2]).to_params()
     assert set(equilibrium["support_N"]) == {"upper_arm", "forearm"}
     # The support forces hold the calibration pose: its residual is the smallest.
     assert np.argmin(equilibrium["residual_rms_Nm"]) == 2
+
+
+@pytest.mark.parametrize(
+    ("method", "options"),
+    [
+        ("average", {"height_m": 1.76, "mass_kg": 70.7, "sex": "female", "table": "winter"}),
+        ("full", {}),
+        ("equilibrium", {"poses": [2]}),
+    ],
+)
+def test_arm_identification_round_trips_through_the_arm_weight_file(tmp_path, method, options):
+    rec = _multidof_calibration(TRUE, [*PAIR, np.array([0.0, -0.8, 0.0, 0.8, 0.0])])
+    fit = identify_arm(rec, ROBOT, method=method, **options)
+    params = fit.to_params()
+    assert fit.to_params() == params and fit.to_params() is not params  # a new dict each call
+    path = write_params(tmp_path / "arm.json", {**params, "schema_version": 1, "provenance": {}})
+    read = read_params(path, kind="arm_weight")
+    assert {key: read[key] for key in params} == params
+    # The attributes are the file's values.
+    segments = ("upper_arm", "forearm")
+    assert (fit.method, list(fit.joints)) == (read["method"], read["joints"])
+    assert list(fit.residual_rms_Nm) == read["residual_rms_Nm"]
+    assert read["support"] == dict.fromkeys(segments, 1.0)
+    if method == "equilibrium":
+        assert fit.support_N == read["support_N"]
+        assert fit.weights.tolist() == read["weights"]
+        assert list(fit.poses_used) == read["poses_used"] == [2]
+        assert fit.condition_number > 1.0 and "condition_number" not in read
+        assert fit.mass_kg is None and fit.com_cuff_m is None and "segments" not in read
+    else:
+        for s in segments:
+            assert fit.mass_kg[s] == read["segments"][s]["mass_kg"]
+            assert fit.com_cuff_m[s].tolist() == read["segments"][s]["com_cuff_m"]
+        assert fit.support_N is None and "support_N" not in read
+    if method == "full":
+        assert fit.condition_number == read["condition_number"]
+        assert list(fit.poses_used) == read["poses_used"] == [0, 1]
+        assert fit.rank == dict.fromkeys(segments, 4)
+    if method == "average":
+        assert fit.table == read["table"] == "Winter 2009 Table 4.1"
+        assert fit.subject == read["subject"] == {"height_m": 1.76, "mass_kg": 70.7,
+                                                  "sex": "female"}  # fmt: skip
+        for s, seg in fit.segments.items():
+            assert (seg.mass_kg, seg.com_m, seg.length_m) == tuple(
+                read["segments"][s][k] for k in ("mass_kg", "com_m", "length_m")
+            )
+        assert fit.poses_used is None and "poses_used" not in read
+    # The file loads as the model fitted.
+    q = POSES[1]
+    np.testing.assert_array_equal(
+        load_arm_model(path, robot=ROBOT).torque(q), load_arm_model(params, robot=ROBOT).torque(q)
+    )
 
 
 def test_a_multidof_calibration_without_wrench_columns_is_refused():

@@ -134,9 +134,9 @@ def test_calibration_recording_feeds_every_method():
     held = d[d["pose"] == 1][[f"q_{j}" for j in ROBOT.joint_names]].mean().to_numpy()
     np.testing.assert_allclose(held, anatomical_to_joints(poses[1]), atol=1e-4)
     for method in ("average", "full", "equilibrium"):
-        params = identify_arm(calib, ROBOT, method=method, height_m=participant.height_m,
-                              mass_kg=participant.body_mass_kg, sex=participant.sex)  # fmt: skip
-        assert np.all(np.isfinite(load_arm_model(params, robot=ROBOT).torque(held)))
+        fit = identify_arm(calib, ROBOT, method=method, height_m=participant.height_m,
+                           mass_kg=participant.body_mass_kg, sex=participant.sex)  # fmt: skip
+        assert np.all(np.isfinite(load_arm_model(fit.to_params(), robot=ROBOT).torque(held)))
 
 
 def test_anatomical_split_of_the_shoulder_torque():

@@ -4,10 +4,11 @@ The robot model (:class:`ArmRobot`: URDF and device file through
 Pinocchio, frame placements and Jacobians), the Average method (:func:`average_segments`,
 :class:`SegmentWeightModel`, J(1)–J(2)), and the Full (:func:`fit_full`, J(3)–J(4)) and
 Equilibrium (:func:`fit_equilibrium`, J(5)–J(7)) fits, multi-DoF calibrations and the
-``arm_weight`` file (:func:`identify_arm`, :func:`load_arm_model`, ``armweight identify-arm``),
-the sensitivity analysis (:func:`sensitivity_analysis`, ``armweight sensitivity``) and the
-cohort's choice of estimation poses (:func:`select_estimation_poses`). The MuJoCo plant of the
-robot with a human arm is :mod:`armweight.sim.armin`.
+``arm_weight`` file (:func:`identify_arm` and its :class:`ArmIdentification`,
+:func:`load_arm_model`, ``armweight identify-arm``), the sensitivity analysis
+(:func:`sensitivity_analysis`, ``armweight sensitivity``) and the cohort's choice of estimation
+poses (:func:`select_estimation_poses`). The MuJoCo plant of the robot with a human arm is
+:mod:`armweight.sim.armin`.
 """
 
 from armweight.arm.average import ArmSegment, SegmentWeightModel, average_segments
@@ -19,6 +20,7 @@ from armweight.arm.calibrated import (
     measured_torque,
 )
 from armweight.arm.model import (
+    ArmIdentification,
     ArmWeightModel,
     hold_means,
     identify_arm,
@@ -34,6 +36,7 @@ from armweight.arm.sensitivity import (
 
 __all__ = [
     "SEGMENTS",
+    "ArmIdentification",
     "ArmRobot",
     "ArmSegment",
     "ArmWeightModel",

@@ -7,21 +7,25 @@ on the robot** at the cuff frame origin, in the cuff frame: ``<cuff>_fx, <cuff>_
 the URDF (``ua_cuff``, ``fa_cuff`` for the shipped robot); ``pose`` labels the holds.
 
 :func:`hold_means` averages each labelled hold (trimmed as in the sagittal case);
-:func:`identify_arm` runs one method and returns the parameter dict of ``docs/formats.md``;
+:func:`identify_arm` runs one method and returns an :class:`ArmIdentification`, whose
+``to_params()`` is the parameter dict of ``docs/formats.md``;
 :func:`load_arm_model` turns such a file back into a model whose ``torque(q)`` the robot adds to
 carry the arm.
 """
 
+from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from armweight.arm.average import SegmentWeightModel, average_segments
-from armweight.arm.calibrated import fit_equilibrium, fit_full
+from armweight.arm.calibrated import fit_equilibrium, fit_full, measured_torque
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError
 
 __all__ = [
+    "ArmIdentification",
     "ArmWeightModel",
     "check_calibration",
     "hold_means",
@@ -99,9 +103,105 @@ def hold_means(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
     return out
 
 
+@dataclass(frozen=True)
+class ArmIdentification:
+    """Result of :func:`identify_arm`: one of J's methods fitted to a multi-DoF calibration.
+
+    Attributes
+    ----------
+    method : {"average", "full", "equilibrium"}
+    joints : tuple of str
+        The robot's actuated URDF joints, in the order of its joint vectors.
+    residual_rms_Nm : tuple of float
+        Per hold, in label order: RMS over the joints of the model's torque plus the measured
+        one, J(6) [N·m] (the torque the model leaves for the user to hold).
+    mass_kg : dict or None
+        Average and Full: segment → mass [kg].
+    com_cuff_m : dict or None
+        Average and Full: segment → centre of mass in its cuff frame, shape (3,) [m].
+    segments : dict or None
+        Average: segment → :class:`~armweight.arm.ArmSegment` from the table (mass [kg], centre
+        of mass from the proximal joint centre [m], length [m]).
+    table : str or None
+        Average: the anthropometric table, e.g. ``"de Leva 1996 Table 4 (male)"``.
+    subject : dict or None
+        Average: ``height_m`` [m], ``mass_kg`` [kg] and ``sex`` as given.
+    support_N : dict or None
+        Equilibrium: segment → vertical support force at its cuff, J(7) [N].
+    weights : numpy.ndarray or None
+        Equilibrium: the weight of each joint's equation in J(7), shape (nq,).
+    poses_used : tuple of int or None
+        Full (two) and Equilibrium (one): the holds fitted, as indices in label order.
+    rank : dict or None
+        Full: segment → rank of its stacked system (4 when the pair determines it).
+    condition_number : dict or float or None
+        Full: segment → condition number of its column-scaled stacked system; Equilibrium:
+        that of the weighted, column-scaled design of J(7).
+
+    Examples
+    --------
+    >>> from armweight.arm import ArmRobot
+    >>> from armweight.sim.arm_participant import sample_arm_participant
+    >>> from armweight.sim.arm_protocols import J_EFFICACY_POSES_DEG, simulate_arm_calibration
+    >>> robot = ArmRobot()
+    >>> poses = [J_EFFICACY_POSES_DEG["P1"], J_EFFICACY_POSES_DEG["P2"]]
+    >>> calib = simulate_arm_calibration(sample_arm_participant(0), robot, poses=poses,
+    ...                                  hold_s=2.0, move_s=1.0, seed=0)
+    >>> fit = identify_arm(calib, robot, method="equilibrium", poses=[0])
+    >>> fit.to_params()["support_N"] == fit.support_N
+    True
+    """
+
+    method: str
+    joints: tuple
+    residual_rms_Nm: tuple
+    mass_kg: dict | None = None
+    com_cuff_m: dict | None = None
+    segments: dict | None = None
+    table: str | None = None
+    subject: dict | None = None
+    support_N: dict | None = None
+    weights: np.ndarray | None = None
+    poses_used: tuple | None = None
+    rank: dict | None = None
+    condition_number: dict | float | None = None
+
+    def to_params(self) -> dict:
+        """The ``arm_weight`` parameters of ``docs/formats.md`` (full support of both segments).
+
+        Returns
+        -------
+        dict
+            JSON-ready, a new dict at each call; :func:`load_arm_model` reads it.
+        """
+        params = {"kind": "arm_weight", "method": self.method, "joints": list(self.joints)}
+        if self.method == "average":
+            params["segments"] = {
+                s: {"mass_kg": seg.mass_kg, "com_m": seg.com_m, "length_m": seg.length_m,
+                    "com_cuff_m": self.com_cuff_m[s].tolist()}
+                for s, seg in self.segments.items()
+            }  # fmt: skip
+            params["table"] = self.table
+            params["subject"] = dict(self.subject)
+        elif self.method == "full":
+            params["segments"] = {
+                s: {"mass_kg": self.mass_kg[s], "com_cuff_m": self.com_cuff_m[s].tolist()}
+                for s in SEGMENTS
+            }
+            params["condition_number"] = dict(self.condition_number)
+            params["poses_used"] = list(self.poses_used)
+        else:
+            params["support_N"] = dict(self.support_N)
+            params["weights"] = self.weights.tolist()
+            params["poses_used"] = list(self.poses_used)
+        params["residual_rms_Nm"] = list(self.residual_rms_Nm)
+        params["support"] = dict.fromkeys(SEGMENTS, 1.0)
+        return params
+
+
 def identify_arm(recording, robot: ArmRobot, *, method, height_m=None, mass_kg=None, sex=None,
-                 table="de_leva", poses=None) -> dict:  # fmt: skip
-    """Identify the arm's weight with one of J's methods; the ``arm_weight`` parameters.
+                 table="de_leva", poses=None) -> ArmIdentification:  # fmt: skip
+    """Identify the arm's weight with one of J's methods.
 
     Parameters
     ----------
@@ -119,60 +219,89 @@ def identify_arm(recording, robot: ArmRobot, *, method, height_m=None, mass_kg=N
 
     Returns
     -------
-    dict
-        JSON-ready; see ``docs/formats.md``.
+    ArmIdentification
+        The fitted quantities; its :meth:`~ArmIdentification.to_params` is the ``arm_weight``
+        file (``docs/formats.md``).
+
+    Raises
+    ------
+    ArmweightError
+        Not a labelled calibration for ``robot``, an unknown method, Average without the
+        subject's measures, poses that are not holds of the recording.
+    IdentificationError
+        Holds that do not determine the parameters (see :func:`fit_full`,
+        :func:`fit_equilibrium`).
     """
     holds = hold_means(recording, robot)
-    result = {"kind": "arm_weight", "method": method, "joints": list(robot.joint_names)}
     if method == "average":
-        if None in (height_m, mass_kg, sex):
-            raise ArmweightError("Average needs --height-m, --mass-kg and --sex")
-        segments = average_segments(height_m, mass_kg, sex, table=table)
-        model = SegmentWeightModel.from_segments(robot, segments)
-        result["segments"] = {
-            s: {"mass_kg": seg.mass_kg, "com_m": seg.com_m, "length_m": seg.length_m,
-                "com_cuff_m": model.com_cuff_m[s].tolist()}
-            for s, seg in segments.items()
-        }  # fmt: skip
-        result["table"] = {"de_leva": "de Leva 1996 Table 4", "winter": "Winter 2009 Table 4.1"}[
-            table
-        ] + (f" ({sex})" if table == "de_leva" else "")
-        result["subject"] = {"height_m": height_m, "mass_kg": mass_kg, "sex": sex}
+        fitted, torque = _average(robot, height_m=height_m, mass_kg=mass_kg, sex=sex, table=table)
     elif method == "full":
-        chosen = list(poses) if poses is not None else [0, 1]
-        if len(holds) < 2 or len(chosen) != 2 or max(chosen) >= len(holds):
-            raise ArmweightError(f"Full needs two holds (found {len(holds)}; chose {chosen})")
-        fit = fit_full(robot, [holds[k][0] for k in chosen], [holds[k][1] for k in chosen])
-        model = fit.model(robot)
-        result["segments"] = {
-            s: {"mass_kg": fit.mass_kg[s], "com_cuff_m": fit.com_cuff_m[s].tolist()}
-            for s in SEGMENTS
-        }
-        result["condition_number"] = fit.condition_number
-        result["poses_used"] = chosen
+        fitted, torque = _full(robot, holds, poses=poses)
     elif method == "equilibrium":
-        chosen = list(poses) if poses is not None else [0]
-        if len(chosen) != 1 or chosen[0] >= len(holds):
-            raise ArmweightError(f"Equilibrium uses one hold (found {len(holds)}; chose {chosen})")
-        q, wrenches = holds[chosen[0]]
-        fit = fit_equilibrium(robot, q, wrenches)
-        result["support_N"] = fit.support_N
-        result["weights"] = fit.weights.tolist()
-        result["poses_used"] = chosen
-        model = None
+        fitted, torque = _equilibrium(robot, holds, poses=poses)
     else:
         raise ArmweightError(f"method must be average, full or equilibrium, got {method!r}")
-    # Per-cuff residuals: the model's joint torques against the measured ones at every hold.
-    from armweight.arm.calibrated import measured_torque
+    return ArmIdentification(method=method, joints=tuple(robot.joint_names),
+                             residual_rms_Nm=_residual_rms(robot, holds, torque),
+                             **fitted)  # fmt: skip
 
+
+def _average(robot, *, height_m, mass_kg, sex, table):
+    """Average's fields of :class:`ArmIdentification` and its torque ``q → τ`` [N·m]."""
+    if None in (height_m, mass_kg, sex):
+        raise ArmweightError("Average needs --height-m, --mass-kg and --sex")
+    segments = average_segments(height_m, mass_kg, sex, table=table)
+    model = SegmentWeightModel.from_segments(robot, segments)
+    cited = {"de_leva": "de Leva 1996 Table 4", "winter": "Winter 2009 Table 4.1"}[table]
+    fitted = {
+        "mass_kg": {s: seg.mass_kg for s, seg in segments.items()},
+        "com_cuff_m": {s: model.com_cuff_m[s] for s in segments},
+        "segments": segments,
+        "table": cited + (f" ({sex})" if table == "de_leva" else ""),
+        "subject": {"height_m": height_m, "mass_kg": mass_kg, "sex": sex},
+    }
+    return fitted, model.torque
+
+
+def _full(robot, holds, *, poses):
+    """Full's fields of :class:`ArmIdentification` and its torque ``q → τ`` [N·m]."""
+    chosen = list(poses) if poses is not None else [0, 1]
+    if len(holds) < 2 or len(chosen) != 2 or max(chosen) >= len(holds):
+        raise ArmweightError(f"Full needs two holds (found {len(holds)}; chose {chosen})")
+    fit = fit_full(robot, [holds[k][0] for k in chosen], [holds[k][1] for k in chosen])
+    fitted = {
+        "mass_kg": dict(fit.mass_kg),
+        "com_cuff_m": dict(fit.com_cuff_m),
+        "poses_used": tuple(chosen),
+        "rank": dict(fit.rank),
+        "condition_number": dict(fit.condition_number),
+    }
+    return fitted, fit.model(robot).torque
+
+
+def _equilibrium(robot, holds, *, poses):
+    """Equilibrium's fields of :class:`ArmIdentification` and its torque ``q → τ`` [N·m]."""
+    chosen = list(poses) if poses is not None else [0]
+    if len(chosen) != 1 or chosen[0] >= len(holds):
+        raise ArmweightError(f"Equilibrium uses one hold (found {len(holds)}; chose {chosen})")
+    q, wrenches = holds[chosen[0]]
+    fit = fit_equilibrium(robot, q, wrenches)
+    fitted = {
+        "support_N": dict(fit.support_N),
+        "weights": fit.weights,
+        "poses_used": tuple(chosen),
+        "condition_number": fit.condition_number,
+    }
+    return fitted, partial(fit.torque, robot)
+
+
+def _residual_rms(robot, holds, torque) -> tuple:
+    """Per hold: RMS over the joints of the model's torque plus the measured one [N·m]."""
     residuals = []
     for q, wrenches in holds:
         tau_meas = measured_torque(robot, q, wrenches)
-        tau = model.torque(q) if model is not None else fit.torque(robot, q)
-        residuals.append(float(np.sqrt(np.mean((tau + tau_meas) ** 2))))
-    result["residual_rms_Nm"] = residuals
-    result["support"] = dict.fromkeys(SEGMENTS, 1.0)
-    return result
+        residuals.append(float(np.sqrt(np.mean((torque(q) + tau_meas) ** 2))))
+    return tuple(residuals)
 
 
 class ArmWeightModel:

@@ -58,21 +58,22 @@ def run(args) -> int:
             raise ArmweightError(f"the {name} support level must be in [0, 1], got {level}")
     robot = ArmRobot(args.robot, args.device)
     recording = read_recording(args.calib, required=("t",))
-    params = identify_arm(recording, robot, method=args.method, height_m=args.height_m,
-                          mass_kg=args.mass_kg, sex=args.sex, table=args.table,
-                          poses=args.poses)  # fmt: skip
-    params["support"] = support
+    fit = identify_arm(recording, robot, method=args.method, height_m=args.height_m,
+                       mass_kg=args.mass_kg, sex=args.sex, table=args.table,
+                       poses=args.poses)  # fmt: skip
     print(f"{recording.name}: {args.method} on {robot.urdf.name} ({robot.nq} joints)")
-    if "segments" in params:
-        for name, seg in params["segments"].items():
-            com = ", ".join(f"{c * 1000:+.1f}" for c in seg["com_cuff_m"])
-            print(f"  {name:<10} mass {seg['mass_kg']:.3f} kg, CoM in cuff frame [{com}] mm")
-    if "support_N" in params:
-        for name, force in params["support_N"].items():
+    if fit.mass_kg is not None:
+        for name, mass in fit.mass_kg.items():
+            com = ", ".join(f"{c * 1000:+.1f}" for c in fit.com_cuff_m[name])
+            print(f"  {name:<10} mass {mass:.3f} kg, CoM in cuff frame [{com}] mm")
+    if fit.support_N is not None:
+        for name, force in fit.support_N.items():
             print(f"  {name:<10} support force {force:.2f} N")
-    rms = ", ".join(f"{r:.3f}" for r in params["residual_rms_Nm"])
+    rms = ", ".join(f"{r:.3f}" for r in fit.residual_rms_Nm)
     print(f"  joint-torque residual per hold [N·m]: {rms}")
     if out is not None:
+        params = fit.to_params()
+        params["support"] = support
         params["schema_version"] = SCHEMA_VERSION
         params["robot"] = {"urdf": str(robot.urdf.resolve()), "device": str(robot.device.resolve())}
         params["provenance"] = recording_provenance(recording.source, recording.sha256)
