@@ -15,6 +15,7 @@ from armweight.io.recording import (
     validate_recording,
     write_recording,
 )
+from armweight.io.sagittal_params import sagittal_weight_params
 
 __all__ = [
     "SAGITTAL_COLUMNS",
@@ -26,6 +27,7 @@ __all__ = [
     "provenance",
     "read_params",
     "read_recording",
+    "sagittal_weight_params",
     "sidecar_path",
     "validate_recording",
     "write_json_atomic",
