@@ -3,13 +3,15 @@
 import pandas as pd
 import pytest
 
+from armweight.errors import ArmweightError
 from armweight.executor import LocalExecutor, SerialExecutor
-from armweight.study import StudyConfig, _Stages, run_study
+from armweight.study import LawSettings, StudyConfig, run_study
+from armweight.study.stages import Stages
 
 
 def test_a_stage_is_skipped_for_the_same_inputs_and_rerun_for_new_ones(tmp_path):
     calls, lines = [], []
-    stages = _Stages(tmp_path, lines.append)
+    stages = Stages(tmp_path, lines.append)
 
     def compute():
         calls.append(1)
@@ -23,20 +25,45 @@ def test_a_stage_is_skipped_for_the_same_inputs_and_rerun_for_new_ones(tmp_path)
     (tmp_path / "stages" / "a" / "result.pkl").write_bytes(b"\x80garbage")
     assert stages.run("a", {"x": 2}, compute) == {"value": 3}
     # A result of another stage version is not reused.
-    import armweight.study as study
+    import armweight.study.stages as module
 
-    version = study.STAGE_VERSION
+    version = module.STAGE_VERSION
     try:
-        study.STAGE_VERSION = version + 1
+        module.STAGE_VERSION = version + 1
         assert stages.run("a", {"x": 2}, compute) == {"value": 4}
     finally:
-        study.STAGE_VERSION = version
+        module.STAGE_VERSION = version
 
 
 def test_participant_seeds_are_disjoint_across_sessions():
     config = StudyConfig(participants=5, seed=2)
-    seeds = [s for session in (1, 2, 3, 4, 5) for s in config.seeds(session)]
+    seeds = [s for session in (1, 2, 3, 4, 5, 6) for s in config.seeds(session)]
     assert len(seeds) == len(set(seeds))
+
+
+def test_the_config_holds_every_setting_and_the_quick_preset_fills_the_rest():
+    full, quick = StudyConfig(), StudyConfig(quick=True, movements=4)
+    # V section 2.3.1: 30 movements a block; J: 10 arms in the sensitivity cohort.
+    assert (full.movements, full.sensitivity_arms) == (30, 10)
+    assert (quick.movements, quick.sensitivity_arms) == (4, 2)
+    settings = full.to_dict()
+    assert settings["laws"]["torque_limit"] == 20.0
+    assert settings["able"]["torque_limit_Nm"] == 20.0
+    assert StudyConfig(laws=LawSettings(torque_limit=12.0)).to_dict() != settings
+    with pytest.raises(ArmweightError, match="between 3"):
+        StudyConfig(participants=2)
+    with pytest.raises(ArmweightError, match="hold_s"):
+        StudyConfig(hold_s=0.0)
+
+
+def test_law_settings_default_to_the_force_law_defaults():
+    import inspect
+
+    from armweight.control.laws import ForceLaw
+
+    defaults = inspect.signature(ForceLaw).parameters
+    for name, value in LawSettings().gains().items():
+        assert value == defaults[name].default, name
 
 
 @pytest.mark.slow

@@ -17,8 +17,8 @@ protocol           function (module)                     tables
                                                          ``movements``, ``traces`` (V Table 5,
                                                          Fig. 9), ``emg_static``, ``emg_dynamic``
                                                          (V Figs 10–11)
-``arm-calibration``:func:`analyze_arm_calibration`       ``sensitivity`` (J's sensitivity analysis)
-                   (:mod:`~.arm`)
+``arm-calibration``:func:`analyze_arm_calibration`       ``sensitivity``, ``sensitivity_summary``
+                   (:mod:`~.arm`)                        (J's sensitivity analysis)
 ``efficacy``       :func:`analyze_efficacy`              ``holding_torques``, ``mei`` (J Figs 4–5)
                    (:mod:`~.arm`)
 ``workspace``      :func:`analyze_workspace`             ``workspace``, ``workspace_outlines``

@@ -108,6 +108,18 @@ TABLE_COLUMNS = MappingProxyType(
             "distance_to_mean_N",
             "best",
         ),
+        "sensitivity_summary": (
+            "subject",
+            "method",
+            "n_estimates",
+            "n_singular",
+            "temporal_sd_upper_arm_N",
+            "temporal_sd_forearm_N",
+            "spatial_sd_upper_arm_N",
+            "spatial_sd_forearm_N",
+            "n_within_delta",
+            "best_poses",
+        ),
         "holding_torques": ("subject", "pose", "condition", *HUMAN_TORQUE_COLUMNS, "tau_h_norm_Nm"),
         "mei": ("subject", "pose", "method", "mei", "n_muscles", "sum_weights"),
         "workspace": (

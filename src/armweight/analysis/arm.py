@@ -9,7 +9,7 @@ from armweight.errors import ArmweightError
 __all__ = ["analyze_arm_calibration", "analyze_efficacy"]
 
 
-def analyze_arm_calibration(recording, robot=None) -> dict:
+def analyze_arm_calibration(recording, robot=None, *, subject=None) -> dict:
     """J's sensitivity analysis of a multi-DoF calibration (Equilibrium per pose, Full per pair).
 
     Parameters
@@ -18,19 +18,28 @@ def analyze_arm_calibration(recording, robot=None) -> dict:
         ``armweight simulate arm-calibration`` or a robot's log with labelled holds.
     robot : ArmRobot, optional
         Default the shipped ARMin-like robot.
+    subject : str, optional
+        Default the sidecar's.
 
     Returns
     -------
     dict
         ``sensitivity``: :func:`armweight.arm.sensitivity_analysis`'s estimates (support forces
         [N] per pose or pose pair, their temporal SD, within J's δ_f, the best one) with the
-        subject.
+        subject; ``sensitivity_summary``: per method, the mean temporal and the spatial
+        standard deviations per segment [N] (J "Sensitivity analysis"), the number of
+        estimates, of singular ones and of those within δ_f, and the best pose or pair.
     """
     from armweight.arm import ArmRobot, sensitivity_analysis
 
+    subject = subject if subject is not None else recording.meta.subject
     result = sensitivity_analysis(recording, robot if robot is not None else ArmRobot())
-    table = result.estimates.assign(subject=recording.meta.subject)
-    return {"sensitivity": as_table(table, "sensitivity")}
+    return {
+        "sensitivity": as_table(result.estimates.assign(subject=subject), "sensitivity"),
+        "sensitivity_summary": as_table(
+            result.summary.assign(subject=subject), "sensitivity_summary"
+        ),
+    }
 
 
 def analyze_efficacy(recording, emg, *, subject=None) -> dict:

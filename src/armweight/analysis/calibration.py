@@ -8,13 +8,17 @@ from armweight.analysis._common import as_table, concat_tables
 __all__ = ["analyze_calibration"]
 
 
-def analyze_calibration(recording, *, grid_points=101) -> dict:
+def analyze_calibration(recording, *, identification=None, grid_points=101) -> dict:
     """Identification with and without joint misalignment, V(10)–V(11), V Tables 3–4 and Fig. 6.
 
     Parameters
     ----------
     recording : Recording
         A sagittal calibration (``t, q, F``, optionally ``pose``).
+    identification : SagittalIdentification, optional
+        :func:`armweight.identify.identify_sagittal` of ``recording`` when the caller has it
+        already (its parameter file, say), so that the calibration is not fitted twice; by
+        default it is computed here with the default options.
     grid_points : int, optional
         Angles of the fitted curves, spread over the holds' range.
 
@@ -28,7 +32,7 @@ def analyze_calibration(recording, *, grid_points=101) -> dict:
     from armweight.identify import identify_sagittal
 
     subject = recording.meta.subject
-    ident = identify_sagittal(recording)
+    ident = identification if identification is not None else identify_sagittal(recording)
     rows = []
     for label, fit in (("jm", ident.jm), ("no_jm", ident.nojm)):
         phi_ci = fit.ci95.get("phi_c0", (np.nan, np.nan)) if fit.model == "jm" else (0.0, 0.0)

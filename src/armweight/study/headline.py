@@ -1,0 +1,406 @@
+"""The headline table: each headline figure of the papers beside the study's value.
+
+The papers' figures are data (:data:`PAPER_FIGURES`): a :class:`PaperFigure` names the quantity,
+its source in the paper, the value the paper prints, and how the study's value is computed from
+the study's tables (a function of the tables returning the text to show, or ``None`` when the
+tables cannot give it, e.g. too few participants). :func:`headline_table` evaluates them all;
+the number formats live in the small ``_fmt_*`` helpers, in one place.
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import pandas as pd
+
+__all__ = ["HEADLINE_COLUMNS", "PAPER_FIGURES", "PaperFigure", "headline_table"]
+
+#: Columns of :func:`headline_table`.
+HEADLINE_COLUMNS = ("quantity", "paper", "paper_value", "study_value", "note")
+
+
+@dataclass(frozen=True)
+class PaperFigure:
+    """One headline figure of a paper and how the study computes its counterpart.
+
+    Attributes
+    ----------
+    quantity : str
+        What is compared, with its unit.
+    source : str
+        Where the paper gives it (``V Table 3``, ``J Fig. 5``…), or ``—`` for a study figure
+        without a paper counterpart.
+    paper_value : str
+        The paper's value as printed (``—`` when there is none).
+    compute : callable
+        ``compute(tables) -> str or None``: the study's value from its tables (name →
+        DataFrame), or ``None`` when they cannot give it.
+    note : str
+        How to read the row.
+    """
+
+    quantity: str
+    source: str
+    paper_value: str
+    compute: Callable
+    note: str = ""
+
+
+# ------------------------------------------------------------------------------ formats
+
+
+def _fmt_mean_sd(values, digits=2) -> str:
+    return f"{values.mean():.{digits}f} ± {values.std():.{digits}f}"
+
+
+def _fmt_anova(result) -> str:
+    r = result.iloc[0]
+    return f"F({r['ddof1']:.0f}, {r['ddof2']:.0f}) = {r['F']:.2f}, p_GG = {r['p_GG']:.2g}"
+
+
+def _fmt_p(p) -> str:
+    return f"p = {p:.2g}"
+
+
+# ------------------------------------------------------------------------------ table access
+
+
+def _get(tables, name):
+    table = tables.get(name)
+    return table if table is not None and len(table) else None
+
+
+def _dynamic_tracking(tables):
+    """V's dynamic MAE per participant and law (BC, FFTF, FFCM), as ``tracking_errors`` rows."""
+    track = _get(tables, "tracking")
+    if track is None:
+        return None
+    track = track[track["law"].isin(["bc", "fftf", "ffcm"])]
+    return track.rename(columns={"subject": "participant"}).assign(condition="dynamic")
+
+
+def _rm_anova(per, dv, *, subject="subject"):
+    from armweight.evaluate.statistics import rm_anova
+
+    if per[subject].nunique() < 3 or per["law"].nunique() < 2:
+        return None
+    return rm_anova(per, dv=dv, within="law", subject=subject)
+
+
+# ------------------------------------------------------------------------------ V
+
+
+def _calibration_mae(model):
+    def compute(tables):
+        ident = _get(tables, "identification")
+        if ident is None or model not in set(ident["model"]):
+            return None
+        return f"{ident.loc[ident['model'] == model, 'mae_N'].mean():.2f}"
+
+    return compute
+
+
+def _jm_parameter(column):
+    def compute(tables):
+        ident = _get(tables, "identification")
+        return None if ident is None else _fmt_mean_sd(ident.loc[ident["model"] == "jm", column])
+
+    return compute
+
+
+def _reduction(a, b):
+    def compute(tables):
+        from armweight.evaluate import relative_reductions
+
+        track = _dynamic_tracking(tables)
+        if track is None:
+            return None
+        r = relative_reductions(track, pairs=((a, b),))
+        return None if r.empty else f"{r['change_percent'].iloc[0]:.1f} %"
+
+    return compute
+
+
+def _tracking_anova(tables):
+    track = _dynamic_tracking(tables)
+    result = None if track is None else _rm_anova(track, "mae_N", subject="participant")
+    return None if result is None else _fmt_anova(result)
+
+
+def _paired(a, b):
+    def compute(tables):
+        from armweight.evaluate.statistics import pairwise_paired
+
+        track = _dynamic_tracking(tables)
+        if track is None or track["participant"].nunique() < 3:
+            return None
+        post = pairwise_paired(track, dv="mae_N", within="law", subject="participant")
+        row = post[((post["A"] == a) & (post["B"] == b)) | ((post["A"] == b) & (post["B"] == a))]
+        return None if row.empty else _fmt_p(row["p_adj"].iloc[0])
+
+    return compute
+
+
+def _kinematics(law):
+    def compute(tables):
+        from armweight.signals import rad_s_to_rpm
+
+        moves = _get(tables, "movements")
+        m = None if moves is None else moves[moves["law"] == law]
+        if m is None or m.empty:
+            return None
+        v = rad_s_to_rpm(m["peak_velocity_rad_s"].abs())
+        a = rad_s_to_rpm(m["peak_acceleration_rad_s2"].abs())
+        return f"{_fmt_mean_sd(v, 1)}; {_fmt_mean_sd(a, 1)}; {_fmt_mean_sd(m['duration_s'])}"
+
+    return compute
+
+
+def _first_submovement_anova(tables):
+    moves = _get(tables, "movements")
+    if moves is None:
+        return None
+    per = moves.groupby(["subject", "law"])["first_submovement_rad"].mean().reset_index()
+    result = _rm_anova(per, "first_submovement_rad")
+    return None if result is None else _fmt_anova(result)
+
+
+def _emg_anova(name, value, select):
+    def compute(tables):
+        emg = _get(tables, name)
+        if emg is None:
+            return None
+        per = select(emg).groupby(["subject", "law"])[value].mean().reset_index()
+        result = _rm_anova(per, value)
+        if result is None:
+            return None
+        return f"{_fmt_anova(result)}; highest {per.groupby('law')[value].mean().idxmax()}"
+
+    return compute
+
+
+def _flexors(emg):
+    from armweight.signals import FLEXORS
+
+    return emg[emg["muscle"].isin(["flexors", *FLEXORS])]
+
+
+def _upward_agonist_flexors(emg):
+    up = emg[(emg["direction"] == "up") & (emg["role"] == "agonist")]
+    return _flexors(up)
+
+
+# ------------------------------------------------------------------------------ J
+
+
+def _sensitivity(method, kind):
+    def compute(tables):
+        summary = _get(tables, "sensitivity_summary")
+        if summary is None or method not in set(summary["method"]):
+            return None
+        s = summary[summary["method"] == method].mean(numeric_only=True)
+        return f"{s[f'{kind}_sd_upper_arm_N']:.2f} / {s[f'{kind}_sd_forearm_N']:.2f}"
+
+    return compute
+
+
+def _mei_ranking(tables):
+    mei = _get(tables, "mei")
+    if mei is None:
+        return None
+    means = mei.groupby("method")["mei"].mean().sort_values()
+    counts = mei.groupby("method")["subject"].nunique()
+    return " < ".join(f"{m} {v:.3f} (n={counts[m]})" for m, v in means.items())
+
+
+def _holding_ranking(tables):
+    torque, mei = _get(tables, "holding_torques"), _get(tables, "mei")
+    if torque is None or mei is None:
+        return None
+    held = torque[torque["condition"].isin(set(mei["method"]))]
+    order = held.groupby("condition")["tau_h_norm_Nm"].mean().sort_values()
+    return " < ".join(f"{k} {v:.2f} N·m" for k, v in order.items())
+
+
+def _dunnett(method):
+    def compute(tables):
+        from armweight.evaluate.statistics import dunnett_contrasts, mixed_model
+
+        mei = _get(tables, "mei")
+        if mei is None or mei["subject"].nunique() < 3:
+            return None
+        if not {"equilibrium", method} <= set(mei["method"]):
+            return None
+        data = mei.rename(columns={"mei": "MEI"})
+        fit = mixed_model(
+            data, dv="MEI", fixed=("method", "pose"), group="subject", reference="equilibrium"
+        )
+        contrasts = dunnett_contrasts(fit, factor="method", reference="equilibrium")
+        for _, r in contrasts.iterrows():
+            if method not in (r["A"], r["B"]):
+                continue
+            sign = 1.0 if r["B"] == "equilibrium" else -1.0  # method − equilibrium
+            low, high = sorted((sign * r["CI95_low"], sign * r["CI95_high"]))
+            return f"{sign * r['estimate']:.3f} [{low:.3f}, {high:.3f}], {_fmt_p(r['p_adj'])}"
+        return None
+
+    return compute
+
+
+def _workspace(height, condition):
+    def compute(tables):
+        work = _get(tables, "workspace")
+        if work is None:
+            return None
+        rows = work[(work["height"] == height) & (work["condition"] == condition)]
+        return None if rows.empty else f"{rows['percent_of_reference'].mean():.1f}"
+
+    return compute
+
+
+# ------------------------------------------------------------------------------ the figures
+
+# V section 3.2: "all the pairwise comparisons were significant (p < 3e-4)".
+_V_PAIRS = (("bc", "fftf"), ("bc", "ffcm"), ("fftf", "ffcm"))
+# V section 3.2: dynamic MAE changes.
+_V_REDUCTIONS = {("bc", "fftf"): "−27 %", ("fftf", "ffcm"): "−24 %", ("bc", "ffcm"): "−44 %"}
+# V Table 5 (the paper prints "rad/s" and "rad/s²"; the values match rpm and rpm/s, °/s ÷ 6:
+# a 60° movement in 0.64 s cannot peak at 29 rad/s).
+_V_TABLE_5 = {
+    "transparent": "29.1 ± 6.8; 157.4 ± 56.2; 0.64 ± 0.14",
+    "bc": "28.8 ± 6.5; 155.8 ± 52.3; 0.64 ± 0.17",
+    "fftf": "30.9 ± 6.9; 169.7 ± 60.8; 0.61 ± 0.15",
+    "ffcm": "29.8 ± 6.4; 165.3 ± 56.5; 0.61 ± 0.12",
+}
+# J "Sensitivity analysis": temporal and spatial SD, upper arm / forearm [N].
+_J_SENSITIVITY = {
+    ("full", "temporal"): "0.34 / 0.13",
+    ("full", "spatial"): "3.89 / 2.35",
+    ("equilibrium", "temporal"): "0.54 / 0.19",
+    ("equilibrium", "spatial"): "6.74 / 3.55",
+}
+# J "Efficacy", Dunnett contrasts of the MEI against Equilibrium [95 % CI].
+_J_DUNNETT = {"average": "0.082 [0.027, 0.137]", "full": "0.138 [0.083, 0.192]"}
+# J Table 4, the mean of its three patients per height [% of the haptic table].
+_J_TABLE_4 = {
+    ("shoulder", "transparent"): "29.9",
+    ("shoulder", "equilibrium"): "69.3",
+    ("chest", "transparent"): "29.8",
+    ("chest", "equilibrium"): "68.4",
+    ("abdomen", "transparent"): "40.9",
+    ("abdomen", "equilibrium"): "75.1",
+}
+
+#: Every headline figure, in the order of the table.
+PAPER_FIGURES = (
+    PaperFigure("calibration MAE without JM [N]", "V Table 3", "1.9", _calibration_mae("no_jm")),
+    PaperFigure("calibration MAE with JM [N]", "V Table 3", "0.62", _calibration_mae("jm")),
+    PaperFigure("m_eq [kg], mean ± sd", "V Table 4", "1.93 ± 0.27", _jm_parameter("m_eq_kg")),
+    PaperFigure("φ_h [rad], mean ± sd", "V Table 4", "0.21 ± 0.07", _jm_parameter("phi_rad")),
+    *(
+        PaperFigure(
+            f"dynamic MAE change {a.upper()} → {b.upper()}",
+            "V section 3.2",
+            value,
+            _reduction(a, b),
+        )
+        for (a, b), value in _V_REDUCTIONS.items()
+    ),
+    PaperFigure(
+        "rm-ANOVA dynamic MAE ~ law", "V section 3.2", "F = 54.5, p = 2.5e-11", _tracking_anova
+    ),
+    *(
+        PaperFigure(
+            f"paired t-test {a}–{b} (Bonferroni)", "V section 3.2", "p < 3e-4", _paired(a, b)
+        )
+        for a, b in _V_PAIRS
+    ),
+    *(
+        PaperFigure(
+            f"{method} {kind} sd, upper arm / forearm [N]",
+            "J Sensitivity",
+            value,
+            _sensitivity(method, kind),
+        )
+        for (method, kind), value in _J_SENSITIVITY.items()
+    ),
+    PaperFigure(
+        "MEI ranking (lowest first)",
+        "J Fig. 5",
+        "equilibrium < average < full",
+        _mei_ranking,
+        "n: participants whose calibration for the method was accepted",
+    ),
+    PaperFigure(
+        "residual holding torque ranking (lowest first)",
+        "—",
+        "—",
+        _holding_ranking,
+        "the human joint torque left to hold J's five poses (norm of shoulder and elbow)",
+    ),
+    *(
+        PaperFigure(f"MEI {method} − equilibrium [95 % CI]", "J Dunnett", value, _dunnett(method))
+        for method, value in _J_DUNNETT.items()
+    ),
+    *(
+        PaperFigure(
+            f"workspace {condition}, {height} height [% of haptic table]",
+            "J Table 4 (mean of 3)",
+            value,
+            _workspace(height, condition),
+        )
+        for (height, condition), value in _J_TABLE_4.items()
+    ),
+    *(
+        PaperFigure(
+            f"{law}: PV [rpm], PA [rpm/s], D [s]",
+            "V Table 5",
+            value,
+            _kinematics(law),
+            "V's units read as rpm (see docs/signals.md)",
+        )
+        for law, value in _V_TABLE_5.items()
+    ),
+    PaperFigure(
+        "rm-ANOVA first sub-movement amplitude ~ law",
+        "V section 3.3",
+        "F(3, 54) = 0.446, p = 0.721",
+        _first_submovement_anova,
+    ),
+    PaperFigure(
+        "static flexor EMG ~ law (rm-ANOVA)",
+        "V Fig. 10",
+        "F(3, 54) = 553, p = 2.8e-28; TR highest",
+        _emg_anova("emg_static", "rms", _flexors),
+    ),
+    PaperFigure(
+        "agonist flexor burst, upward movements ~ law (rm-ANOVA)",
+        "V Fig. 11",
+        "F(3) = 39.8, p = 3.5e-8; TR highest",
+        _emg_anova("emg_dynamic", "peak", _upward_agonist_flexors),
+    ),
+)
+
+
+def headline_table(tables, *, figures=PAPER_FIGURES) -> pd.DataFrame:
+    """Each headline figure of the papers beside the study's value.
+
+    Parameters
+    ----------
+    tables : dict
+        Table name → DataFrame, as :func:`armweight.study.run_study` gathers them
+        (``identification``, ``tracking``, ``movements``, ``emg_static``, ``emg_dynamic``,
+        ``sensitivity_summary``, ``mei``, ``holding_torques``, ``workspace``).
+    figures : sequence of PaperFigure, optional
+        The figures to compare (default :data:`PAPER_FIGURES`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        :data:`HEADLINE_COLUMNS`: one row per figure the tables can give.
+    """
+    rows = []
+    for figure in figures:
+        value = figure.compute(tables)
+        if value is not None:
+            rows.append((figure.quantity, figure.source, figure.paper_value, value, figure.note))
+    return pd.DataFrame(rows, columns=list(HEADLINE_COLUMNS))

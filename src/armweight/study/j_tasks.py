@@ -1,0 +1,287 @@
+"""J's tasks (Just et al. 2020) on the ARMin-like robot: one arm or participant per task.
+
+Each task takes one typed item (a frozen dataclass with everything it needs, its seed included)
+and returns a typed result:
+
+- :func:`sensitivity_task` (:class:`SensitivityItem`): J's 27-pose calibration of one arm and
+  its sensitivity analysis (J "Sensitivity analysis"), through
+  :func:`armweight.analysis.analyze_arm_calibration`;
+- :func:`efficacy_task` (:class:`EfficacyItem`): a calibration at the cohort's estimation poses,
+  Average, Full and Equilibrium (J(1)–J(7)), J's 5-pose efficacy protocol, the residual human
+  holding torques and the MEI of synthetic EMG (J(8)–J(10)), through
+  :func:`armweight.analysis.analyze_efficacy`;
+- :func:`workspace_task` (:class:`WorkspaceItem`): a stroke-like participant, Equilibrium
+  identified on the plant, the horizontal workspace at three heights (J Table 4).
+
+The robot is rebuilt in each task from its URDF and device file (``None``: the shipped
+ARMin-like robot), so that items stay small and picklable.
+"""
+
+from dataclasses import dataclass
+
+from armweight.study._common import simulated_seconds
+
+__all__ = [
+    "EfficacyItem",
+    "EfficacyResult",
+    "SensitivityItem",
+    "SensitivityResult",
+    "WorkspaceItem",
+    "WorkspaceResult",
+    "efficacy_task",
+    "sensitivity_task",
+    "workspace_task",
+]
+
+#: Equilibrium calibrations tried per participant: the cohort's three best poses, in order.
+EQUILIBRIUM_ATTEMPTS = 3
+
+
+def _robot(urdf, device):
+    from armweight.arm import ArmRobot
+
+    return ArmRobot(urdf, device)
+
+
+@dataclass(frozen=True)
+class SensitivityItem:
+    """One arm of J's sensitivity cohort.
+
+    Attributes
+    ----------
+    seed : int
+    hold_s, move_s : float
+        Hold of each pose and minimum-jerk move between poses [s].
+    urdf, device : str or None
+        The robot (default: the shipped ARMin-like one).
+    """
+
+    seed: int
+    hold_s: float
+    move_s: float
+    urdf: str | None = None
+    device: str | None = None
+
+
+@dataclass(frozen=True)
+class SensitivityResult:
+    """One arm's sensitivity analysis.
+
+    Attributes
+    ----------
+    tables : dict
+        ``sensitivity`` (estimates per pose and pose pair, the subject ``arm-<seed>``) and
+        ``sensitivity_summary`` (temporal and spatial SD per method, the ``arm``).
+    simulated_s : float
+    """
+
+    tables: dict
+    simulated_s: float
+
+
+def sensitivity_task(item: SensitivityItem) -> SensitivityResult:
+    """J's 27-pose calibration of one arm and its sensitivity analysis."""
+    from armweight.analysis import analyze_arm_calibration
+    from armweight.sim.arm_participant import J_SENSITIVITY, sample_arm_participant
+    from armweight.sim.arm_protocols import simulate_arm_calibration
+
+    robot = _robot(item.urdf, item.device)
+    participant = sample_arm_participant(item.seed, J_SENSITIVITY)
+    rec = simulate_arm_calibration(
+        participant, robot, hold_s=item.hold_s, move_s=item.move_s, seed=item.seed
+    )
+    tables = analyze_arm_calibration(rec, robot, subject=f"arm-{item.seed}")
+    tables["sensitivity_summary"] = tables["sensitivity_summary"].assign(arm=item.seed)
+    return SensitivityResult(tables=tables, simulated_s=simulated_seconds(rec))
+
+
+@dataclass(frozen=True)
+class EfficacyItem:
+    """One participant of J's efficacy comparison.
+
+    Attributes
+    ----------
+    seed : int
+    chosen : dict
+        :func:`armweight.arm.select_estimation_poses`'s choice on the cohort (``full``: the
+        pair, ``equilibrium_ranked``: the ranked Equilibrium candidates).
+    hold_s, move_s : float
+        Condition length and moves between poses [s].
+    urdf, device : str or None
+    """
+
+    seed: int
+    chosen: dict
+    hold_s: float
+    move_s: float
+    urdf: str | None = None
+    device: str | None = None
+
+
+@dataclass(frozen=True)
+class EfficacyResult:
+    """One participant's efficacy outcome.
+
+    Attributes
+    ----------
+    tables : dict
+        ``holding_torques`` and ``mei`` (:func:`armweight.analysis.analyze_efficacy`).
+    refused : list of dict
+        Calibrations refused: ``subject``, ``method``, ``attempt``, ``reason``.
+    simulated_s : float
+    """
+
+    tables: dict
+    refused: list
+    simulated_s: float
+
+
+def _identify_methods(calib, robot, participant, attempts, seed):
+    """Average, Full and Equilibrium from one calibration; a refused attempt tries the next."""
+    from armweight.arm import identify_arm, load_arm_model
+    from armweight.errors import IdentificationError
+
+    models, refused = {}, []
+    for method, tries in attempts.items():
+        for k, poses in enumerate(tries):
+            try:
+                fit = identify_arm(
+                    calib,
+                    robot,
+                    method=method,
+                    height_m=participant.height_m,
+                    mass_kg=participant.body_mass_kg,
+                    sex=participant.sex,
+                    poses=poses,
+                )
+            except IdentificationError as error:
+                refused.append(
+                    {"subject": seed, "method": method, "attempt": k + 1, "reason": str(error)}
+                )
+                continue
+            models[method] = load_arm_model(fit.to_params(), robot=robot).torque
+            break
+    return models, refused
+
+
+def efficacy_task(item: EfficacyItem) -> EfficacyResult:
+    """Calibration at the cohort's poses, the three methods, J's efficacy protocol, MEI."""
+    from armweight.analysis import analyze_efficacy
+    from armweight.sim.arm_participant import sample_arm_participant
+    from armweight.sim.arm_protocols import (
+        J_SENSITIVITY_POSES_DEG,
+        efficacy_emg,
+        simulate_arm_calibration,
+        simulate_efficacy,
+    )
+
+    robot = _robot(item.urdf, item.device)
+    participant = sample_arm_participant(item.seed)
+    chosen = item.chosen
+    # The calibration holds the cohort's pair for Full and its best Equilibrium poses: a refused
+    # Equilibrium calibration is repeated at the next one, as a therapist would.
+    ranked = chosen.get("equilibrium_ranked", (chosen["equilibrium"],))
+    backups = [c[0] for c in ranked[:EQUILIBRIUM_ATTEMPTS]]
+    labels = sorted(set(backups) | set(chosen["full"]))
+    index = {label: k for k, label in enumerate(labels)}
+    calib = simulate_arm_calibration(
+        participant, robot, seed=item.seed, poses=[J_SENSITIVITY_POSES_DEG[k] for k in labels]
+    )
+    attempts = {
+        "average": [None],
+        "full": [[index[k] for k in chosen["full"]]],
+        "equilibrium": [[index[k]] for k in backups],
+    }
+    models, refused = _identify_methods(calib, robot, participant, attempts, item.seed)
+    rec = simulate_efficacy(
+        participant,
+        models,
+        robot,
+        hold_s=item.hold_s,
+        move_s=item.move_s,
+        rest_s=item.move_s / 2,
+        seed=item.seed,
+    )
+    emg = efficacy_emg(rec, participant, seed=item.seed)
+    tables = analyze_efficacy(rec, emg, subject=item.seed)
+    return EfficacyResult(
+        tables=tables,
+        refused=refused,
+        simulated_s=simulated_seconds(calib) + simulated_seconds(rec),
+    )
+
+
+@dataclass(frozen=True)
+class WorkspaceItem:
+    """One stroke-like participant of J's workspace study.
+
+    Attributes
+    ----------
+    seed : int
+    equilibrium_pose : int
+        The cohort's Equilibrium pose (index into J's 27 sensitivity poses).
+    urdf, device : str or None
+    """
+
+    seed: int
+    equilibrium_pose: int
+    urdf: str | None = None
+    device: str | None = None
+
+
+@dataclass(frozen=True)
+class WorkspaceResult:
+    """One stroke-like participant's hand paths and the Equilibrium forces used.
+
+    Attributes
+    ----------
+    paths : pandas.DataFrame
+        ``subject, height, condition, x, y`` [m].
+    forces : dict
+        ``subject``, ``pose_used`` (0: the cohort's pose, 1: J's P1, None: both refused) and
+        the support forces [N].
+    simulated_s : float
+    """
+
+    paths: object
+    forces: dict
+    simulated_s: float
+
+
+def workspace_task(item: WorkspaceItem) -> WorkspaceResult:
+    """A stroke-like participant: Equilibrium identified on the plant, then the workspace."""
+    from armweight.arm import identify_arm
+    from armweight.errors import IdentificationError
+    from armweight.sim.arm_protocols import (
+        J_EFFICACY_POSES_DEG,
+        J_SENSITIVITY_POSES_DEG,
+        simulate_arm_calibration,
+    )
+    from armweight.sim.workspace import cuff_positions, sample_stroke_participant, workspace_paths
+
+    robot = _robot(item.urdf, item.device)
+    participant = sample_stroke_participant(item.seed)
+    # The cohort's Equilibrium pose first; J's P1 when the calibration there is refused, as a
+    # therapist would repeat it.
+    poses = [J_SENSITIVITY_POSES_DEG[item.equilibrium_pose], J_EFFICACY_POSES_DEG["P1"]]
+    calib = simulate_arm_calibration(participant.arm, robot, poses=poses, seed=item.seed)
+    forces, used = None, None
+    for k in range(len(poses)):
+        try:
+            fit = identify_arm(calib, robot, method="equilibrium", poses=[k])
+        except IdentificationError:
+            continue
+        forces, used = fit.support_N, k
+        break
+    paths = workspace_paths(
+        participant,
+        equilibrium=forces,
+        subject=item.seed,
+        seed=item.seed,
+        cuff_m=cuff_positions(robot),
+    )
+    return WorkspaceResult(
+        paths=paths,
+        forces={"subject": item.seed, "pose_used": used, **(forces or {})},
+        simulated_s=simulated_seconds(calib),
+    )

@@ -1,0 +1,344 @@
+"""Running the study: the stages in order, the tables gathered, the files written.
+
+:func:`run_study` runs V's stages (:func:`run_v`), then J's (:func:`run_j`), each through the
+executor and the resumable stage cache, gathers the tables the tasks computed with
+:mod:`armweight.analysis`, adds the statistics and the headline, and writes the folder.
+"""
+
+import json
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from armweight.io.atomic import write_text_atomic
+from armweight.study.config import StudyConfig
+from armweight.study.headline import headline_table
+from armweight.study.j_tasks import (
+    EfficacyItem,
+    SensitivityItem,
+    WorkspaceItem,
+    efficacy_task,
+    sensitivity_task,
+    workspace_task,
+)
+from armweight.study.stages import Stages
+from armweight.study.v_tasks import (
+    BlockItem,
+    IdentificationItem,
+    ValidationItem,
+    block_task,
+    identification_task,
+    validation_task,
+)
+
+__all__ = ["JOutcome", "VOutcome", "run_j", "run_study", "run_v"]
+
+#: V's four conditions of the validation session (V section 2.3.3).
+V_LAWS = ("transparent", "bc", "fftf", "ffcm")
+
+
+@dataclass(frozen=True)
+class VOutcome:
+    """What V's stages produced.
+
+    Attributes
+    ----------
+    robot : dict
+        The identified ``robot_dynamics`` file (V(14)).
+    identification : dict
+        Session → list of :class:`~armweight.study.v_tasks.IdentificationResult`.
+    learning : list
+        The BC and FFTF blocks (:class:`~armweight.study.v_tasks.BlockResult`).
+    validation : list
+        :class:`~armweight.study.v_tasks.ValidationResult` per participant.
+    feedforward : dict
+        ``fftf`` and ``ffcm``: the learned lines (:class:`armweight.control.learning` results).
+    """
+
+    robot: dict
+    identification: dict
+    learning: list
+    validation: list
+    feedforward: dict
+
+
+@dataclass(frozen=True)
+class JOutcome:
+    """What J's stages produced: the sensitivity, efficacy and workspace results and the
+    cohort's estimation poses (:func:`armweight.arm.select_estimation_poses`)."""
+
+    sensitivity: list
+    chosen: dict
+    efficacy: list
+    workspace: list
+
+
+def _identify_robot(config):
+    from armweight.identify.robot import identify_robot
+    from armweight.sim.protocols import simulate_robot_excitation
+
+    run = simulate_robot_excitation(config.able, seed=config.seed)
+    return identify_robot(run.t, run.q, run.data["tau_motor"].to_numpy()).to_params()
+
+
+def run_v(config: StudyConfig, executor, stages: Stages) -> VOutcome:
+    """V's stages: the robot's V(14), three identification sessions, BC → FFTF → FFCM learning
+    and the validation session in a random order of the laws per participant."""
+    from armweight.control.learning import learn_feedforward
+
+    base = config.to_dict()
+    robot = stages.run("v_robot", {"study": base}, lambda: _identify_robot(config))
+    identification = {}
+    for session in (1, 2, 3):
+        items = [
+            IdentificationItem(
+                seed=s, session=session, hold_s=config.calibration_hold_s, able=config.able
+            )
+            for s in config.seeds(session)
+        ]
+        identification[session] = stages.run(
+            f"v_identify_s{session}",
+            {"study": base, "seeds": config.seeds(session)},
+            lambda items=items, n=session: executor.map(
+                identification_task, items, desc=f"V session {n}: calibrate and identify"
+            ),
+        )
+    params = {n: {r.seed: r.params for r in results} for n, results in identification.items()}
+    # What every V law of the study shares: the identified robot, the gains and the protocol.
+    shared = {
+        "robot": robot,
+        "movements": config.movements,
+        "static_hold_s": config.static_hold_s,
+        "gains": config.laws.gains(),
+        "able": config.able,
+    }
+
+    def blocks(session, law, ff):
+        items = [
+            BlockItem(seed=s, session=session, law=law, params=params[session][s], ff=ff, **shared)
+            for s in config.seeds(session)
+        ]
+        return executor.map(block_task, items, desc=f"V {law.upper()} blocks")
+
+    bc = stages.run("v_bc_blocks", {"study": base}, lambda: blocks(1, "bc", None))
+    fftf = learn_feedforward([b.recording for b in bc], stage="fftf")
+    ff_fftf = {"kind": "feedforward", "fftf": fftf.to_terms(), "ffcm": None}
+    fftf_blocks = stages.run("v_fftf_blocks", {"study": base}, lambda: blocks(2, "fftf", ff_fftf))
+    ffcm = learn_feedforward([b.recording for b in fftf_blocks], stage="ffcm")
+    ff_ffcm = {"kind": "feedforward", "fftf": fftf.to_terms(), "ffcm": ffcm.to_terms()}
+
+    def validation():
+        rng = np.random.default_rng([config.seed, 3])
+        items = [
+            ValidationItem(
+                seed=seed,
+                laws=tuple(str(x) for x in rng.permutation(list(V_LAWS))),
+                params=params[3][seed],
+                feedforward={"fftf": ff_fftf, "ffcm": ff_ffcm},
+                **shared,
+            )
+            for seed in config.seeds(3)
+        ]
+        return executor.map(validation_task, items, desc="V validation session")
+
+    return VOutcome(
+        robot=robot,
+        identification=identification,
+        learning=[*bc, *fftf_blocks],
+        validation=stages.run("v_validation", {"study": base}, validation),
+        feedforward={"fftf": fftf, "ffcm": ffcm},
+    )
+
+
+def run_j(config: StudyConfig, executor, stages: Stages) -> JOutcome:
+    """J's stages: the sensitivity cohort and its estimation poses, efficacy, workspace."""
+    from armweight.arm import select_estimation_poses
+
+    base = config.to_dict()
+    device = {"urdf": config.arm_urdf, "device": config.arm_device}
+    sens = stages.run(
+        "j_sensitivity",
+        {"study": base},
+        lambda: executor.map(
+            sensitivity_task,
+            [
+                SensitivityItem(
+                    seed=k, hold_s=config.sensitivity_hold_s, move_s=config.move_s, **device
+                )
+                for k in config.seeds(4)
+            ],
+            desc="J sensitivity (27 poses)",
+        ),
+    )
+    # No pose may meet J's δ_f on a small cohort: then the most often non-singular one.
+    estimates = [s.tables["sensitivity"] for s in sens]
+    chosen = select_estimation_poses(estimates, fallback="non_singular")
+    eff = stages.run(
+        "j_efficacy",
+        {"study": base, "chosen": chosen},
+        lambda: executor.map(
+            efficacy_task,
+            [
+                EfficacyItem(
+                    seed=k, chosen=chosen, hold_s=config.hold_s, move_s=config.move_s, **device
+                )
+                for k in config.seeds(5)
+            ],
+            desc="J efficacy (5 poses)",
+        ),
+    )
+    work = stages.run(
+        "j_workspace",
+        {"study": base, "chosen": chosen},
+        lambda: executor.map(
+            workspace_task,
+            [
+                WorkspaceItem(seed=k, equilibrium_pose=chosen["equilibrium"][0], **device)
+                for k in config.seeds(6)
+            ],
+            desc="J workspace (stroke-like)",
+        ),
+    )
+    return JOutcome(sensitivity=sens, chosen=chosen, efficacy=eff, workspace=work)
+
+
+def _gather(results) -> dict:
+    """Every table the tasks returned, concatenated by name in task order."""
+    frames = {}
+    for result in results:
+        for name, table in result.tables.items():
+            frames.setdefault(name, []).append(table)
+    return {name: pd.concat(f, ignore_index=True) for name, f in frames.items()}
+
+
+def _analysis_tables(v: VOutcome, j: JOutcome) -> dict:
+    """The tables in :mod:`armweight.analysis`'s vocabulary (the report's input)."""
+    from armweight.analysis import workspace_tables
+
+    identification = [r for results in v.identification.values() for r in results]
+    tables = {
+        **_gather(identification),
+        **_gather(v.validation),
+        **_gather(j.sensitivity),
+        **_gather(j.efficacy),
+    }
+    paths = pd.concat([w.paths for w in j.workspace], ignore_index=True)
+    tables.update(workspace_tables(paths))
+    return tables
+
+
+def _study_tables(v: VOutcome, j: JOutcome, analysis: dict) -> dict:
+    """The study's own tables (``docs/study.md``)."""
+    chosen = j.chosen
+    return {
+        "sensitivity_summary": analysis.pop("sensitivity_summary"),
+        "refused_calibrations": pd.DataFrame(
+            [r for e in j.efficacy for r in e.refused],
+            columns=["subject", "method", "attempt", "reason"],
+        ),
+        "feedforward": pd.DataFrame(
+            [
+                {
+                    "stage": "fftf",
+                    "slope": v.feedforward["fftf"].slope,
+                    "intercept_N": v.feedforward["fftf"].intercept_N,
+                },
+                {
+                    "stage": "ffcm",
+                    "slope": v.feedforward["ffcm"].slope,
+                    "intercept_N": v.feedforward["ffcm"].intercept_N,
+                },
+            ]
+        ),
+        "workspace_paths": pd.concat([w.paths for w in j.workspace], ignore_index=True),
+        "workspace_forces": pd.DataFrame([w.forces for w in j.workspace]),
+        "estimation_poses": pd.DataFrame(
+            [
+                {
+                    "method": m,
+                    "poses_1based": ",".join(str(p + 1) for p in chosen[m]),
+                    "n_qualified": chosen[f"n_qualified_{m}"],
+                }
+                for m in ("equilibrium", "full")
+            ]
+        ),
+    }
+
+
+def _simulated_seconds(v: VOutcome, j: JOutcome) -> float:
+    groups = [*v.identification.values(), v.learning, v.validation, j.sensitivity, j.efficacy,
+              j.workspace]  # fmt: skip
+    return float(sum(r.simulated_s for group in groups for r in group))
+
+
+def _write(out, config, tables, own, headline, summary) -> None:
+    from armweight.report.html import render_report
+
+    folder = out / "tables"
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, table in {**tables, **own}.items():
+        write_text_atomic(folder / f"{name}.csv", table.to_csv(index=False))
+    write_text_atomic(out / "headline.csv", headline.to_csv(index=False))
+    write_text_atomic(folder / "analysis.json", json.dumps(summary, indent=2, default=str) + "\n")
+    page = render_report(
+        tables,
+        headline=headline,
+        summary=summary,
+        title=f"armweight study: {config.participants} virtual participants",
+    )
+    write_text_atomic(out / "index.html", page)
+
+
+def run_study(out, config: StudyConfig, executor, *, log=print) -> dict:
+    """Run the study into ``out``; returns its tables.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        Output directory (created).
+    config : StudyConfig
+        What to run.
+    executor : object
+        From :func:`armweight.executor.make_executor` (``map(function, items, desc=)``).
+    log : callable, optional
+        Receives one line per stage that is skipped or recomputed.
+
+    Returns
+    -------
+    dict
+        Table name → DataFrame (the analysis tables, their statistics and the study's own
+        tables), ``headline``, ``simulated_s`` (simulated time [s]) and ``stages_skipped``.
+    """
+    from armweight import __version__
+    from armweight.analysis import statistics_tables
+
+    out = Path(out)
+    stages = Stages(out, log)
+    v = run_v(config, executor, stages)
+    j = run_j(config, executor, stages)
+    tables = _analysis_tables(v, j)
+    own = _study_tables(v, j, tables)
+    stats, notes = statistics_tables(tables)
+    tables.update(stats)
+    headline = headline_table({**tables, **own})
+    simulated = _simulated_seconds(v, j)
+    summary = {
+        "armweight_version": __version__,
+        "created_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "tables": sorted(tables),
+        "notes": notes,
+        "study": config.to_dict(),
+        "simulated_s": simulated,
+        "estimation_poses": {m: list(j.chosen[m]) for m in ("equilibrium", "full")},
+    }
+    _write(out, config, tables, own, headline, summary)
+    return {
+        **tables,
+        **own,
+        "headline": headline,
+        "simulated_s": simulated,
+        "stages_skipped": list(stages.skipped),
+    }

@@ -1,0 +1,240 @@
+"""V's tasks (Verdel et al. 2021) on the ABLE-like elbow: one participant per task.
+
+Each task takes one typed item (a frozen dataclass holding everything it needs, its seed
+included, so that results do not depend on which worker runs it) and returns a typed result:
+
+- :func:`identification_task` (:class:`IdentificationItem`): V's calibration and its
+  identification with and without joint misalignment (V section 2.1, V(10)–V(11));
+- :func:`block_task` (:class:`BlockItem`): one learning-session block under a law (BC in
+  session 1, FFTF in session 2), kept slim for learning the next feedforward term;
+- :func:`validation_task` (:class:`ValidationItem`): V's validation session, four blocks in the
+  participant's order, each with its static holds and EMG, analysed by
+  :func:`armweight.analysis.analyze_blocks`.
+
+Every law, transparent included, is built by :func:`armweight.control.make_law` on the
+*identified* robot model with the study's :class:`~armweight.study.config.LawSettings`.
+"""
+
+from dataclasses import dataclass, field
+
+from armweight.sim.able import AbleRobot
+from armweight.study._common import simulated_seconds
+
+__all__ = [
+    "BlockItem",
+    "BlockResult",
+    "IdentificationItem",
+    "IdentificationResult",
+    "ValidationItem",
+    "ValidationResult",
+    "block_task",
+    "identification_task",
+    "validation_task",
+]
+
+# The columns a learning block keeps: what learn_feedforward reads, and the labels.
+_SLIM_COLUMNS = ("t", "q", "F", "F_target", "movement", "law_mode", "saturated", "pose")
+
+
+def _population(session):
+    from armweight.sim.participant import V_SESSION_1, V_SESSION_2, V_SESSION_3
+
+    return {1: V_SESSION_1, 2: V_SESSION_2, 3: V_SESSION_3}[session]
+
+
+@dataclass(frozen=True)
+class IdentificationItem:
+    """One participant's calibration.
+
+    Attributes
+    ----------
+    seed : int
+        The participant's seed (and the sensor noise's).
+    session : int
+        V session 1, 2 or 3 (its population, V Table 1).
+    hold_s : float
+        Hold of each calibration pose [s] (V: 5 s).
+    able : AbleRobot
+        The device.
+    """
+
+    seed: int
+    session: int
+    hold_s: float = 5.0
+    able: AbleRobot = field(default_factory=AbleRobot)
+
+
+@dataclass(frozen=True)
+class IdentificationResult:
+    """A calibration's outcome.
+
+    Attributes
+    ----------
+    seed : int
+    params : dict
+        The ``sagittal_weight`` parameter file of the JM model.
+    tables : dict
+        :func:`armweight.analysis.analyze_calibration`'s tables; ``identification`` carries the
+        session and the simulator's truth (``m_eq_truth_kg``, ``phi_truth_rad``).
+    simulated_s : float
+    """
+
+    seed: int
+    params: dict
+    tables: dict
+    simulated_s: float
+
+
+def identification_task(item: IdentificationItem) -> IdentificationResult:
+    """Calibrate one participant and identify with and without JM (V section 2.1)."""
+    from armweight.analysis import analyze_calibration
+    from armweight.identify import identify_sagittal
+    from armweight.sim.participant import sample_participant
+    from armweight.sim.protocols import simulate_calibration
+
+    participant = sample_participant(item.seed, _population(item.session))
+    rec = simulate_calibration(participant, item.able, hold_s=item.hold_s, seed=item.seed)
+    identification = identify_sagittal(rec)
+    tables = analyze_calibration(rec, identification=identification)
+    truth = rec.meta.extra["truth"]
+    tables["identification"] = tables["identification"].assign(
+        session=item.session, m_eq_truth_kg=truth["m_eq_kg"], phi_truth_rad=truth["phi_rad"]
+    )
+    return IdentificationResult(
+        seed=item.seed,
+        params=identification.to_params(l_m=rec.meta.l_m),
+        tables=tables,
+        simulated_s=simulated_seconds(rec),
+    )
+
+
+@dataclass(frozen=True)
+class BlockItem:
+    """One learning-session block.
+
+    Attributes
+    ----------
+    seed : int
+    session : int
+    law : str
+        ``bc`` or ``fftf`` (any name of :func:`armweight.control.make_law`).
+    params : dict
+        The participant's ``sagittal_weight`` file.
+    robot : dict
+        The identified ``robot_dynamics`` file.
+    ff : dict or None
+        The ``feedforward`` file the law needs.
+    movements : int
+        Pointing movements in the block (V: 30).
+    static_hold_s : float
+        Hold at each target at the end of the block [s] (V: 5 s).
+    gains : dict
+        :meth:`LawSettings.gains`.
+    able : AbleRobot
+    """
+
+    seed: int
+    session: int
+    law: str
+    params: dict
+    robot: dict
+    ff: dict | None
+    movements: int
+    static_hold_s: float
+    gains: dict
+    able: AbleRobot = field(default_factory=AbleRobot)
+
+
+@dataclass(frozen=True)
+class BlockResult:
+    """A learning block: the slim recording (``t, q, F, F_target, movement, law_mode,
+    saturated, pose``) and its simulated time [s]."""
+
+    recording: object
+    simulated_s: float
+
+
+def _law(name, item, ff):
+    from armweight.control import make_law
+
+    return make_law(name, params=item.params, robot=item.robot, ff=ff, **item.gains)
+
+
+def _block(participant, law, name, item, order):
+    from armweight.sim.protocols import simulate_block
+
+    return simulate_block(
+        participant,
+        law,
+        item.able,
+        law_name=name,
+        n_movements=item.movements,
+        static_hold_s=item.static_hold_s,
+        seed=item.seed * 7 + order,
+    )
+
+
+def block_task(item: BlockItem) -> BlockResult:
+    """One block of a learning session (V section 2.3.2: BC, then FFTF)."""
+    from armweight.sim.participant import sample_participant
+
+    participant = sample_participant(item.seed, _population(item.session))
+    rec, _ = _block(participant, _law(item.law, item, item.ff), item.law, item, 0)
+    slim = type(rec)(data=rec.data[[c for c in _SLIM_COLUMNS if c in rec.data]], meta=rec.meta)
+    return BlockResult(recording=slim, simulated_s=simulated_seconds(rec))
+
+
+@dataclass(frozen=True)
+class ValidationItem:
+    """One participant's validation session (V session 3).
+
+    Attributes
+    ----------
+    seed : int
+    laws : tuple of str
+        The participant's order of the four conditions.
+    params, robot : dict
+        The participant's ``sagittal_weight`` file and the identified ``robot_dynamics`` file.
+    feedforward : dict
+        Law name → its ``feedforward`` file (``fftf``, ``ffcm``).
+    movements : int
+    static_hold_s : float
+    gains : dict
+    able : AbleRobot
+    """
+
+    seed: int
+    laws: tuple
+    params: dict
+    robot: dict
+    feedforward: dict
+    movements: int
+    static_hold_s: float
+    gains: dict
+    able: AbleRobot = field(default_factory=AbleRobot)
+
+
+@dataclass(frozen=True)
+class ValidationResult:
+    """:func:`armweight.analysis.analyze_blocks`'s tables of one participant, and the
+    simulated time [s]."""
+
+    tables: dict
+    simulated_s: float
+
+
+def validation_task(item: ValidationItem) -> ValidationResult:
+    """V's validation session of one participant: four blocks in its order, with EMG."""
+    from armweight.analysis import analyze_blocks
+    from armweight.sim.participant import sample_participant
+
+    participant = sample_participant(item.seed, _population(3))
+    blocks, emgs = [], []
+    for order, name in enumerate(item.laws):
+        law = _law(name, item, item.feedforward.get(name))
+        rec, emg = _block(participant, law, name, item, order)
+        blocks.append(rec)
+        emgs.append(emg)
+    tables = analyze_blocks(blocks, emg=emgs)
+    tables.pop("n_emg_outliers", None)
+    return ValidationResult(tables=tables, simulated_s=sum(simulated_seconds(b) for b in blocks))
