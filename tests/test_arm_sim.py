@@ -7,7 +7,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from armweight.arm import ArmRobot, SegmentWeightModel, identify_arm, load_arm_model
+from armweight.arm import (
+    SEGMENTS,
+    ArmRobot,
+    SegmentWeightModel,
+    hold_means,
+    identify_arm,
+    load_arm_model,
+    wrench_columns,
+)
 from armweight.evaluate.holding import holding_torques
 from armweight.sim.arm_participant import sample_arm_participant
 from armweight.sim.arm_protocols import (
@@ -20,7 +28,13 @@ from armweight.sim.arm_protocols import (
     simulate_arm_calibration,
     simulate_efficacy,
 )
-from armweight.sim.armin import ArmPlant, CuffCompliance, ExoskeletonDrive, human_geometry
+from armweight.sim.armin import (
+    ArmPlant,
+    CuffCompliance,
+    ExoskeletonDrive,
+    WrenchSensor,
+    human_geometry,
+)
 from armweight.sim.emg import ARM_MUSCLES, J_MUSCLES, muscle_activations
 
 ROBOT = ArmRobot()
@@ -54,6 +68,13 @@ def _true_model(participant):
     return SegmentWeightModel(robot=ROBOT, mass_kg=mass, com_cuff_m=com)
 
 
+def _robot_gravity(q):
+    """The robot's own generalized gravity torque [N·m] (its URDF's inertias), by Pinocchio."""
+    model = pin.Model(ROBOT.model)
+    model.gravity.linear = ROBOT.gravity
+    return pin.computeGeneralizedGravity(model, model.createData(), q)
+
+
 def test_the_j_pose_sets():
     assert len(J_SENSITIVITY_POSES_DEG) == 27
     # J Fig. 2: P1 and P2 are the sensitivity analysis' poses 14 and 20.
@@ -72,28 +93,24 @@ def test_the_generated_robot_has_the_urdfs_gravity_torques(seed):
     plant.data.qpos[plant._robot_qpos] = q
     plant.data.qvel[:] = 0.0
     mujoco.mj_forward(plant.model, plant.data)
-    model = pin.Model(ROBOT.model)
-    model.gravity.linear = ROBOT.gravity
-    expected = pin.computeGeneralizedGravity(model, model.createData(), q)
+    expected = _robot_gravity(q)
     # The cuff bodies (1 mg each) are the only difference.
     np.testing.assert_allclose(plant.data.qfrc_bias[plant._robot_dof], expected, atol=1e-4)
 
 
 def test_the_sensors_give_the_users_wrench_on_the_robot():
     """Static balance of the robot: motor torque − robot gravity = −Σ ᶜJᵀ ᶜw (J(6))."""
-    from armweight.sim.arm_protocols import _Session
-
     participant = sample_arm_participant(4)
-    session = _Session(ROBOT, participant, strap_pose=P2, rate_hz=1000.0, seed=0)
-    session.plant = ArmPlant(ROBOT, participant, strap_pose=P2,
-                             drive=ExoskeletonDrive(frictionloss_Nm=0.0))  # fmt: skip
-    session.human.relax()
-    session.run(3.0)
-    q = session.plant.q
-    tau_motor = session.rows[-1][2]
-    wrenches = session.plant.wrenches()
+    # A frictionless drive and an ideal sensor: the balance then holds to the solver's precision.
+    rec = simulate_arm_calibration(participant, poses=[J_EFFICACY_POSES_DEG["P2"]], hold_s=3.0,
+                                   drive=ExoskeletonDrive(frictionloss_Nm=0.0),
+                                   sensor=WrenchSensor(0.0, 0.0, 0.0, 0.0))  # fmt: skip
+    last = rec.data.iloc[-1]
+    q = last[[f"q_{j}" for j in ROBOT.joint_names]].to_numpy(dtype=float)
+    tau_motor = last[[f"tau_motor_{j}" for j in ROBOT.joint_names]].to_numpy(dtype=float)
+    wrenches = {s: last[wrench_columns(ROBOT.cuffs[s])].to_numpy(dtype=float) for s in SEGMENTS}
     load = sum(ROBOT.jacobian(q, ROBOT.cuffs[s]).T @ wrenches[s] for s in wrenches)
-    residual = tau_motor - session.gravity(q) + load
+    residual = tau_motor - _robot_gravity(q) + load
     assert np.max(np.abs(residual)) < 0.02 * np.max(np.abs(load))
     # The relaxed arm pushes the cuffs down: by the user on the robot, in the base frame.
     down = sum(ROBOT.placement(q, ROBOT.cuffs[s])[0] @ wrenches[s][:3] for s in wrenches)[2]
@@ -123,6 +140,28 @@ def test_an_exactly_modelled_arm_needs_no_holding_torque_in_rigid_cuffs():
     assert stiff["exact"] < 0.02 * stiff["active"]
 
 
+def _segment_gravity_torque(participant, q, strap_pose):
+    """The torque [N·m] that carries the participant's own segments at ``q``: −Σ J_comᵀ m g.
+
+    An oracle independent of :class:`SegmentWeightModel`: each segment's true centre of mass
+    (the participant's ``*_com_m`` in its segment frame at the strap-on pose) is a point fixed
+    to its cuff, whose velocity is ``v_c + ω × (R_c r)``; the base-aligned Jacobian of the
+    cuff gives the Jacobian of that point.
+    """
+    geo = human_geometry(ROBOT, participant, strap_pose)
+    origins = {"upper_arm": ("shoulder", "R_upper_arm"), "forearm": ("elbow", "R_forearm")}
+    tau = np.zeros(ROBOT.nq)
+    for segment, (origin, rotation) in origins.items():
+        com = geo[origin] + geo[rotation] @ np.asarray(getattr(participant, f"{segment}_com_m"))
+        R0, p0 = ROBOT.placement(strap_pose, ROBOT.cuffs[segment])
+        R, _ = ROBOT.placement(q, ROBOT.cuffs[segment])
+        arm = R @ (R0.T @ (com - p0))
+        J = ROBOT.jacobian(q, ROBOT.cuffs[segment], local=False)
+        J_com = J[:3] - np.cross(arm, J[3:].T).T
+        tau -= J_com.T @ (getattr(participant, f"{segment}_mass_kg") * ROBOT.gravity)
+    return tau
+
+
 def test_calibration_recording_feeds_every_method():
     participant = sample_arm_participant(1)
     poses = [J_EFFICACY_POSES_DEG["P1"], J_EFFICACY_POSES_DEG["P2"]]
@@ -131,12 +170,39 @@ def test_calibration_recording_feeds_every_method():
     for cuff in ("ua_cuff", "fa_cuff"):
         assert {f"{cuff}_{a}" for a in ("fx", "fy", "fz", "tx", "ty", "tz")} <= set(d)
     assert sorted(set(d["pose"])) == [-1, 0, 1]
-    held = d[d["pose"] == 1][[f"q_{j}" for j in ROBOT.joint_names]].mean().to_numpy()
+    # The second hold (P2: upper arm 20° below the horizontal, forearm across the front).
+    held, wrenches = hold_means(calib, ROBOT)[1]
     np.testing.assert_allclose(held, anatomical_to_joints(poses[1]), atol=1e-4)
+    # The cuffs are strapped on at the first pose, where the plant starts.
+    truth = _segment_gravity_torque(participant, held, anatomical_to_joints(poses[0]))
+    # The oracle is physical: carrying the arm lifts it (the URDF's elevation axis is positive
+    # upwards), by more than the upper arm's own m g c cos 20° and less than the whole arm's
+    # weight at full reach.
+    elevation = ROBOT.joint_names.index("shoulder_elevation")
+    g = 9.80665
+    upper_arm = participant.upper_arm_mass_kg * g * participant.upper_arm_com_m[0]
+    reach = participant.upper_arm_length_m + participant.forearm_length_m
+    assert upper_arm * np.cos(np.deg2rad(20.0)) < truth[elevation]
+    assert truth[elevation] < participant.arm_mass_kg * g * reach
+    # J(6): the load the relaxed arm puts on the joints, from the cuff-frame wrenches.
+    tau_meas = sum(ROBOT.jacobian(held, ROBOT.cuffs[s]).T @ wrenches[s] for s in SEGMENTS)
     for method in ("average", "full", "equilibrium"):
         fit = identify_arm(calib, ROBOT, method=method, height_m=participant.height_m,
                            mass_kg=participant.body_mass_kg, sex=participant.sex)  # fmt: skip
-        assert np.all(np.isfinite(load_arm_model(fit.to_params(), robot=ROBOT).torque(held)))
+        tau = load_arm_model(fit.to_params(), robot=ROBOT).torque(held)
+        # Every method lifts the arm at the shoulder, and carries its segments to within 30 %:
+        # the participant's segments are not the table's (masses log-normal σ = 12 %, centres
+        # of mass 4 % along and 8 mm across the segment, shoulder centre 15 mm off), and the
+        # fits see that, the relaxed arm's passive joint torques and sensor noise; observed
+        # 18–23 % for this participant, where carrying nothing is 100 %.
+        assert tau[elevation] > 0.5 * truth[elevation]
+        assert np.linalg.norm(tau - truth) < 0.3 * np.linalg.norm(truth)
+        # The loaded file leaves at this hold the residual its fit reports (same torque, same
+        # J(6) load), and it carries most of the measured load: the rest is the passive joint
+        # torques no method models (17 % of it here) and the error allowed above.
+        left = tau + tau_meas
+        assert np.sqrt(np.mean(left**2)) == pytest.approx(fit.residual_rms_Nm[1], rel=1e-9)
+        assert np.linalg.norm(left) < 0.4 * np.linalg.norm(tau_meas)
 
 
 def test_anatomical_split_of_the_shoulder_torque():

@@ -8,6 +8,7 @@ import pytest
 from armweight.errors import ArmweightError
 from armweight.evaluate.workspace import workspace_area
 from armweight.sim.workspace import (
+    HEIGHTS,
     hand_path,
     reach_feasible,
     sample_stroke_participant,
@@ -56,11 +57,37 @@ def test_synergy_shrinks_the_workspace():
 
 
 def test_workspace_paths_cover_every_height_and_condition():
-    paths = workspace_paths(sample_stroke_participant(6), equilibrium=FORCES, subject="S1")
-    assert set(paths["height"]) <= {"shoulder", "chest", "abdomen"}
-    assert set(paths["condition"]) <= {"haptic_table", "transparent", "equilibrium"}
+    p = sample_stroke_participant(6)
+    paths = workspace_paths(p, equilibrium=FORCES, subject="S1")
     assert list(paths.columns) == ["subject", "height", "condition", "x", "y"]
     assert np.all(np.isfinite(paths[["x", "y"]].to_numpy()))
+    # This participant holds J's start point at every height in every condition.
+    cells = {(h, c) for h in HEIGHTS for c in ("haptic_table", "transparent", "equilibrium")}
+    assert set(zip(paths["height"], paths["condition"], strict=True)) == cells
+    assert set(paths["subject"]) == {"S1"}
+    # The hand stays within the arm's reach of the shoulder (shoulder to the hand's centre;
+    # 2 cm for the 4-mm tremor, 5 σ); on a plane at depth d that leaves √(reach² − d²).
+    reach = p.arm.upper_arm_length_m + p.arm.forearm_length_m + p.hand_length_m
+    area = {}
+    for (height, condition), path in paths.groupby(["height", "condition"]):
+        # 72 directions, each lap resampled every 3 mm and traced twice: many more points.
+        assert len(path) >= 2 * 72
+        depth = HEIGHTS[height] * p.arm.height_m
+        radius = np.hypot(np.hypot(path["x"], path["y"]), depth)
+        assert radius.max() < reach + 0.02
+        plane = np.sqrt(reach**2 - depth**2)
+        area[height, condition] = _area(path)
+        # A real outline: at least 5 % of the half-disc within reach on the plane, at most it all.
+        assert 0.05 * np.pi * plane**2 / 2 < area[height, condition] < np.pi * plane**2
+    for height in HEIGHTS:
+        # Support never takes the hand beyond the table (1 %: tremor and the hull); this
+        # stroke-like arm (weakened shoulder, flexion synergy) reaches less without support.
+        table = area[height, "haptic_table"]
+        assert area[height, "transparent"] < area[height, "equilibrium"] <= 1.01 * table
+        assert area[height, "transparent"] < 0.95 * table
+    # On the table only reach limits the hand: the lower the plane, the smaller the outline.
+    tables = [area[height, "haptic_table"] for height in HEIGHTS]
+    assert tables == sorted(tables, reverse=True)
 
 
 def test_bad_workspace_input_is_refused():
