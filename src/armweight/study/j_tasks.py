@@ -19,9 +19,12 @@ ARMin-like robot), so that items stay small and picklable.
 
 from dataclasses import dataclass
 
+import pandas as pd
+
 from armweight.study._common import simulated_seconds
 
 __all__ = [
+    "ARM_PARAMETER_COLUMNS",
     "EfficacyItem",
     "EfficacyResult",
     "SensitivityItem",
@@ -32,6 +35,10 @@ __all__ = [
     "sensitivity_task",
     "workspace_task",
 ]
+
+#: Columns of the ``arm_parameters`` table of :func:`efficacy_task`.
+ARM_PARAMETER_COLUMNS = ("subject", "method", "segment", "mass_kg", "support_N", "sex",
+                         "body_mass_kg", "height_m")  # fmt: skip
 
 #: Equilibrium calibrations tried per participant: the cohort's three best poses, in order.
 EQUILIBRIUM_ATTEMPTS = 3
@@ -125,7 +132,9 @@ class EfficacyResult:
     Attributes
     ----------
     tables : dict
-        ``holding_torques`` and ``mei`` (:func:`armweight.analysis.analyze_efficacy`).
+        ``holding_torques`` and ``mei`` (:func:`armweight.analysis.analyze_efficacy`), and
+        ``arm_parameters`` (:data:`ARM_PARAMETER_COLUMNS`: each accepted method's segment
+        masses [kg] or support forces [N], with the participant's sex, body mass and height).
     refused : list of dict
         Calibrations refused: ``subject``, ``method``, ``attempt``, ``reason``.
     simulated_s : float
@@ -141,7 +150,7 @@ def _identify_methods(calib, robot, participant, attempts, seed):
     from armweight.arm import identify_arm, load_arm_model
     from armweight.errors import IdentificationError
 
-    models, refused = {}, []
+    models, refused, parameters = {}, [], []
     for method, tries in attempts.items():
         for k, poses in enumerate(tries):
             try:
@@ -160,8 +169,27 @@ def _identify_methods(calib, robot, participant, attempts, seed):
                 )
                 continue
             models[method] = load_arm_model(fit.to_params(), robot=robot).torque
+            parameters += _parameter_rows(fit, participant, seed)
             break
-    return models, refused
+    return models, refused, parameters
+
+
+def _parameter_rows(fit, participant, seed):
+    """One row per segment of an accepted fit: its mass [kg] or its support force [N]."""
+    masses, forces = fit.mass_kg or {}, fit.support_N or {}
+    return [
+        {
+            "subject": seed,
+            "method": fit.method,
+            "segment": segment,
+            "mass_kg": masses.get(segment),
+            "support_N": forces.get(segment),
+            "sex": participant.sex,
+            "body_mass_kg": participant.body_mass_kg,
+            "height_m": participant.height_m,
+        }
+        for segment in sorted(set(masses) | set(forces))
+    ]
 
 
 def efficacy_task(item: EfficacyItem) -> EfficacyResult:
@@ -192,7 +220,7 @@ def efficacy_task(item: EfficacyItem) -> EfficacyResult:
         "full": [[index[k] for k in chosen["full"]]],
         "equilibrium": [[index[k]] for k in backups],
     }
-    models, refused = _identify_methods(calib, robot, participant, attempts, item.seed)
+    models, refused, parameters = _identify_methods(calib, robot, participant, attempts, item.seed)
     rec = simulate_efficacy(
         participant,
         models,
@@ -204,6 +232,7 @@ def efficacy_task(item: EfficacyItem) -> EfficacyResult:
     )
     emg = efficacy_emg(rec, participant, seed=item.seed)
     tables = analyze_efficacy(rec, emg, subject=item.seed)
+    tables["arm_parameters"] = pd.DataFrame(parameters, columns=ARM_PARAMETER_COLUMNS)
     return EfficacyResult(
         tables=tables,
         refused=refused,

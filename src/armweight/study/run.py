@@ -235,6 +235,7 @@ def _study_tables(v: VOutcome, j: JOutcome, analysis: dict) -> dict:
     chosen = j.chosen
     return {
         "sensitivity_summary": analysis.pop("sensitivity_summary"),
+        "arm_parameters": analysis.pop("arm_parameters"),
         "refused_calibrations": pd.DataFrame(
             [r for e in j.efficacy for r in e.refused],
             columns=["subject", "method", "attempt", "reason"],

@@ -1,0 +1,90 @@
+"""A tiny virtual study end to end, checked for science, not only for running.
+
+A stub study (constant tables, a law that does nothing, an identification that returns its
+start values) would fail these: each assertion is a physical or published fact the whole chain
+must reproduce — simulator, identification, laws, learning, analysis and statistics together.
+"""
+
+import pytest
+
+from armweight.executor import LocalExecutor
+from armweight.study import StudyConfig, run_study
+
+# Short protocols: 3 participants per session, 4 movements a block, 2-s holds.
+TINY = StudyConfig(
+    participants=3,
+    seed=0,
+    quick=True,
+    movements=4,
+    calibration_hold_s=2.0,
+    static_hold_s=2.0,
+    hold_s=3.0,
+    sensitivity_hold_s=1.5,
+    move_s=1.0,
+)
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    executor = LocalExecutor(2, progress=False)
+    try:
+        return run_study(tmp_path_factory.mktemp("study"), TINY, executor, log=lambda _: None)
+    finally:
+        executor.close()
+
+
+def test_joint_misalignment_fits_every_calibration_better(study):
+    # V Table 3: the model with JM has the smaller MAE (0.62 N against 1.9 N).
+    mae = study["identification"].pivot(index="subject", columns="model", values="mae_N")
+    assert len(mae) == 3 * TINY.participants
+    assert (mae["jm"] < mae["no_jm"]).all()
+
+
+def test_identification_finds_the_plants_truth(study):
+    jm = study["identification"].query("model == 'jm'")
+    assert (jm["m_eq_kg"] - jm["m_eq_truth_kg"]).abs().max() < 0.1
+    assert (jm["phi_rad"] - jm["phi_truth_rad"]).abs().max() < 0.05
+
+
+def test_learned_feedforward_tracks_better_than_bc(study):
+    # V section 3.2: FFCM lowers the dynamic MAE of BC (−44 %), for every participant here.
+    mae = study["tracking"].pivot_table(index="subject", columns="law", values="mae_N")
+    assert (mae["ffcm"] < mae["bc"]).all()
+    assert mae["ffcm"].mean() < 0.8 * mae["bc"].mean()
+
+
+def test_transparent_needs_the_most_static_flexor_activity(study):
+    # V Fig. 10: without support the flexors hold the forearm; every WS law lowers them.
+    static = study["emg_static"]
+    flexors = static[static["muscle"] == "flexors"]
+    means = flexors.groupby("law")["rms"].mean()
+    assert means.idxmax() == "transparent"
+    assert (means.drop("transparent") < 0.8 * means["transparent"]).all()
+
+
+def test_average_masses_follow_de_leva(study):
+    # de Leva (1996) Table 4, segment mass as % of body mass: upper arm 2.71 (M) / 2.55 (F);
+    # forearm 1.62 / 1.38 and hand 0.61 / 0.56, which Average carries with the forearm.
+    fraction = {
+        ("upper_arm", "male"): 0.0271,
+        ("upper_arm", "female"): 0.0255,
+        ("forearm", "male"): 0.0162 + 0.0061,
+        ("forearm", "female"): 0.0138 + 0.0056,
+    }
+    average = study["arm_parameters"].query("method == 'average'")
+    assert len(average) == 2 * TINY.participants
+    for _, row in average.iterrows():
+        expected = fraction[(row["segment"], row["sex"])] * row["body_mass_kg"]
+        assert row["mass_kg"] == pytest.approx(expected, rel=1e-9)
+
+
+def test_the_headline_has_every_figure_the_tables_allow(study):
+    quantities = set(study["headline"]["quantity"])
+    for needed in (
+        "calibration MAE with JM [N]",
+        "rm-ANOVA dynamic MAE ~ law",
+        "MEI ranking (lowest first)",
+        "workspace equilibrium, chest height [% of haptic table]",
+        "static flexor EMG ~ law (rm-ANOVA)",
+    ):
+        assert needed in quantities
