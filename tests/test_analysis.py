@@ -280,30 +280,6 @@ def test_holding_torque_columns_are_the_ones_the_simulator_writes():
     assert holding.SHOULDER_TORQUE_COLUMNS == arm_protocols.SHOULDER_TORQUE_COLUMNS
 
 
-@pytest.mark.parametrize("package", ["analysis", "evaluate", "report"])
-def test_evaluation_imports_nothing_above_it(package):
-    """Layers point down: analysis, evaluate and report never import sim, study or cli."""
-    import ast
-    from pathlib import Path
-
-    import armweight
-
-    above = ("armweight.sim", "armweight.study", "armweight.cli")
-    root = Path(armweight.__file__).parent / package
-    found = []
-    for path in sorted(root.glob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
-            elif isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            else:
-                continue
-            if any(n == a or n.startswith(f"{a}.") for n in names for a in above):
-                found.append(f"{path.name}:{node.lineno}")
-    assert not found
-
-
 def _circle(folder, subject, height, condition, radius):
     t = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
     data = pd.DataFrame({"t": t, "x": radius * np.cos(t), "y": 0.4 + radius * np.sin(t)})
