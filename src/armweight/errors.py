@@ -22,7 +22,24 @@ class IdentificationError(ArmweightError):
 
 
 def check_seed(seed, what="seed") -> int:
-    """``seed`` as an int, or an :class:`ArmweightError` unless it is an integer ≥ 0."""
+    """``seed`` as an int, or an :class:`ArmweightError` unless it is an integer ≥ 0.
+
+    Parameters
+    ----------
+    seed : int or float
+        The value to check: an integer ≥ 0, or a float with such a value (not a bool).
+    what : str, optional
+        What the value is, for the message (e.g. ``"participant seed"``).
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> check_seed(3.0)
+    3
+    """
     if isinstance(seed, bool) or not isinstance(seed, int | float) or int(seed) != seed or seed < 0:
         raise ArmweightError(f"a {what} is an integer ≥ 0, got {seed!r}")
     return int(seed)

@@ -30,7 +30,13 @@ def _progress(total, desc, enabled):
 
 
 class SerialExecutor:
-    """Run the tasks one after the other in this process."""
+    """Run the tasks one after the other in this process.
+
+    Parameters
+    ----------
+    progress : bool, optional
+        Show a progress bar on stderr.
+    """
 
     workers = 1
 
@@ -141,6 +147,21 @@ class DaskExecutor:
 
 def make_executor(workers=None, *, scheduler=None, progress=True):
     """The executor for ``--workers`` and ``--scheduler``.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Local worker processes: 1 runs in this process (:class:`SerialExecutor`), more a
+        :class:`LocalExecutor`; default all the CPUs this process may use.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler's address (``tcp://host:8786``) or a client: a :class:`DaskExecutor`,
+        whatever ``workers``.
+    progress : bool, optional
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    SerialExecutor or LocalExecutor or DaskExecutor
 
     Examples
     --------

@@ -142,6 +142,9 @@ class EquilibriumFit:
         Weight of each joint's equation.
     residual_Nm : numpy.ndarray
         Joint-torque residual of J(7) at the calibration pose [N·m].
+    condition_number : float
+        Condition number of the weighted, column-scaled design of J(7) (NaN when not computed,
+        as for a model loaded from a file).
     """
 
     support_N: dict
@@ -160,7 +163,23 @@ class EquilibriumFit:
 
 
 def measured_torque(robot: ArmRobot, q, wrenches):
-    """J(6): joint torques of the measured cuff wrenches, ``Σ ᶜJ_cᵀ ᶜω_c`` [N·m]."""
+    """J(6): joint torques of the measured cuff wrenches, ``Σ ᶜJ_cᵀ ᶜω_c`` [N·m].
+
+    Parameters
+    ----------
+    robot : ArmRobot
+        Gives the cuff frames and their local Jacobians.
+    q : array_like, shape (nq,)
+        Joint angles [rad].
+    wrenches : dict
+        Segment → wrench (6,) by the user on the robot at the cuff frame origin, in the cuff
+        frame: force [N] then moment [N·m].
+
+    Returns
+    -------
+    numpy.ndarray, shape (nq,)
+        The joint torques the user's load exerts on the robot [N·m].
+    """
     tau = np.zeros(robot.nq)
     for segment in SEGMENTS:
         J = robot.jacobian(q, robot.cuffs[segment], local=True)

@@ -39,12 +39,42 @@ _AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 
 
 def wrench_columns(cuff_frame: str) -> list:
-    """The six wrench column names of a cuff frame."""
+    """The six wrench column names of a cuff frame.
+
+    Parameters
+    ----------
+    cuff_frame : str
+        The cuff's frame name in the URDF, e.g. ``"ua_cuff"``.
+
+    Returns
+    -------
+    list of str
+        ``<cuff_frame>_fx, _fy, _fz`` [N] and ``<cuff_frame>_tx, _ty, _tz`` [N·m].
+
+    Examples
+    --------
+    >>> wrench_columns("ua_cuff")[:2]
+    ['ua_cuff_fx', 'ua_cuff_fy']
+    """
     return [f"{cuff_frame}_{axis}" for axis in _AXES]
 
 
 def check_calibration(recording, robot: ArmRobot) -> None:
-    """Refuse a recording that is not a labelled multi-DoF calibration for ``robot``."""
+    """Refuse a recording that is not a labelled multi-DoF calibration for ``robot``.
+
+    Parameters
+    ----------
+    recording : Recording
+        The calibration: ``q_<joint>`` [rad] per actuated joint, ``<cuff>_fx..tz`` [N, N·m] per
+        cuff, and a ``pose`` label (holds ≥ 0).
+    robot : ArmRobot
+        Gives the joint and cuff frame names the columns must have.
+
+    Raises
+    ------
+    ArmweightError
+        A column is missing, or no hold is labelled.
+    """
     d = recording.data
     needed = [f"q_{j}" for j in robot.joint_names]
     for segment in SEGMENTS:
@@ -61,6 +91,15 @@ def check_calibration(recording, robot: ArmRobot) -> None:
 
 def trimmed_holds(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
     """Row positions of each labelled hold, trimmed at both ends, after checking the columns.
+
+    Parameters
+    ----------
+    recording : Recording
+        A multi-DoF calibration (:func:`check_calibration`), with its ``t`` column [s].
+    robot : ArmRobot
+        The robot the calibration was recorded on.
+    trim_start_s, trim_end_s : float, optional
+        Time dropped at the start (the settling after the move) and at the end of each hold [s].
 
     Returns
     -------
@@ -84,6 +123,16 @@ def trimmed_holds(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.
 
 def hold_means(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
     """Mean joint angles and cuff wrenches of each labelled hold.
+
+    Parameters
+    ----------
+    recording : Recording
+        A multi-DoF calibration (:func:`check_calibration`).
+    robot : ArmRobot
+        The robot the calibration was recorded on.
+    trim_start_s, trim_end_s : float, optional
+        Time dropped at the start and at the end of each hold before averaging [s], as in
+        :func:`trimmed_holds`.
 
     Returns
     -------
@@ -305,7 +354,17 @@ def _residual_rms(robot, holds, torque) -> tuple:
 
 
 class ArmWeightModel:
-    """A loaded ``arm_weight`` file on a robot: ``torque(q)`` carries the arm, J(2)/J(4)/J(5)."""
+    """A loaded ``arm_weight`` file on a robot: ``torque(q)`` carries the arm, J(2)/J(4)/J(5).
+
+    Parameters
+    ----------
+    params : dict
+        The ``arm_weight`` parameters (``docs/formats.md``): ``method``, and per method the
+        ``segments`` (mass [kg], centre of mass in the cuff frame [m]) or ``support_N`` [N];
+        ``support`` levels in [0, 1] per segment (default 1).
+    robot : ArmRobot
+        The robot that carries the arm.
+    """
 
     def __init__(self, params: dict, robot: ArmRobot):
         self.params, self.robot = params, robot
@@ -341,6 +400,25 @@ class ArmWeightModel:
 
 def load_arm_model(params, robot=None, device=None) -> ArmWeightModel:
     """Load an ``arm_weight`` file (path or dict) on a robot (URDF and device file paths).
+
+    Parameters
+    ----------
+    params : dict or str or os.PathLike
+        The ``arm_weight`` parameters, or the path of their JSON file.
+    robot : ArmRobot or str or os.PathLike, optional
+        The robot, or the path of its URDF; default the shipped ARMin-like robot.
+    device : str or os.PathLike, optional
+        The device file naming the cuff and segment frames, used unless ``robot`` is an
+        :class:`ArmRobot`; default the shipped one.
+
+    Returns
+    -------
+    ArmWeightModel
+
+    Raises
+    ------
+    ArmweightError
+        Not an ``arm_weight`` file, or one that lacks what its method needs.
 
     Examples
     --------

@@ -64,6 +64,12 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Run the ``armweight`` command line with ``argv`` (default ``sys.argv[1:]``).
 
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after the program name, e.g. ``["identify", "calib.csv"]``; default
+        ``sys.argv[1:]``.
+
     Returns
     -------
     int

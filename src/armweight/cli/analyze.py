@@ -24,7 +24,20 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``armweight analyze``."""
+    """Register ``armweight analyze``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``armweight`` parser's subcommands (its ``add_subparsers()``), which ``analyze``
+        joins with this module's docstring as its help.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``analyze`` parser: RECORDING..., ``--out DIR``, ``--min-subjects N``, ``--mei-reference
+        METHOD``.
+    """
     parser = add_subcommand(subparsers, "analyze", sys.modules[__name__])
     parser.add_argument(
         "recordings",
@@ -87,7 +100,20 @@ def _output_dir(out, recordings):
 
 
 def run(args) -> int:
-    """Execute ``armweight analyze``."""
+    """Execute ``armweight analyze``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`: ``recordings`` (paths of the recordings), ``out``
+        (the tables' folder), ``min_subjects`` (fewest subjects for the statistics) and
+        ``mei_reference`` (a method's name).
+
+    Returns
+    -------
+    int
+        Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
+    """
     from armweight.analysis import analyze_recordings, write_analysis
     from armweight.errors import ArmweightError
 

@@ -26,7 +26,20 @@ __all__ = ["add_parser", "format_poses", "format_report", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``armweight identify``."""
+    """Register ``armweight identify``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``armweight`` parser's subcommands (its ``add_subparsers()``), which ``identify``
+        joins with this module's docstring as its help.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``identify`` parser: CALIB, ``--model``, ``--phi-order``, ``--robust``, ``--ci``,
+        ``--out``, ``--show-poses`` and the hold-detection options.
+    """
     parser = add_subcommand(subparsers, "identify", sys.modules[__name__])
     parser.add_argument("calib", metavar="CALIB", help="calibration recording (.csv or .parquet)")
     parser.add_argument(
@@ -104,7 +117,21 @@ def _interval(lo, hi, digits=4):
 
 
 def format_poses(ident) -> str:
-    """Per-hold table of the selected fit: angle, duration, force, residual, outlier flag."""
+    """Per-hold table of the selected fit: angle, duration, force, residual, outlier flag.
+
+    Parameters
+    ----------
+    ident : armweight.identify.SagittalIdentification
+        The result of :func:`armweight.identify.identify_sagittal`: its selected fit's poses
+        and its holds.
+
+    Returns
+    -------
+    str
+        One line a hold: joint angle [°], duration [s], mean and standard deviation of the
+        force, the model's force and the residual [N], the studentized residual and the
+        outlier flag.
+    """
     fit = ident.fit
     table = ident.holds.table.set_index("hold")
     lines = [
@@ -122,7 +149,22 @@ def format_poses(ident) -> str:
 
 
 def format_report(ident, name) -> str:
-    """The table printed by ``armweight identify``."""
+    """The table printed by ``armweight identify``.
+
+    Parameters
+    ----------
+    ident : armweight.identify.SagittalIdentification
+        The result of :func:`armweight.identify.identify_sagittal`.
+    name : str
+        The recording's name, the first word of the report.
+
+    Returns
+    -------
+    str
+        The holds found, then per fitted model (with and without joint misalignment) m_eq
+        [kg] and φ_h [rad, °] with their 95 % CIs and the MAE [N], the selected one marked
+        ``*``; the MAE ratio, the φ order selection and the warnings.
+    """
     holds = ident.holds
     jm, nojm = ident.jm, ident.nojm
     lines = [
@@ -174,7 +216,20 @@ def format_report(ident, name) -> str:
 
 
 def run(args) -> int:
-    """Execute ``armweight identify``."""
+    """Execute ``armweight identify``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`: ``calib`` (path), ``model``, ``phi_order``,
+        ``robust``, ``ci``, ``out``, ``show_poses``, ``no_labels``, ``velocity_threshold`` [rad/s],
+        ``min_hold``, ``trim_start`` and ``trim_end`` [s].
+
+    Returns
+    -------
+    int
+        Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
+    """
     # Imported here so that `armweight --help` does not pay for scipy.
     from armweight.identify import identify_sagittal
     from armweight.io import read_recording, write_params

@@ -24,7 +24,20 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``armweight identify-arm``."""
+    """Register ``armweight identify-arm``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``armweight`` parser's subcommands (its ``add_subparsers()``), which ``identify-arm``
+        joins with this module's docstring as its help.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``identify-arm`` parser: CALIB, ``--method``, ``--robot``, ``--device``, the subject's
+        measures, ``--table``, ``--poses``, the support levels and ``--out``.
+    """
     parser = add_subcommand(subparsers, "identify-arm", sys.modules[__name__])
     parser.add_argument("calib", metavar="CALIB", help="multi-DoF calibration recording")
     parser.add_argument("--method", choices=("average", "full", "equilibrium"), required=True)
@@ -45,7 +58,21 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Execute ``armweight identify-arm``."""
+    """Execute ``armweight identify-arm``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`: ``calib`` (path), ``method``, ``robot`` and
+        ``device`` (paths or None), ``height_m`` [m], ``mass_kg`` [kg], ``sex``, ``table``,
+        ``poses`` (hold indices), ``support_upper_arm`` and ``support_forearm`` (levels in [0, 1]),
+        ``out``.
+
+    Returns
+    -------
+    int
+        Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
+    """
     from armweight.arm import ArmRobot, identify_arm
     from armweight.errors import ArmweightError
     from armweight.io import read_recording, write_params

@@ -19,7 +19,19 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``armweight identify-robot``."""
+    """Register ``armweight identify-robot``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``armweight`` parser's subcommands (its ``add_subparsers()``), which ``identify-robot``
+        joins with this module's docstring as its help.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``identify-robot`` parser: RUN, ``--out ROBOT.json``, ``--cutoff HZ``.
+    """
     parser = add_subcommand(subparsers, "identify-robot", sys.modules[__name__])
     parser.add_argument("recording", metavar="RUN", help="recording with t, q, tau_motor")
     parser.add_argument("--out", metavar="ROBOT.json", help="write the parameters here")
@@ -29,7 +41,19 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Execute ``armweight identify-robot``."""
+    """Execute ``armweight identify-robot``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`: ``recording`` (path of the run without a user),
+        ``out`` (path or None) and ``cutoff`` (the velocity's low-pass cutoff [Hz]).
+
+    Returns
+    -------
+    int
+        Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
+    """
     from armweight.errors import ArmweightError
     from armweight.identify.robot import identify_robot
     from armweight.io import read_recording, write_params

@@ -21,7 +21,20 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``armweight learn-ff``."""
+    """Register ``armweight learn-ff``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``armweight`` parser's subcommands (its ``add_subparsers()``), which ``learn-ff``
+        joins with this module's docstring as its help.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``learn-ff`` parser: LOG..., ``--stage``, ``--fftf FF.json``, ``--subject``, ``--out
+        FF.json``.
+    """
     parser = add_subcommand(subparsers, "learn-ff", sys.modules[__name__])
     parser.add_argument("logs", nargs="+", metavar="LOG", help="block recordings")
     parser.add_argument("--stage", choices=("fftf", "ffcm"), required=True)
@@ -32,7 +45,20 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Execute ``armweight learn-ff``."""
+    """Execute ``armweight learn-ff``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`: ``logs`` (paths of the block recordings), ``stage``
+        (``fftf`` or ``ffcm``), ``fftf`` (path of the FFTF terms or None), ``subject`` (or None for
+        the population) and ``out``.
+
+    Returns
+    -------
+    int
+        Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
+    """
     from armweight.control.learning import learn_feedforward
     from armweight.errors import ArmweightError
     from armweight.io import file_sha256, read_params, read_recording, write_params

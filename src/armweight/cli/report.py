@@ -24,7 +24,19 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``armweight report``."""
+    """Register ``armweight report``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``armweight`` parser's subcommands (its ``add_subparsers()``), which ``report``
+        joins with this module's docstring as its help.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``report`` parser: DIR, ``--title``.
+    """
     parser = add_subcommand(subparsers, "report", sys.modules[__name__])
     parser.add_argument("directory", metavar="DIR", help="folder written by armweight analyze")
     parser.add_argument("--title", default=None, help="page title (default: armweight report)")
@@ -32,7 +44,19 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Execute ``armweight report``."""
+    """Execute ``armweight report``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`: ``directory`` (the folder ``armweight analyze``
+        wrote) and ``title`` (or None).
+
+    Returns
+    -------
+    int
+        Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
+    """
     from armweight.report.html import write_report
 
     options = {} if args.title is None else {"title": args.title}

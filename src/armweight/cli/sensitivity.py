@@ -19,7 +19,20 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``armweight sensitivity``."""
+    """Register ``armweight sensitivity``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``armweight`` parser's subcommands (its ``add_subparsers()``), which ``sensitivity``
+        joins with this module's docstring as its help.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``sensitivity`` parser: CALIB, ``--robot``, ``--device``, ``--window S``, ``--delta-f
+        N``, ``--out TABLE.csv``, ``--figure FIGURE.png``.
+    """
     parser = add_subcommand(subparsers, "sensitivity", sys.modules[__name__])
     parser.add_argument("calib", metavar="CALIB", help="multi-DoF calibration with pose labels")
     parser.add_argument("--robot", metavar="ROBOT.urdf", help="default: the shipped ARMin-like")
@@ -34,7 +47,20 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Execute ``armweight sensitivity``."""
+    """Execute ``armweight sensitivity``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`: ``calib`` (path), ``robot`` and ``device`` (paths or
+        None), ``window`` [s], ``delta_f`` (J's force threshold [N]), ``out`` and ``figure`` (paths;
+        figure or None).
+
+    Returns
+    -------
+    int
+        Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
+    """
     from armweight.arm import ArmRobot, sensitivity_analysis
     from armweight.io import atomic_path, read_recording
     from armweight.report.sensitivity import plot_sensitivity

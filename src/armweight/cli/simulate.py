@@ -34,7 +34,20 @@ _LAWS = ("transparent", "bc", "fftf", "ffcm")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``armweight simulate``."""
+    """Register ``armweight simulate``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``armweight`` parser's subcommands (its ``add_subparsers()``), which ``simulate``
+        joins with this module's docstring as its help.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``simulate`` parser: PROTOCOL, ``--participant SEED``, ``--out FILE``, the law's files
+        and options, and the protocols' durations.
+    """
     parser = add_subcommand(subparsers, "simulate", sys.modules[__name__])
     parser.add_argument(
         "protocol",
@@ -112,7 +125,21 @@ def _emg_path(out):
 
 
 def run(args) -> int:
-    """Execute ``armweight simulate``."""
+    """Execute ``armweight simulate``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`: ``protocol``, ``participant`` (seed), ``out``,
+        ``law``, ``params``, ``robot`` and ``ff`` (paths or None), ``alpha`` (support level),
+        ``seed`` (or None), ``delay`` (control periods), ``rate`` [Hz], ``movements``, ``duration``
+        [s], ``poses`` and ``hold`` [s].
+
+    Returns
+    -------
+    int
+        Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
+    """
     from armweight.errors import ArmweightError
     from armweight.io import write_recording
     from armweight.sim.participant import sample_participant

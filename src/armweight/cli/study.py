@@ -22,7 +22,20 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``armweight study``."""
+    """Register ``armweight study``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``armweight`` parser's subcommands (its ``add_subparsers()``), which ``study``
+        joins with this module's docstring as its help.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``study`` parser: ``--out DIR``, ``--participants N``, ``--seed``, ``--quick``,
+        ``--workers W``, ``--scheduler ADDRESS``.
+    """
     parser = add_subcommand(subparsers, "study", sys.modules[__name__])
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
     parser.add_argument(
@@ -54,7 +67,20 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Execute ``armweight study``."""
+    """Execute ``armweight study``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`: ``out`` (folder), ``participants`` (per session, or
+        None for the default), ``seed`` (master seed), ``quick``, ``workers`` (or None: all cores)
+        and ``scheduler`` (a Dask scheduler's address or None).
+
+    Returns
+    -------
+    int
+        Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
+    """
     import time
     from pathlib import Path
 

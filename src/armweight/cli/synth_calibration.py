@@ -19,7 +19,20 @@ __all__ = ["add_parser", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``armweight synth-calibration``."""
+    """Register ``armweight synth-calibration``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``armweight`` parser's subcommands (its ``add_subparsers()``), which
+        ``synth-calibration`` joins with this module's docstring as its help.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``synth-calibration`` parser: OUT, ``--m-eq``, ``--phi``, the holds' number and
+        durations, the noise, ``--labels``, ``--l`` and ``--seed``.
+    """
     parser = add_subcommand(subparsers, "synth-calibration", sys.modules[__name__])
     parser.add_argument("out", metavar="OUT", help="recording to write (.csv or .parquet)")
     parser.add_argument("--m-eq", type=positive_float, default=1.93, help="m_eq [kg] (1.93)")
@@ -44,7 +57,20 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Execute ``armweight synth-calibration``."""
+    """Execute ``armweight synth-calibration``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From the parser of :func:`add_parser`: ``out`` (path), ``m_eq`` [kg], ``phi`` (φ_h [rad] or
+        the coefficients of φ_h(q)), ``poses`` (number of holds), ``hold`` and ``move`` [s],
+        ``rate`` [Hz], ``noise`` [N], ``ar1``, ``labels``, ``l`` [m] and ``seed``.
+
+    Returns
+    -------
+    int
+        Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
+    """
     from armweight.io import write_recording
     from armweight.sim import synthetic_calibration
 

@@ -57,7 +57,26 @@ def _parse(kind, source, build):
 
 
 def read_support(params, *, lever_m=None) -> SupportModel:
-    """The weight model of a ``sagittal_weight`` file (path or dict)."""
+    """The weight model of a ``sagittal_weight`` file (path or dict).
+
+    Parameters
+    ----------
+    params : str, os.PathLike or dict
+        The ``sagittal_weight`` file of ``armweight identify``, or the dict it holds: ``m_eq_kg``
+        [kg], ``phi_rad`` or ``phi_poly_rad`` [rad], ``l_m`` [m], ``model``.
+    lever_m : float, optional
+        l of V(8), the robot axis to the slider [m]; default the file's ``l_m``.
+
+    Returns
+    -------
+    SupportModel
+        V(12)'s weight model (φ_h ≡ 0 for a ``nojm`` file).
+
+    Raises
+    ------
+    ArmweightError
+        Not a usable ``sagittal_weight`` file, or no lever arm from either source.
+    """
     return _parse("sagittal_weight", params, lambda: _support(params, lever_m))
 
 
@@ -81,7 +100,25 @@ def _support(params, lever_m):
 
 
 def read_robot(robot) -> RobotCompensation:
-    """The V(14) compensation of a ``robot_dynamics`` file (path or dict)."""
+    """The V(14) compensation of a ``robot_dynamics`` file (path or dict).
+
+    Parameters
+    ----------
+    robot : str, os.PathLike or dict
+        The ``robot_dynamics`` file of ``armweight identify-robot``, or the dict it holds:
+        ``inertia_kgm2`` [kg·m²], ``gravity_cos_Nm`` and ``gravity_sin_Nm`` [N·m],
+        ``coulomb_Nm`` [N·m], ``viscous_Nms_rad`` [N·m·s/rad] and optionally
+        ``coulomb_velocity_rad_s`` [rad/s] (default 0.02).
+
+    Returns
+    -------
+    RobotCompensation
+
+    Raises
+    ------
+    ArmweightError
+        Not a usable ``robot_dynamics`` file.
+    """
     r = _load(robot, "robot_dynamics")
     return _parse("robot_dynamics", robot, lambda: RobotCompensation(
         inertia_kgm2=float(r["inertia_kgm2"]),
@@ -94,7 +131,24 @@ def read_robot(robot) -> RobotCompensation:
 
 
 def read_feedforward(ff) -> Feedforward:
-    """The learned terms of a ``feedforward`` file (path or dict)."""
+    """The learned terms of a ``feedforward`` file (path or dict).
+
+    Parameters
+    ----------
+    ff : str, os.PathLike or dict
+        The ``feedforward`` file of ``armweight learn-ff``, or the dict it holds: its ``fftf``
+        line (``slope``, ``intercept_N`` [N]) and ``ffcm`` line (``slope_N_rad`` [N/rad],
+        ``intercept_N`` [N]); a stage not learned yet counts as zero.
+
+    Returns
+    -------
+    Feedforward
+
+    Raises
+    ------
+    ArmweightError
+        Not a usable ``feedforward`` file.
+    """
     f = _load(ff, "feedforward")
 
     def build():

@@ -72,19 +72,46 @@ def atomic_path(path) -> Iterator[Path]:
 
 
 def write_text_atomic(path, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    """Write ``text`` (UTF-8) to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Destination; its folder must exist.
+    text : str
+        The whole content.
+    """
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
 
 
 def write_json_atomic(path, obj) -> None:
-    """Write ``obj`` as indented JSON to ``path`` atomically; NaN or inf is refused."""
+    """Write ``obj`` as indented JSON to ``path`` atomically; NaN or inf is refused.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Destination; its folder must exist.
+    obj : dict or list
+        JSON-serialisable content (``json.dumps`` with ``allow_nan=False``).
+    """
     text = json.dumps(obj, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
     write_text_atomic(path, text)
 
 
 def file_sha256(path) -> str:
-    """SHA-256 of a file's bytes, as lowercase hex."""
+    """SHA-256 of a file's bytes, as lowercase hex.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file, read in 1 MiB blocks.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
     digest = hashlib.sha256()
     with open(path, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):

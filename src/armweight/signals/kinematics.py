@@ -122,6 +122,16 @@ def rad_s_to_rpm(x):
 
     V Table 5's PV and PA values are in these units although labelled rad/s and rad/s².
 
+    Parameters
+    ----------
+    x : float or array_like
+        Angular velocity [rad/s] (or acceleration [rad/s²]).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The same in rev/min (or rev/min per second).
+
     Examples
     --------
     >>> round(rad_s_to_rpm(np.pi), 6)

@@ -74,6 +74,40 @@ class ArmParticipant:
 
     Segment frames: origin at the proximal joint centre, x along the segment; the upper arm's
     y axis is the elbow's flexion axis reversed (as the robot's), z completes the frame.
+
+    Attributes
+    ----------
+    seed : int
+        The seed :func:`sample_arm_participant` drew this participant from.
+    sex : {"male", "female"}
+        Selects de Leva's table for the segments.
+    height_m, body_mass_kg : float
+        Stature [m] and body mass [kg].
+    upper_arm_mass_kg, upper_arm_length_m : float
+        Upper-arm mass [kg] and length, shoulder to elbow joint centres [m].
+    upper_arm_com_m : tuple
+        Upper-arm centre of mass in its segment frame, (along, y, z) [m].
+    forearm_mass_kg, forearm_length_m : float
+        Mass of the forearm and hand together [kg]; forearm length, elbow to wrist joint
+        centres [m].
+    forearm_com_m : tuple
+        Centre of mass of forearm and hand in the forearm frame, (along, y, z) [m].
+    shoulder_offset_m : tuple
+        Human shoulder centre minus the robot's, in the base frame [m].
+    elbow_offset_m : float
+        Human elbow centre beyond the robot's elbow axis, along the upper arm [m].
+    shoulder_stiffness_Nm_rad, elbow_stiffness_Nm_rad, pronation_stiffness_Nm_rad : float
+        Passive joint stiffness of the relaxed arm [N·m/rad], about the hanging arm, the
+        elbow's rest flexion and the strap-on pronation.
+    elbow_rest_rad : float
+        Elbow flexion at which the passive elbow torque is zero [rad] (about 75°).
+    shoulder_damping_Nms_rad, elbow_damping_Nms_rad : float
+        Passive joint damping [N·m·s/rad].
+    tone_Nm : float
+        Standard deviation of the involuntary shoulder torque of the relaxed arm [N·m] (half
+        of it at the elbow, a fifth at pronation).
+    emg_gains : tuple
+        Relative electrode gains, one per muscle of :data:`armweight.sim.emg.J_MUSCLES`.
     """
 
     seed: int

@@ -93,6 +93,17 @@ def anatomical_to_joints(angles_deg) -> np.ndarray:
     """J's anatomical axis angles [deg] → the shipped robot's joint angles [rad].
 
     Examples
+    Parameters
+    ----------
+    angles_deg : array_like, shape (5,)
+        J's axes 1–5 [deg]: horizontal shoulder abduction/adduction, shoulder elevation,
+        internal/external rotation, elbow flexion, pronation/supination (J Fig. 2).
+
+    Returns
+    -------
+    numpy.ndarray, shape (5,)
+        ``q = (a1, a2 − 90°, a3 − 90°, a4, a5)`` in radians, in the URDF's joint order.
+
     --------
     >>> np.rad2deg(anatomical_to_joints(J_EFFICACY_POSES_DEG["P1"])).round(1).tolist()
     [-45.0, 0.0, 0.0, 100.0, 0.0]

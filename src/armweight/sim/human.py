@@ -91,6 +91,44 @@ class MotorParameters:
     Defaults are plausible for a healthy adult elbow: reaction time and movement duration as
     in V's pointing task (LED 1 s, movements around 0.6 s, V Table 5), feedback gains of a
     posture-holding elbow, maximum torques of about 60 / 40 N·m (flexors / extensors).
+
+    Attributes
+    ----------
+    reaction_s : tuple
+        Mean and standard deviation of the reaction time from a target's LED to the start of
+        the movement [s] (at least 0.08 s).
+    duration_s : tuple
+        Mean and standard deviation of a movement's planned duration ``D`` [s] (at least 0.3 s).
+    endpoint_sd_rad : float
+        Standard deviation of the aimed end point about the target [rad].
+    feedback_delay_s : float
+        Delay of the feedback loop (a long-latency reflex) [s].
+    stiffness_Nm_rad, damping_Nms_rad : float
+        Proportional [N·m/rad] and derivative [N·m·s/rad] feedback gains on the error to the
+        plan.
+    integral_Nm_rad_s : float
+        Integral feedback gain, integrating during holds only [N·m/(rad·s)].
+    intrinsic_stiffness_Nm_rad, intrinsic_damping_Nms_rad : float
+        The muscles' own stiffness [N·m/rad] and damping [N·m·s/rad] about the plan, acting
+        without the delay.
+    adaptation_rate : float
+        Fraction of the gap between the load fraction a hold showed and ``ĝ`` that ``ĝ``
+        closes at the next movement, in [0, 1].
+    initial_load_belief : float
+        ``ĝ`` at the start: the fraction of its arm's weight the user expects to carry (1: no
+        support).
+    inertia_belief : float
+        Scale of the internal model's arm inertia about the elbow ``Î`` (1: the true one).
+    max_flexor_Nm, max_extensor_Nm : float
+        Largest torques of the flexor and extensor groups [N·m], the drives' full scale.
+    cocontraction : float
+        Baseline co-contraction torque added to both groups, as a fraction of
+        ``max_extensor_Nm``.
+    cocontraction_gain : float
+        Growth of the co-contraction with effort: its increase, as a fraction of
+        ``max_extensor_Nm``, per unit of ``|desired torque| / max_flexor_Nm``.
+    activation_s : float
+        Time constant of the first-order activation dynamics [s].
     """
 
     reaction_s: tuple = (0.22, 0.03)

@@ -90,14 +90,19 @@ class SensorChain:
 class SimulationLog:
     """Time series of a closed-loop run, one row per control period.
 
-    ``columns`` maps names to 1-D arrays: ``t`` [s], ``q`` [rad] and ``dq`` [rad/s] as
-    measured, ``F`` [N] as measured, ``tau_cmd`` (the law's output) and ``tau_motor`` (applied,
-    delayed and saturated) [N·m], and quantities a real device does not measure: ``theta_h``
-    [rad], ``F_true`` [N], ``tau_muscle`` [N·m], ``flexor_drive``/``extensor_drive`` (neural
-    drives in [0, 1]); ``law_mode`` (the law's ``mode_code``: 0 normal, 1 holding, 2
-    fallback), ``saturated`` (1 when the motor or the law clipped the torque) and ``F_target``
-    (the law's target force F̂ when it exposes ``last_target``, else NaN) [N]. ``labels``
-    holds per-row annotations added by the protocol.
+    Attributes
+    ----------
+    columns : dict
+        Name → 1-D array: ``t`` [s], ``q`` [rad] and ``dq`` [rad/s] as measured, ``F`` [N] as
+        measured, ``tau_cmd`` (the law's output) and ``tau_motor`` (applied, delayed and
+        saturated) [N·m], and quantities a real device does not measure: ``theta_h`` [rad],
+        ``F_true`` [N], ``tau_muscle`` [N·m], ``flexor_drive``/``extensor_drive`` (neural
+        drives in [0, 1]); ``law_mode`` (the law's ``mode_code``: 0 normal, 1 holding, 2
+        fallback), ``saturated`` (1 when the motor or the law clipped the torque) and
+        ``F_target`` (the law's target force F̂ when it exposes ``last_target``, else NaN) [N].
+    labels : dict
+        Name → 1-D array of per-row annotations added by the protocol (the keyword labels of
+        :meth:`ClosedLoop.run`, e.g. a movement or pose index, the law's name).
     """
 
     columns: dict = field(default_factory=dict)

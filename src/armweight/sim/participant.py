@@ -49,7 +49,34 @@ class Population:
 
     The defaults are V Table 1, session 2 (the identification session, N = 17). The cuff and
     misalignment entries are this simulator's choices, set so that the identified parameters
-    reproduce V Table 4 (see the module notes).
+    reproduce V Table 4 (see the module notes). Each ``(mean, sd)`` pair is a normal draw (cut
+    off below a plausible minimum); the passive entries are ``(median, spread)`` of a log-normal.
+
+    Attributes
+    ----------
+    female_fraction : float
+        Probability that a participant is female (de Leva's table for her segments).
+    body_mass_kg : tuple
+        Mean and standard deviation of body mass [kg].
+    forearm_length_m, hand_length_m : tuple
+        Mean and standard deviation of the forearm (elbow to wrist) and hand lengths [m].
+    cuff_position_fraction : tuple
+        Mean and standard deviation of where the cuff's ball joint sits along the forearm, as a
+        fraction of its length.
+    cuff_offset_m : tuple
+        Mean and standard deviation of the ball centre's distance below the forearm axis (half
+        the forearm's thickness plus the cuff's padding) [m].
+    cuff_mass_kg : tuple
+        Mean and standard deviation of the cuff's mass carried by the forearm [kg].
+    elbow_offset_m : tuple
+        Mean and standard deviation of the human elbow centre's offset from the robot axis,
+        drawn for each of x and z [m].
+    passive_stiffness_Nm_rad : tuple
+        Median [N·m/rad] and log-normal spread of the relaxed elbow's linear stiffness.
+    passive_rest_rad : tuple
+        Mean and standard deviation of the angle about which it acts [rad].
+    passive_damping_Nms_rad : tuple
+        Median [N·m·s/rad] and log-normal spread of the relaxed elbow's damping.
     """
 
     female_fraction: float = 7 / 17

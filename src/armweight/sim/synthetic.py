@@ -30,6 +30,16 @@ V_CALIBRATION_RANGE_RAD = (float(np.deg2rad(-85.94)), float(np.deg2rad(39.53)))
 def minimum_jerk(s):
     """Normalised minimum-jerk position profile ``10 s³ − 15 s⁴ + 6 s⁵`` for ``s`` in [0, 1].
 
+    Parameters
+    ----------
+    s : float or numpy.ndarray
+        Normalised time, elapsed time over the movement's duration; clipped to [0, 1].
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The fraction of the movement's amplitude covered, from 0 to 1.
+
     Examples
     --------
     >>> minimum_jerk(np.array([0.0, 0.5, 1.0])).tolist()

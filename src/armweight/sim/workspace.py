@@ -106,6 +106,16 @@ def sample_stroke_participant(seed: int) -> StrokeArm:
     coupling is uniform in [0.3, 0.9]; the elbow's minimum flexion (the active extension
     deficit of chronic stroke) N(40°, 10°). These are modelling choices, stated, not measurements.
 
+    Parameters
+    ----------
+    seed : int
+        Seed of the capacities and of the anthropometry (:func:`sample_arm_participant` from
+        :data:`J_STROKE`); the same seed gives the same participant.
+
+    Returns
+    -------
+    StrokeArm
+
     Examples
     --------
     >>> p = sample_stroke_participant(2)
@@ -335,6 +345,21 @@ def _densify(outline, *, spacing_m):
 def workspace_paths(p: StrokeArm, *, equilibrium=None, subject=None, seed=0,
                     cuff_m=(0.15, 0.14)) -> pd.DataFrame:  # fmt: skip
     """Every height and condition of J's protocol for one participant.
+
+    Parameters
+    ----------
+    p : StrokeArm
+        The participant.
+    equilibrium : dict, optional
+        Equilibrium's support forces ``{"upper_arm": f_ua, "forearm": f_la}`` [N]; without
+        them the Equilibrium condition is left out.
+    subject : str, optional
+        The ``subject`` column's value; default the participant's seed.
+    seed : int, optional
+        Seed of the tremor (each height and condition draws its own stream from it).
+    cuff_m : tuple, optional
+        Cuff positions along the upper arm and the forearm [m] (:func:`cuff_positions` of the
+        robot; default the shipped robot's).
 
     Returns
     -------
