@@ -1,17 +1,46 @@
 """armweight — arm weight support for actuated upper-limb rehabilitation exoskeletons.
 
-The package follows the data flow of a weight-support study:
+The package follows the data flow of a weight-support study: recordings in, models and their
+identification, control laws, a simulator standing in for the hardware, signals and their
+evaluation, tables and reports out, and the study that runs it all.
 
-``io``
-    Recordings (CSV/Parquet + JSON sidecar), parameter files, atomic writes.
-``models``
-    Weight models: the sagittal model with joint misalignment, V(1)–V(12).
-``identify``
-    Static plateau detection and the V(10) fit of a user's weight parameters.
-``sim``
-    Stand-ins for hardware; for now a model-based synthetic calibration.
-``cli``
-    The ``armweight`` command, a thin layer over the above.
+Recordings in
+-------------
+io        -- recordings (CSV/Parquet + JSON sidecar), parameter files, atomic writes
+
+Models and identification
+-------------------------
+models    -- weight models: the sagittal elbow with joint misalignment V(1)–V(12), the robot V(14)
+identify  -- hold detection, the V(10)–V(11) fit of a user's weight, the robot's own V(14)
+arm       -- J's methods on a multi-DoF URDF robot: Average, Full, Equilibrium, sensitivity
+
+Control
+-------
+control   -- weight-support laws (transparent, BC, FFTF, FFCM) and learning their feedforward
+
+Simulation, standing in for the hardware
+----------------------------------------
+sim       -- MuJoCo plants of both devices, virtual participants and the papers' protocols
+
+Signals and evaluation
+----------------------
+signals   -- EMG and kinematics of the recordings, processed as the two papers do
+evaluate  -- tracking errors, effort index, holding torques, workspace areas, statistics
+
+Tables and reports out
+----------------------
+analysis  -- recordings to the tidy tables behind both papers' figures (``armweight analyze``)
+report    -- the papers' figures and one HTML page from those tables (``armweight report``)
+
+Running it
+----------
+study     -- both papers' experiments on virtual participants, end to end
+cli       -- the ``armweight`` command, a thin layer over the above
+executor  -- one ``map`` over independent tasks: in this process, local processes or Dask
+
+Errors
+------
+errors    -- ArmweightError (a ValueError) and its RecordingError and IdentificationError
 
 Equation numbers V(n) refer to Verdel et al. (2021), "A new weight compensation model considering
 joint misalignments monitored by a feedforward impedance control method applied to an active

@@ -1,14 +1,37 @@
-"""Arm weight compensation on a multi-DoF robot described by a URDF (J).
+"""Arm weight compensation on a multi-DoF robot described by a URDF, J.
 
-The robot model (:class:`ArmRobot`: URDF and device file through
-Pinocchio, frame placements and Jacobians), the Average method (:func:`average_segments`,
-:class:`SegmentWeightModel`, J(1)–J(2)), and the Full (:func:`fit_full`, J(3)–J(4)) and
-Equilibrium (:func:`fit_equilibrium`, J(5)–J(7)) fits, multi-DoF calibrations and the
-``arm_weight`` file (:func:`identify_arm` and its :class:`ArmIdentification`,
-:func:`load_arm_model`, ``armweight identify-arm``), the sensitivity analysis
-(:func:`sensitivity_analysis`, ``armweight sensitivity``) and the cohort's choice of estimation
-poses (:func:`select_estimation_poses`). The MuJoCo plant of the robot with a human arm is
-:mod:`armweight.sim.armin`.
+The robot (:mod:`armweight.arm.robot`)
+--------------------------------------
+ArmRobot                -- URDF and device file through Pinocchio: placements, Jacobians, cuffs
+default_device          -- the shipped ARMin-like 5-DoF URDF and its device file
+SEGMENTS                -- J's two segments: the upper arm, and the forearm with the hand
+
+Average, J(1)–J(2) (:mod:`armweight.arm.average`)
+-------------------------------------------------
+average_segments        -- masses and centres of mass from de Leva or Winter (ArmSegment)
+SegmentWeightModel      -- point masses carried by the cuffs, J(1)–J(4): Average's and Full's
+
+Full and Equilibrium, J(3)–J(7) (:mod:`armweight.arm.calibrated`)
+-----------------------------------------------------------------
+fit_full                -- mass and 3-D centre of mass per segment from two poses, J(3) (FullFit)
+fit_equilibrium         -- a vertical support force per cuff from one pose, J(7) (EquilibriumFit)
+measured_torque         -- the joint torques of the measured cuff wrenches, J(6)
+
+Calibrations and the ``arm_weight`` file (:mod:`armweight.arm.model`)
+---------------------------------------------------------------------
+identify_arm            -- one method fitted to a multi-DoF calibration (ArmIdentification)
+load_arm_model          -- an ``arm_weight`` file on a robot, ``torque(q)`` (ArmWeightModel)
+hold_means              -- mean joint angles and cuff wrenches of each labelled hold
+wrench_columns          -- the six wrench column names of a cuff frame
+
+Sensitivity, J "Sensitivity analysis" (:mod:`armweight.arm.sensitivity`)
+------------------------------------------------------------------------
+sensitivity_analysis    -- temporal and spatial sensitivity of Equilibrium and Full estimates
+select_estimation_poses -- the cohort's Equilibrium pose and Full pose pair (J's P1, P2)
+SensitivityResult       -- the tables of the analysis
+
+The commands are ``armweight identify-arm`` and ``armweight sensitivity``; the MuJoCo plant of
+the robot with a human arm is :mod:`armweight.sim.armin`.
 """
 
 from armweight.arm.average import ArmSegment, SegmentWeightModel, average_segments

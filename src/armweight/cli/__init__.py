@@ -2,7 +2,32 @@
 
 Every subcommand module exposes ``add_parser(subparsers)`` and ``run(args) -> int``; its help
 text is its docstring. User errors (:class:`armweight.ArmweightError`) end with one line on
-stderr and exit code 2; no output file is left half-written.
+stderr and exit code 2; no output file is left half-written. :func:`main` runs it in-process.
+
+Identification
+--------------
+identify           -- a user's sagittal weight (m_eq, φ_h) from a calibration, V(10)–V(11)
+identify-robot     -- the robot's own dynamics, V(14), from a run without a user
+identify-arm       -- a user's arm weight on a multi-DoF robot with one of J's methods
+sensitivity        -- J's sensitivity analysis of Full and Equilibrium over a calibration
+
+Control
+-------
+learn-ff           -- the FFTF (V(15)) or FFCM (V(16)) feedforward line from logged blocks
+
+Simulation
+----------
+simulate           -- a protocol on a MuJoCo device with a virtual participant
+synth-calibration  -- a calibration generated from V(7) with noise
+
+Tables and report
+-----------------
+analyze            -- the tidy tables of both papers' figures and statistics
+report             -- one self-contained HTML page from those tables
+
+The study
+---------
+study              -- both papers' experiments on virtual participants, and one report
 
 Examples
 --------

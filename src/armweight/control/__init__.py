@@ -1,9 +1,28 @@
-"""Control laws stepped at the device's control rate.
+"""Control laws stepped at the device's control rate, and the learning of their feedforward.
 
-Every law has ``step(q=, dq=, F=, dt=) -> tau`` and ``reset()``, and carries its own safety
-(:mod:`armweight.control.laws`): transparent mode, BC V(13), FFTF V(15) and FFCM V(16)–V(17),
-with the support level α of V(12), over the robot-dynamics compensation V(14). Build them from
-parameter files with :func:`make_law`, the stable entry point.
+Every law has ``step(q=, dq=, F=, dt=) -> tau`` and ``reset()`` and carries its own safety:
+anti-windup, limits on the torque and its rate, and a hold then a fallback mode on a bad
+reading (:mod:`armweight.control.laws`).
+
+Building a law from parameter files (:mod:`armweight.control.factory`)
+----------------------------------------------------------------------
+make_law           -- the stable entry point: a law by name from the files the commands write
+LAW_NAMES          -- ``transparent``, ``bc``, ``fftf``, ``ffcm``
+read_support       -- the weight model of a ``sagittal_weight`` file (``armweight identify``)
+read_robot         -- the V(14) compensation of a ``robot_dynamics`` file
+read_feedforward   -- the learned terms of a ``feedforward`` file (``armweight learn-ff``)
+
+Laws (:mod:`armweight.control.laws`, :mod:`armweight.control.transparent`)
+--------------------------------------------------------------------------
+ForceLaw           -- V(17): transparent, BC V(13), FFTF V(15), FFCM V(16); support level α, V(12)
+SupportModel       -- the identified weight model a law tracks, V(7) and V(12)
+Feedforward        -- the learned feedforward terms, in force units
+TransparentLaw     -- transparent mode alone: a PI on the interaction force towards zero
+RobotCompensation  -- the robot-dynamics compensation V(14) every law runs over
+
+Learning the feedforward, V section 2.2 (:mod:`armweight.control.learning`)
+---------------------------------------------------------------------------
+learn_feedforward  -- the FFTF or FFCM line fitted to logged blocks (FeedforwardFit)
 """
 
 from armweight.control.factory import (
