@@ -40,14 +40,14 @@ METHODS = ("average", "full", "equilibrium")
 
 
 def mei_of(emg, subject):
-    meta, rows = emg.meta.extra, []
+    protocol, rows = emg.meta.protocol, []
     channels = [c for c in emg.data if c.startswith("emg_")]
     for (pose, condition), group in emg.data.groupby(["pose", "condition"]):
         x = Signals(group[channels].to_numpy(), rate_hz=emg.meta.sample_rate_hz,
                     channels=tuple(c.removeprefix("emg_") for c in channels))  # fmt: skip
         sre = j_sre(x)
-        sre["subject"], sre["pose"] = subject, meta["poses"][int(pose)]
-        sre["condition"] = meta["conditions"][int(condition)]
+        sre["subject"], sre["pose"] = subject, protocol.poses[int(pose)]
+        sre["condition"] = protocol.conditions[int(condition)]
         rows.append(sre)
     return effort_index(pd.concat(rows, ignore_index=True), negative_weights="zero")
 

@@ -6,6 +6,7 @@ The checks compare with independent values: the simulator's truth in the sidecar
 computations from the recordings themselves, and closed-form circle areas.
 """
 
+import dataclasses
 import json
 import re
 
@@ -15,7 +16,14 @@ import pytest
 
 from armweight.analysis import TABLE_COLUMNS, analyze_efficacy
 from armweight.cli import main
-from armweight.io import Recording, RecordingMeta, file_sha256, read_recording, write_recording
+from armweight.io import (
+    Protocol,
+    Recording,
+    RecordingMeta,
+    file_sha256,
+    read_recording,
+    write_recording,
+)
 
 SUBJECTS = (1, 2, 3)
 
@@ -226,12 +234,15 @@ def efficacy(tmp_path_factory):
         )
         emg = efficacy_emg(rec, p, seed=seed)
         path = folder / f"eff_{seed}.parquet"
-        extra = {**rec.meta.extra, "emg_file": f"eff_{seed}_emg.parquet"}
+        protocol = dataclasses.replace(rec.meta.protocol, emg_file=f"eff_{seed}_emg.parquet")
         write_recording(
             Recording(
                 rec.data,
                 RecordingMeta(
-                    sample_rate_hz=rec.meta.sample_rate_hz, subject=rec.meta.subject, extra=extra
+                    sample_rate_hz=rec.meta.sample_rate_hz,
+                    subject=rec.meta.subject,
+                    protocol=protocol,
+                    extra=rec.meta.extra,
                 ),
             ),
             path,
@@ -284,7 +295,7 @@ def _circle(folder, subject, height, condition, radius):
     t = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
     data = pd.DataFrame({"t": t, "x": radius * np.cos(t), "y": 0.4 + radius * np.sin(t)})
     meta = RecordingMeta(
-        subject=subject, extra={"protocol": "workspace", "height": height, "condition": condition}
+        subject=subject, protocol=Protocol("workspace", height=height, condition=condition)
     )
     path = folder / f"ws_{subject}_{height}_{condition}.csv"
     write_recording(Recording(data, meta), path)
@@ -348,9 +359,7 @@ def test_workspace_tables_count_a_missing_or_short_path_as_area_zero():
     recordings = [
         Recording(
             p.assign(t=np.arange(len(p)) * 0.01)[["t", "x", "y"]],
-            RecordingMeta(
-                subject="S1", extra={"protocol": "workspace", "height": h, "condition": c}
-            ),
+            RecordingMeta(subject="S1", protocol=Protocol("workspace", height=h, condition=c)),
         )
         for (h, c), p in given.items()
     ]

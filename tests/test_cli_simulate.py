@@ -14,7 +14,8 @@ def test_simulate_block_writes_the_recording_and_its_emg(tmp_path, capsys):
     assert main(argv) == 0
     rec = read_recording(out)
     emg = read_recording(tmp_path / "block_emg.parquet", required=("t",))
-    assert rec.meta.extra["emg_file"] == "block_emg.parquet"
+    assert rec.meta.protocol.emg_file == "block_emg.parquet"
+    assert rec.meta.protocol.emg_rate_hz == 2000.0 and rec.meta.protocol.law == "transparent"
     assert set(rec.data["law"]) == {"transparent"}
     assert len(emg.emg_channels) == 4
     assert rec.meta.extra["truth"]["participant"]["seed"] == 4
@@ -27,7 +28,7 @@ def test_simulate_robot_excitation(tmp_path):
     rec = read_recording(out, required=("t", "q", "tau_motor"))
     assert len(rec.data) == 10000
     side = json.loads(out.with_suffix(".json").read_text())
-    assert side["protocol"] == "robot-excitation"
+    assert side["protocol"] == {"name": "robot-excitation"}
 
 
 def test_simulated_calibration_identifies(tmp_path, capsys):

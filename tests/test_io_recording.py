@@ -1,6 +1,7 @@
 """Tests of the recording reader/writer, the atomic writers behind it and the parameter files."""
 
 import hashlib
+import io
 import json
 import math
 import pathlib
@@ -13,6 +14,7 @@ import pytest
 from armweight import ArmweightError, RecordingError
 from armweight.io import (
     SCHEMA_VERSION,
+    Protocol,
     Recording,
     RecordingMeta,
     read_params,
@@ -447,6 +449,78 @@ def test_sidecar_rate_within_tolerance_is_accepted(tmp_path):
     write_file(tmp_path / "rec.json", '{"sample_rate_hz": 1020, "l_m": 0.25, "site": "lab 2"}')
     meta = read_recording(path).meta
     assert meta == RecordingMeta(sample_rate_hz=1020.0, l_m=0.25, extra={"site": "lab 2"})
+
+
+# ------------------------------------------------------------------------------ protocol
+
+EFFICACY = Protocol(
+    "efficacy",
+    poses=("P1", "P2"),
+    conditions=("passive", "active", "average"),
+    emg_file="eff_emg.parquet",
+    emg_rate_hz=1500.0,
+)
+# EFFICACY in the sidecar.
+EFFICACY_JSON = {
+    "name": "efficacy",
+    "poses": ["P1", "P2"],
+    "conditions": ["passive", "active", "average"],
+    "emg_file": "eff_emg.parquet",
+    "emg_rate_hz": 1500.0,
+}
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_protocol_round_trip(tmp_path, suffix):
+    meta = RecordingMeta(subject="P01", protocol=EFFICACY, extra={"truth": {"m_eq_kg": 1.9}})
+    path = write_recording(pd.read_csv(io.StringIO(GOOD_BODY)), tmp_path / f"r{suffix}", meta=meta)
+    side = json.loads(sidecar_path(path).read_text())
+    assert side == {"subject": "P01", "protocol": EFFICACY_JSON, "truth": {"m_eq_kg": 1.9}}
+    rec = read_recording(path)
+    assert rec.meta == meta
+    assert rec.meta.protocol.poses == ("P1", "P2")
+    assert Protocol.from_dict(EFFICACY.to_dict()) == EFFICACY
+    assert Protocol("block").to_dict() == {"name": "block"}  # unset fields are omitted
+
+
+def test_an_old_sidecar_is_read_into_the_protocol(tmp_path):
+    # As armweight wrote sidecars before the protocol object: facts as top-level keys.
+    path = write_file(tmp_path / "rec.csv", GOOD_BODY)
+    facts = {k: v for k, v in EFFICACY_JSON.items() if k != "name"}
+    old = {"subject": "P01", "protocol": "efficacy", **facts, "truth": {"m_eq_kg": 1.9}}
+    write_file(tmp_path / "rec.json", json.dumps(old))
+    meta = read_recording(path).meta
+    assert meta.protocol == EFFICACY
+    assert meta.extra == {"truth": {"m_eq_kg": 1.9}}
+    write_file(
+        tmp_path / "rec.json", '{"protocol": "workspace", "height": "chest", "condition": 3}'
+    )
+    meta = read_recording(path).meta
+    assert meta.protocol == Protocol("workspace", height="chest", condition="3")
+    assert meta.extra == {}
+    # Without a protocol, the same keys are no protocol's facts: they stay as they were.
+    write_file(tmp_path / "rec.json", '{"poses": ["P1"]}')
+    meta = read_recording(path).meta
+    assert meta.protocol is None and meta.extra == {"poses": ["P1"]}
+
+
+@pytest.mark.parametrize(
+    "protocol",
+    ['"treadmill"', '{"name": "treadmill"}', '{"law": "ffcm"}', '{"name": "block", "speed": 1}'],
+)
+def test_a_bad_protocol_is_one_line_naming_what_is_allowed(tmp_path, protocol):
+    path = write_file(tmp_path / "rec.csv", GOOD_BODY)
+    write_file(tmp_path / "rec.json", f'{{"protocol": {protocol}}}')
+    message = read_error(path)
+    assert message.startswith("rec.json: ") and "\n" not in message
+    if "treadmill" in protocol:
+        assert_names(message, ["unknown protocol 'treadmill'", "calibration", "workspace"])
+    elif "speed" in protocol:
+        assert_names(message, ["speed", "emg_rate_hz"])
+    else:
+        assert_names(message, ["name"])
+    with pytest.raises(ArmweightError, match=r"^unknown protocol 'treadmill'; the known protocols"):
+        Protocol("treadmill")
 
 
 # ------------------------------------------------------------------------ unreadable files

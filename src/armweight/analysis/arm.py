@@ -48,7 +48,7 @@ def analyze_efficacy(recording, emg, *, subject=None) -> dict:
     Parameters
     ----------
     recording : Recording
-        An efficacy recording: ``pose`` and ``condition`` codes, whose names the sidecar lists
+        An efficacy recording: ``pose`` and ``condition`` codes, whose names its protocol lists
         under ``poses`` and ``conditions`` (``passive``, ``active``, then the methods), and the
         human torques ``tau_h_*`` [N·m] (:func:`armweight.evaluate.holding.holding_torques`).
     emg : Recording
@@ -69,9 +69,9 @@ def analyze_efficacy(recording, emg, *, subject=None) -> dict:
     from armweight.signals import Signals, j_sre
 
     subject = subject if subject is not None else recording.meta.subject
-    meta = recording.meta.extra
+    protocol = recording.meta.protocol
     for key in ("poses", "conditions"):
-        if key not in meta:
+        if protocol is None or getattr(protocol, key) is None:
             raise ArmweightError(f"{recording.name}: the sidecar lacks '{key}' (code → name)")
     torques = holding_torques(recording).assign(subject=subject)
     for column in ("pose", "condition"):
@@ -90,8 +90,8 @@ def analyze_efficacy(recording, emg, *, subject=None) -> dict:
             channels=tuple(c.removeprefix("emg_") for c in channels),
         )
         sre = j_sre(x)
-        sre["subject"], sre["pose"] = subject, meta["poses"][int(pose)]
-        sre["condition"] = meta["conditions"][int(condition)]
+        sre["subject"], sre["pose"] = subject, protocol.poses[int(pose)]
+        sre["condition"] = protocol.conditions[int(condition)]
         rows.append(sre)
     if not rows:
         raise ArmweightError(f"{emg.name}: no EMG inside a condition")

@@ -13,13 +13,14 @@ def _block_law(recording) -> str:
     d = recording.data
     if "law" in d:
         return str(d["law"].iloc[0])
-    return str(recording.meta.extra.get("law", "unknown"))
+    protocol = recording.meta.protocol
+    return str(protocol.law if protocol and protocol.law else "unknown")
 
 
 def _emg_signals(emg, block):
     from armweight.signals import Signals
 
-    rate = block.meta.extra.get("emg_rate_hz") or emg.meta.sample_rate_hz
+    rate = (block.meta.protocol and block.meta.protocol.emg_rate_hz) or emg.meta.sample_rate_hz
     if rate is None:
         t = emg.t
         rate = 1.0 / float(np.median(np.diff(t)))

@@ -73,13 +73,13 @@ def recording_kind(recording) -> str:
     Examples
     --------
     >>> import pandas as pd
-    >>> from armweight.io import Recording, RecordingMeta
+    >>> from armweight.io import Protocol, Recording, RecordingMeta
     >>> rec = Recording(pd.DataFrame({"t": [0.0, 1.0]}),
-    ...                 RecordingMeta(extra={"protocol": "workspace"}))
+    ...                 RecordingMeta(protocol=Protocol("workspace")))
     >>> recording_kind(rec)
     'workspace'
     """
-    protocol = recording.meta.extra.get("protocol")
+    protocol = recording.meta.protocol.name if recording.meta.protocol else None
     known = ", ".join(KINDS)
     if protocol is None:
         raise ArmweightError(
@@ -99,7 +99,8 @@ def companion_path(path, recording) -> Path:
     ``<stem>_emg<suffix>`` beside the recording, as ``armweight simulate block`` writes it.
     """
     path = Path(path)
-    name = recording.meta.extra.get("emg_file")
+    protocol = recording.meta.protocol
+    name = protocol.emg_file if protocol else None
     return path.with_name(str(name)) if name else path.with_name(f"{path.stem}_emg{path.suffix}")
 
 
@@ -144,7 +145,7 @@ def load_recording(path):
     emg = None
     if kind in ("block", "efficacy"):
         companion = companion_path(path, recording)
-        named = "emg_file" in recording.meta.extra
+        named = recording.meta.protocol.emg_file is not None
         if companion.exists():
             emg = read_recording(companion, required=("t",))
         elif named or kind == "efficacy":
@@ -197,18 +198,20 @@ def _inputs_of(path, recording, emg):
 def _listed_companions(paths) -> dict:
     """Resolved path of each listed file that is the EMG companion of another listed one."""
     from armweight.io import sidecar_path
+    from armweight.io.protocol import split_legacy
 
     listed = {p.resolve() for p in paths}
     found = {}
     for path in paths:
         side = sidecar_path(path)
         try:
-            meta = json.loads(side.read_text(encoding="utf-8-sig")) if side.is_file() else {}
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            raw = json.loads(side.read_text(encoding="utf-8-sig")) if side.is_file() else {}
+            protocol = split_legacy(raw)[0] if isinstance(raw, dict) else None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, ArmweightError):
             continue  # read_recording reports it
-        if not isinstance(meta, dict) or meta.get("protocol") not in ("block", "efficacy"):
+        if protocol is None or protocol.name not in ("block", "efficacy"):
             continue
-        name = meta.get("emg_file") or f"{path.stem}_emg{path.suffix}"
+        name = protocol.emg_file or f"{path.stem}_emg{path.suffix}"
         companion = path.with_name(str(name)).resolve()
         if companion in listed and companion != path.resolve():
             found[companion] = path

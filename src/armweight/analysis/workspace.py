@@ -129,16 +129,16 @@ def analyze_workspace(recordings, *, reference=None, shrink=0.5) -> dict:
     """
     paths = []
     for rec in recordings:
-        extra = rec.meta.extra
-        missing = [k for k in ("height", "condition") if k not in extra]
+        protocol = rec.meta.protocol
+        missing = [k for k in ("height", "condition") if getattr(protocol, k, None) is None]
         if missing:
             raise ArmweightError(f"{rec.name}: a workspace sidecar needs {missing}")
         paths.append(
             pd.DataFrame(
                 {
                     "subject": rec.meta.subject,
-                    "height": str(extra["height"]),
-                    "condition": str(extra["condition"]),
+                    "height": protocol.height,
+                    "condition": protocol.condition,
                     "x": rec.data["x"].to_numpy(float),
                     "y": rec.data["y"].to_numpy(float),
                 }

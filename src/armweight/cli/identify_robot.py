@@ -60,7 +60,7 @@ def run(args) -> int:
 
     out = params_output(args.out, args.recording, "robot_dynamics")
     recording = read_recording(args.recording, required=("t", "q", "tau_motor"))
-    protocol = recording.meta.extra.get("protocol")
+    protocol = recording.meta.protocol.name if recording.meta.protocol else None
     if "F" in recording.data or protocol not in (None, "robot-excitation"):
         raise ArmweightError(
             f"{recording.name}: this run has a user attached (an F column or a "

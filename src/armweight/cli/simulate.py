@@ -25,6 +25,7 @@ example:
 
 import argparse
 import sys
+from dataclasses import replace
 
 from armweight.cli._common import add_subcommand, check_output_path, positive_float
 
@@ -177,14 +178,9 @@ def run(args) -> int:
             participant, law, law_name=args.law, n_movements=args.movements, **common
         )
         emg_out = _emg_path(out)
-        extra = {**recording.meta.extra, "emg_file": emg_out.name, "emg_rate_hz": 2000.0}
-        recording = type(recording)(
-            data=recording.data, meta=type(recording.meta)(**{
-                **{k: getattr(recording.meta, k) for k in
-                   ("sample_rate_hz", "l_m", "subject", "device", "notes")},
-                "extra": extra,
-            }),
-        )  # fmt: skip
+        meta = recording.meta
+        protocol = replace(meta.protocol, emg_file=emg_out.name, emg_rate_hz=2000.0)
+        recording = replace(recording, meta=replace(meta, protocol=protocol))
         write_recording(emg, emg_out)
         write_recording(recording, out)
         print(f"wrote {emg_out} ({len(emg.data)} EMG samples at 2 kHz)")

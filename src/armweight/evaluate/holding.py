@@ -52,8 +52,8 @@ def holding_torques(recording, *, fraction=1 / 6) -> pd.DataFrame:
     recording : Recording
         An efficacy recording: ``pose`` and ``condition`` codes (``condition`` < 0 between the
         conditions), ``t_condition`` [s], the human torques :data:`HUMAN_TORQUE_COLUMNS` and
-        :data:`SHOULDER_TORQUE_COLUMNS` [N·m]; its sidecar lists the names of the codes under
-        ``poses`` and ``conditions`` (``passive``, ``active``, then the methods).
+        :data:`SHOULDER_TORQUE_COLUMNS` [N·m]; its ``meta.protocol`` lists the names of the codes
+        under ``poses`` and ``conditions`` (``passive``, ``active``, then the methods).
     fraction : float, optional
         Share of each condition's samples left out at its start and again at its end
         (J: 1/6, keeping the middle 10 s of 15 s).
@@ -88,7 +88,7 @@ def holding_torques(recording, *, fraction=1 / 6) -> pd.DataFrame:
     Examples
     --------
     >>> import numpy as np, pandas as pd
-    >>> from armweight.io import Recording, RecordingMeta
+    >>> from armweight.io import Protocol, Recording, RecordingMeta
     >>> n = 12  # samples per condition
     >>> data = pd.DataFrame({"t": np.arange(2 * n) / 100, "pose": 0,
     ...                      "condition": np.repeat([0, 1], n),
@@ -97,13 +97,14 @@ def holding_torques(recording, *, fraction=1 / 6) -> pd.DataFrame:
     ...     data[c] = 0.0
     >>> data["tau_h_elbow_flexion"] = np.repeat([0.0, 3.0], n)
     >>> data["tau_h_shoulder_y"] = np.repeat([0.0, 4.0], n)
-    >>> meta = RecordingMeta(extra={"poses": ["P1"], "conditions": ["passive", "active"]})
+    >>> protocol = Protocol("efficacy", poses=("P1",), conditions=("passive", "active"))
+    >>> meta = RecordingMeta(protocol=protocol)
     >>> holding_torques(Recording(data, meta))[["pose", "condition", "tau_h_norm_Nm"]]
       pose condition  tau_h_norm_Nm
     0   P1   passive            0.0
     1   P1    active            5.0
     """
-    meta = recording.meta.extra
+    protocol = recording.meta.protocol
     rows = []
     for (pose, condition), group in _conditions(recording):
         n = len(group)
@@ -113,8 +114,8 @@ def holding_torques(recording, *, fraction=1 / 6) -> pd.DataFrame:
         shoulder = kept[list(SHOULDER_TORQUE_COLUMNS)].mean().to_numpy()
         rows.append(
             {
-                "pose": meta["poses"][int(pose)],
-                "condition": meta["conditions"][int(condition)],
+                "pose": protocol.poses[int(pose)],
+                "condition": protocol.conditions[int(condition)],
                 **means.to_dict(),
                 "tau_h_norm_Nm": float(
                     np.hypot(np.linalg.norm(shoulder), means["tau_h_elbow_flexion"])

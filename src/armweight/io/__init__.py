@@ -28,6 +28,7 @@ Every reader validates and raises :class:`armweight.RecordingError` or
 
 from armweight.io.atomic import atomic_path, file_sha256, write_json_atomic, write_text_atomic
 from armweight.io.params import SCHEMA_VERSION, provenance, read_params, write_params
+from armweight.io.protocol import PROTOCOL_NAMES, Protocol
 from armweight.io.recording import (
     SAGITTAL_COLUMNS,
     Recording,
@@ -40,8 +41,10 @@ from armweight.io.recording import (
 from armweight.io.sagittal_params import sagittal_weight_params
 
 __all__ = [
+    "PROTOCOL_NAMES",
     "SAGITTAL_COLUMNS",
     "SCHEMA_VERSION",
+    "Protocol",
     "Recording",
     "RecordingMeta",
     "atomic_path",

@@ -4,7 +4,8 @@ The format is specified in ``docs/formats.md``. In short, a sagittal recording h
 ``t`` [s], ``q`` [rad, from the horizontal, positive up] and ``F`` [N, positive when the robot
 carries weight, the sign of V(7)], optionally ``pose`` (int, −1 while moving) and
 ``emg_<muscle>`` [V]. The sidecar ``<recording stem>.json`` may give ``sample_rate_hz``, ``l_m``
-(the lever arm l of V(8)), ``subject``, ``device`` and ``notes``; other keys are kept.
+(the lever arm l of V(8)), ``subject``, ``device``, ``notes`` and the ``protocol``
+(:class:`~armweight.io.protocol.Protocol`); other keys are kept.
 
 The reader validates everything a later step relies on and raises :class:`RecordingError` with
 the file name, the problem and the fix. Nothing downstream knows whether a recording came from a
@@ -19,8 +20,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from armweight.errors import RecordingError
+from armweight.errors import ArmweightError, RecordingError
 from armweight.io.atomic import atomic_path, file_sha256, write_json_atomic
+from armweight.io.protocol import Protocol, split_legacy
 
 __all__ = [
     "SAGITTAL_COLUMNS",
@@ -56,6 +58,9 @@ class RecordingMeta:
         Lever arm l of V(8): robot elbow axis to slider [m].
     subject, device, notes : str or None
         Free text.
+    protocol : Protocol or None
+        The protocol the recording follows and its facts (a block's law, an efficacy
+        recording's pose and condition names, the EMG companion...).
     extra : dict
         Any other sidecar keys, kept verbatim.
     """
@@ -65,12 +70,15 @@ class RecordingMeta:
     subject: str | None = None
     device: str | None = None
     notes: str | None = None
+    protocol: Protocol | None = None
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """The sidecar as a JSON-ready dict (unset fields omitted)."""
         out = {name: getattr(self, name) for name in _SIDECAR_FIELDS}
         out = {k: v for k, v in out.items() if v is not None}
+        if self.protocol is not None:
+            out["protocol"] = self.protocol.to_dict()
         out.update(self.extra)
         return out
 
@@ -177,8 +185,12 @@ def _meta_from_dict(raw: dict, name: str) -> RecordingMeta:
         value = raw.get(key)
         if value is not None:
             values[key] = str(value)
-    extra = {k: v for k, v in raw.items() if k not in _SIDECAR_FIELDS}
-    return RecordingMeta(**values, extra=extra)
+    try:
+        protocol, rest = split_legacy(raw)
+    except ArmweightError as exc:
+        _fail(name, str(exc))
+    extra = {k: v for k, v in rest.items() if k not in _SIDECAR_FIELDS}
+    return RecordingMeta(**values, protocol=protocol, extra=extra)
 
 
 def _read_table(path: Path) -> pd.DataFrame:

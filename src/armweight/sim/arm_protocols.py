@@ -31,6 +31,7 @@ import pandas as pd
 
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError
+from armweight.io.protocol import Protocol
 from armweight.io.recording import Recording, RecordingMeta, validate_recording
 from armweight.sim.armin import ArmPlant, WrenchSensor
 from armweight.sim.synthetic import minimum_jerk
@@ -92,7 +93,6 @@ _OFFSET_DEG = np.array([0.0, 90.0, 90.0, 0.0, 0.0])
 def anatomical_to_joints(angles_deg) -> np.ndarray:
     """J's anatomical axis angles [deg] → the shipped robot's joint angles [rad].
 
-    Examples
     Parameters
     ----------
     angles_deg : array_like, shape (5,)
@@ -104,6 +104,7 @@ def anatomical_to_joints(angles_deg) -> np.ndarray:
     numpy.ndarray, shape (5,)
         ``q = (a1, a2 − 90°, a3 − 90°, a4, a5)`` in radians, in the URDF's joint order.
 
+    Examples
     --------
     >>> np.rad2deg(anatomical_to_joints(J_EFFICACY_POSES_DEG["P1"])).round(1).tolist()
     [-45.0, 0.0, 0.0, 100.0, 0.0]
@@ -356,9 +357,9 @@ def simulate_arm_calibration(participant, robot=None, *, poses=J_SENSITIVITY_POS
         subject=f"virtual-{participant.seed}",
         device=f"armweight.sim {robot.model.name} with a human arm (MuJoCo)",
         notes="J calibration: robot position-controlled, user relaxed",
-        extra={"protocol": "arm-calibration", "truth": _truth(participant),
-               "poses_rad": targets.tolist()},
-    )  # fmt: skip
+        protocol=Protocol("arm-calibration"),
+        extra={"truth": _truth(participant), "poses_rad": targets.tolist()},
+    )
     data = validate_recording(frame, name="simulation", required=("t",))
     return Recording(data=data, meta=meta)
 
@@ -456,9 +457,9 @@ def simulate_efficacy(participant, methods, robot=None, *, poses=None, hold_s=15
         subject=f"virtual-{participant.seed}",
         device=f"armweight.sim {robot.model.name} with a human arm (MuJoCo)",
         notes="J efficacy comparison: passive, active and each method, user holding",
-        extra={"protocol": "efficacy", "truth": _truth(participant), "poses": names,
-               "conditions": conditions, "poses_rad": targets.tolist()},
-    )  # fmt: skip
+        protocol=Protocol("efficacy", poses=tuple(names), conditions=tuple(conditions)),
+        extra={"truth": _truth(participant), "poses_rad": targets.tolist()},
+    )
     data = validate_recording(frame, name="simulation", required=("t",))
     return Recording(data=data, meta=meta)
 
@@ -529,12 +530,13 @@ def efficacy_emg(recording, participant, *, rate_hz=1500.0, co_contraction=0.02,
             columns[name].append(values)
     frame = pd.DataFrame({k: np.concatenate(v) for k, v in columns.items()})
     frame = frame.sort_values("t", kind="stable", ignore_index=True)
+    efficacy = recording.meta.protocol
     meta = RecordingMeta(
         sample_rate_hz=rate_hz,
         subject=recording.meta.subject,
         device="armweight.sim synthetic surface EMG (J's six muscles)",
         notes="EMG of the efficacy conditions; t is the efficacy recording's time",
-        extra={k: recording.meta.extra[k] for k in ("poses", "conditions")},
+        protocol=Protocol("efficacy", poses=efficacy.poses, conditions=efficacy.conditions),
     )
     data = validate_recording(frame, name="simulation", required=("t",))
     return Recording(data=data, meta=meta)

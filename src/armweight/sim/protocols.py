@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from armweight.errors import ArmweightError, check_seed
+from armweight.io.protocol import Protocol
 from armweight.io.recording import Recording, RecordingMeta, validate_recording
 from armweight.models.robot import RobotCompensation
 from armweight.models.sagittal import STANDARD_GRAVITY
@@ -264,7 +265,8 @@ def simulate_calibration(
         subject=f"virtual-{participant.seed}",
         device="armweight.sim ABLE-like elbow (MuJoCo)",
         notes="calibration: V section 2.1, robot position-controlled, user relaxed",
-        extra={"protocol": "calibration", "truth": ground_truth(participant, robot)},
+        protocol=Protocol("calibration"),
+        extra={"truth": ground_truth(participant, robot)},
     )
     return _recording(loop.result(), columns=("t", "q", "dq", "F", "tau_motor", "pose"), meta=meta)
 
@@ -367,7 +369,8 @@ def simulate_block(
         subject=f"virtual-{participant.seed}",
         device="armweight.sim ABLE-like elbow (MuJoCo)",
         notes=f"block: V section 2.3.1, {n_movements} pointing movements, law {law_name}",
-        extra={"protocol": "block", "law": law_name, "truth": truth},
+        protocol=Protocol("block", law=law_name),
+        extra={"truth": truth},
     )
     columns = ("t", "q", "dq", "F", "F_target", "tau_motor", "law", "target", "movement",
                "pose", "law_mode", "saturated")  # fmt: skip
@@ -431,7 +434,8 @@ def simulate_robot_excitation(
         sample_rate_hz=rate_hz,
         device="armweight.sim ABLE-like elbow (MuJoCo), no user",
         notes="robot excitation: multi-sine in position mode, for V(14)",
-        extra={"protocol": "robot-excitation", "truth": {"robot": _robot_dict(robot)}},
+        protocol=Protocol("robot-excitation"),
+        extra={"truth": {"robot": _robot_dict(robot)}},
     )
     return _recording(
         loop.result(),
