@@ -19,35 +19,6 @@ from numpydoc.docscrape import NumpyDocString
 
 import armweight
 
-# Docstrings being written in files someone else is editing now (issue 11): each is expected to
-# fail until then, and strict, so that an entry comes off this list as soon as it passes.
-BEING_WRITTEN = pytest.mark.xfail(strict=True, reason="issue 11: docstring being written")
-BEING_WRITTEN_NAMES = (
-    # src/armweight/analysis/recordings.py
-    "armweight.analysis.recordings.companion_path",
-    "armweight.analysis.recordings.output_paths",
-    # src/armweight/io/recording.py
-    "armweight.io.recording.sidecar_path",
-    # src/armweight/sim/protocols.py
-    "armweight.sim.protocols.PositionLaw",
-    "armweight.sim.protocols.ground_truth",
-    "armweight.sim.protocols.nominal_compensation",
-    "armweight.sim.protocols.simulate_robot_excitation",
-    # src/armweight/study/
-    "armweight.study.j_tasks.efficacy_task",
-    "armweight.study.j_tasks.sensitivity_task",
-    "armweight.study.j_tasks.workspace_task",
-    "armweight.study.run.JOutcome",
-    "armweight.study.run.run_j",
-    "armweight.study.run.run_v",
-    "armweight.study.stages.digest",
-    "armweight.study.v_tasks.BlockResult",
-    "armweight.study.v_tasks.ValidationResult",
-    "armweight.study.v_tasks.block_task",
-    "armweight.study.v_tasks.identification_task",
-    "armweight.study.v_tasks.validation_task",
-)
-
 
 def _public_modules() -> list[ModuleType]:
     modules = [armweight]
@@ -104,14 +75,9 @@ def test_the_walk_sees_the_public_surface_once():
     assert "armweight.arm.model.identify_arm" in CALLABLES
     assert not any(".__main__." in name for name in CALLABLES)
     assert len(CALLABLES) > 200
-    stale = [name for name in BEING_WRITTEN_NAMES if name not in CALLABLES]
-    assert not stale, f"not public callables any more: take them off BEING_WRITTEN_NAMES {stale}"
 
 
-@pytest.mark.parametrize(
-    "name",
-    [pytest.param(n, marks=BEING_WRITTEN) if n in BEING_WRITTEN_NAMES else n for n in CALLABLES],
-)
+@pytest.mark.parametrize("name", list(CALLABLES))
 def test_each_parameter_is_documented(name):
     obj = CALLABLES[name]
     # A dataclass without a docstring gets its signature as one: that documents nothing.

@@ -97,6 +97,17 @@ def companion_path(path, recording) -> Path:
 
     The sidecar's ``emg_file`` (relative to the recording's folder), else
     ``<stem>_emg<suffix>`` beside the recording, as ``armweight simulate block`` writes it.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The recording's file.
+    recording : Recording
+        The recording read from it (its sidecar's protocol may name the companion).
+
+    Returns
+    -------
+    pathlib.Path
     """
     path = Path(path)
     protocol = recording.meta.protocol
@@ -346,7 +357,17 @@ def _subject_blocks(subject, items, *, notes):
 
 
 def output_paths(directory) -> dict:
-    """Table name → its CSV path in ``directory``, plus ``analysis`` → ``analysis.json``."""
+    """Table name → its CSV path in ``directory``, plus ``analysis`` → ``analysis.json``.
+
+    Parameters
+    ----------
+    directory : str or os.PathLike
+        An analysis folder (``armweight analyze --out``).
+
+    Returns
+    -------
+    dict
+    """
     directory = Path(directory)
     paths = {name: directory / f"{name}.csv" for name in TABLE_COLUMNS}
     paths["analysis"] = directory / "analysis.json"

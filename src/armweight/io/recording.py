@@ -142,6 +142,15 @@ class Recording:
 def sidecar_path(path) -> Path:
     """Path of the JSON sidecar of a recording: the same stem with ``.json``.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The recording's CSV or Parquet file.
+
+    Returns
+    -------
+    pathlib.Path
+
     Examples
     --------
     >>> sidecar_path("data/calib_P01.csv").as_posix()

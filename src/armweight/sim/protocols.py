@@ -47,7 +47,18 @@ V_TARGETS_RAD = {"T_bot": float(np.deg2rad(-30.0)), "T_mid": 0.0, "T_up": float(
 
 
 def nominal_compensation(robot: AbleRobot) -> RobotCompensation:
-    """V(14) from the robot's nominal (design) parameters, before any identification."""
+    """V(14) from the robot's nominal (design) parameters, before any identification.
+
+    Parameters
+    ----------
+    robot : AbleRobot
+        The device whose design values (link mass and centre of mass, inertias, friction) are
+        taken as they are.
+
+    Returns
+    -------
+    RobotCompensation
+    """
     g = STANDARD_GRAVITY
     return RobotCompensation(
         inertia_kgm2=robot.link_inertia_kgm2 + robot.rotor_inertia_kgm2
@@ -64,6 +75,17 @@ class PositionLaw:
 
     :meth:`hold` sets a fixed target; :meth:`follow` a reference trajectory, one sample per
     control period, after which the last sample is held.
+
+    Parameters
+    ----------
+    compensation : RobotCompensation
+        V(14) of the robot, added to the PID torque.
+    kp : float, optional
+        Proportional gain [N·m/rad].
+    kd : float, optional
+        Derivative gain on the velocity error [N·m·s/rad].
+    ki : float, optional
+        Integral gain [N·m/(rad·s)]; the integral is clipped to ±0.05 rad·s.
     """
 
     def __init__(self, compensation: RobotCompensation, *, kp=300.0, kd=6.0, ki=600.0):
@@ -142,6 +164,15 @@ def ground_truth(participant, robot: AbleRobot, *, q_range=V_CALIBRATION_RANGE_R
     fit of noise-free holds spread over that range finds. The weight alone (no passive torque,
     slider or tool) and the geometric misalignment φ_h(q) of V(4) are given beside it, so that
     what the identification absorbs besides the arm's weight is visible.
+
+    Parameters
+    ----------
+    participant : Participant
+        The virtual user (:func:`armweight.sim.participant.sample_participant`).
+    robot : AbleRobot
+        The device (rail offset, slider and tool masses).
+    q_range : tuple of float, optional
+        Lowest and highest robot angle of the projection [rad] (V's calibration range).
 
     Returns
     -------
@@ -399,6 +430,19 @@ def simulate_robot_excitation(
     The trajectory is a sum of five sines (periods 10, 6.3, 3.1, 1.7 and 1.1 s) with random
     phases, centred in the range and scaled to stay 0.1 rad inside it, tracked by the position
     mode: it excites gravity (wide range), friction (many velocity reversals) and inertia.
+
+    Parameters
+    ----------
+    robot : AbleRobot, optional
+        The device (default: :class:`AbleRobot` defaults).
+    duration_s : float, optional
+        Length of the run [s], at least 10.
+    rate_hz : float, optional
+        Control and logging rate [Hz], at least 100.
+    delay_samples : int, optional
+        Loop delay [periods].
+    seed : int, optional
+        Seed of the phases and of the sensor noise.
 
     Returns
     -------

@@ -87,7 +87,17 @@ class SensitivityResult:
 
 
 def sensitivity_task(item: SensitivityItem) -> SensitivityResult:
-    """J's 27-pose calibration of one arm and its sensitivity analysis."""
+    """J's 27-pose calibration of one arm and its sensitivity analysis.
+
+    Parameters
+    ----------
+    item : SensitivityItem
+        Everything the task needs, its seed included.
+
+    Returns
+    -------
+    SensitivityResult
+    """
     from armweight.analysis import analyze_arm_calibration
     from armweight.sim.arm_participant import J_SENSITIVITY, sample_arm_participant
     from armweight.sim.arm_protocols import simulate_arm_calibration
@@ -193,7 +203,17 @@ def _parameter_rows(fit, participant, seed):
 
 
 def efficacy_task(item: EfficacyItem) -> EfficacyResult:
-    """Calibration at the cohort's poses, the three methods, J's efficacy protocol, MEI."""
+    """Calibration at the cohort's poses, the three methods, J's efficacy protocol, MEI.
+
+    Parameters
+    ----------
+    item : EfficacyItem
+        Everything the task needs, its seed included.
+
+    Returns
+    -------
+    EfficacyResult
+    """
     from armweight.analysis import analyze_efficacy
     from armweight.sim.arm_participant import sample_arm_participant
     from armweight.sim.arm_protocols import (
@@ -278,7 +298,17 @@ class WorkspaceResult:
 
 
 def workspace_task(item: WorkspaceItem) -> WorkspaceResult:
-    """A stroke-like participant: Equilibrium identified on the plant, then the workspace."""
+    """A stroke-like participant: Equilibrium identified on the plant, then the workspace.
+
+    Parameters
+    ----------
+    item : WorkspaceItem
+        Everything the task needs, its seed included.
+
+    Returns
+    -------
+    WorkspaceResult
+    """
     from armweight.arm import identify_arm
     from armweight.errors import IdentificationError
     from armweight.sim.arm_protocols import (

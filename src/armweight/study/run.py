@@ -67,8 +67,19 @@ class VOutcome:
 
 @dataclass(frozen=True)
 class JOutcome:
-    """What J's stages produced: the sensitivity, efficacy and workspace results and the
-    cohort's estimation poses (:func:`armweight.arm.select_estimation_poses`)."""
+    """What J's stages produced.
+
+    Attributes
+    ----------
+    sensitivity : list
+        :class:`~armweight.study.j_tasks.SensitivityResult` per arm of the cohort.
+    chosen : dict
+        The cohort's estimation poses (:func:`armweight.arm.select_estimation_poses`).
+    efficacy : list
+        :class:`~armweight.study.j_tasks.EfficacyResult` per participant.
+    workspace : list
+        :class:`~armweight.study.j_tasks.WorkspaceResult` per stroke-like participant.
+    """
 
     sensitivity: list
     chosen: dict
@@ -86,7 +97,21 @@ def _identify_robot(config):
 
 def run_v(config: StudyConfig, executor, stages: Stages) -> VOutcome:
     """V's stages: the robot's V(14), three identification sessions, BC → FFTF → FFCM learning
-    and the validation session in a random order of the laws per participant."""
+    and the validation session in a random order of the laws per participant.
+
+    Parameters
+    ----------
+    config : StudyConfig
+        What to run.
+    executor : object
+        ``map(function, items, desc=)`` (:func:`armweight.executor.make_executor`).
+    stages : Stages
+        The resumable stage cache.
+
+    Returns
+    -------
+    VOutcome
+    """
     from armweight.control.learning import learn_feedforward
 
     base = config.to_dict()
@@ -154,7 +179,21 @@ def run_v(config: StudyConfig, executor, stages: Stages) -> VOutcome:
 
 
 def run_j(config: StudyConfig, executor, stages: Stages) -> JOutcome:
-    """J's stages: the sensitivity cohort and its estimation poses, efficacy, workspace."""
+    """J's stages: the sensitivity cohort and its estimation poses, efficacy, workspace.
+
+    Parameters
+    ----------
+    config : StudyConfig
+        What to run.
+    executor : object
+        ``map(function, items, desc=)`` (:func:`armweight.executor.make_executor`).
+    stages : Stages
+        The resumable stage cache.
+
+    Returns
+    -------
+    JOutcome
+    """
     from armweight.arm import select_estimation_poses
 
     base = config.to_dict()

@@ -20,7 +20,18 @@ STAGE_VERSION = 3
 
 
 def digest(obj) -> str:
-    """A short, stable hash of a JSON-able object (keys sorted, unknown types as ``str``)."""
+    """A short, stable hash of a JSON-able object (keys sorted, unknown types as ``str``).
+
+    Parameters
+    ----------
+    obj : object
+        Anything ``json.dumps`` can write once unknown types are turned into strings.
+
+    Returns
+    -------
+    str
+        The first 16 hexadecimal digits of its SHA-256.
+    """
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 

@@ -86,7 +86,17 @@ class IdentificationResult:
 
 
 def identification_task(item: IdentificationItem) -> IdentificationResult:
-    """Calibrate one participant and identify with and without JM (V section 2.1)."""
+    """Calibrate one participant and identify with and without JM (V section 2.1).
+
+    Parameters
+    ----------
+    item : IdentificationItem
+        Everything the task needs, its seed included.
+
+    Returns
+    -------
+    IdentificationResult
+    """
     from armweight.analysis import analyze_calibration
     from armweight.identify import identify_sagittal
     from armweight.sim.participant import sample_participant
@@ -147,8 +157,16 @@ class BlockItem:
 
 @dataclass(frozen=True)
 class BlockResult:
-    """A learning block: the slim recording (``t, q, F, F_target, movement, law_mode,
-    saturated, pose``) and its simulated time [s]."""
+    """A learning block.
+
+    Attributes
+    ----------
+    recording : Recording
+        The block kept slim for learning: ``t, q, F, F_target, movement, law_mode, saturated,
+        pose``.
+    simulated_s : float
+        Simulated time of the block [s].
+    """
 
     recording: object
     simulated_s: float
@@ -175,7 +193,17 @@ def _block(participant, law, name, item, order):
 
 
 def block_task(item: BlockItem) -> BlockResult:
-    """One block of a learning session (V section 2.3.2: BC, then FFTF)."""
+    """One block of a learning session (V section 2.3.2: BC, then FFTF).
+
+    Parameters
+    ----------
+    item : BlockItem
+        Everything the task needs, its seed included.
+
+    Returns
+    -------
+    BlockResult
+    """
     from armweight.sim.participant import sample_participant
 
     participant = sample_participant(item.seed, _population(item.session))
@@ -216,15 +244,32 @@ class ValidationItem:
 
 @dataclass(frozen=True)
 class ValidationResult:
-    """:func:`armweight.analysis.analyze_blocks`'s tables of one participant, and the
-    simulated time [s]."""
+    """One participant's validation session.
+
+    Attributes
+    ----------
+    tables : dict
+        :func:`armweight.analysis.analyze_blocks`'s tables of the four blocks.
+    simulated_s : float
+        Simulated time of the four blocks [s].
+    """
 
     tables: dict
     simulated_s: float
 
 
 def validation_task(item: ValidationItem) -> ValidationResult:
-    """V's validation session of one participant: four blocks in its order, with EMG."""
+    """V's validation session of one participant: four blocks in its order, with EMG.
+
+    Parameters
+    ----------
+    item : ValidationItem
+        Everything the task needs, its seed included.
+
+    Returns
+    -------
+    ValidationResult
+    """
     from armweight.analysis import analyze_blocks
     from armweight.sim.participant import sample_participant
 
