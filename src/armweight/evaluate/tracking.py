@@ -64,7 +64,7 @@ def tracking_errors(recording, *, participant=None, law=None) -> pd.DataFrame:
     return frame
 
 
-def relative_reductions(table, pairs=(("bc", "fftf"), ("fftf", "ffcm"), ("bc", "ffcm")), *,
+def relative_reductions(table, *, pairs=(("bc", "fftf"), ("fftf", "ffcm"), ("bc", "ffcm")),
                         value="mae_N") -> pd.DataFrame:  # fmt: skip
     """Relative change of the mean error between laws, per condition.
 
