@@ -23,8 +23,12 @@ LEVELS = (
     ("cli",),
 )
 LEVEL = {package: k for k, packages in enumerate(LEVELS) for package in packages}
-# Evaluation must not know that a recording came from a simulator, although sim is below it.
-FORBIDDEN = {package: {"sim"} for package in ("signals", "evaluate", "analysis", "report")}
+# Evaluation must not know that a recording came from a simulator, although sim is below it;
+# and the simulator's ground truth must not come from the estimators it is used to test.
+FORBIDDEN = {
+    **{package: {"sim"} for package in ("signals", "evaluate", "analysis", "report")},
+    "sim": {"identify"},
+}
 ROOT = Path(armweight.__file__).parent
 
 
