@@ -12,13 +12,19 @@ BIN    := $(VENV)/bin
 UV     := $(shell command -v uv 2>/dev/null || echo "$(PYTHON) -m uv")
 STAMP  := $(VENV)/.synced
 DEMO   := out/demo
+# The native core: a change to it rebuilds the extension on the next command.
+NATIVE := CMakeLists.txt $(shell find cpp examples -type f 2>/dev/null)
 
 .PHONY: demo test test-slow bench lint format clean
 
-$(STAMP): pyproject.toml uv.lock
+$(STAMP): pyproject.toml uv.lock $(NATIVE)
+	@command -v c++ >/dev/null 2>&1 || command -v g++ >/dev/null 2>&1 || \
+		command -v clang++ >/dev/null 2>&1 || { echo "armweight builds a native core and needs a \
+	C++17 compiler: install g++ or clang++ (Debian/Ubuntu: apt install g++), then run make again"; \
+		exit 1; }
 	@command -v uv >/dev/null 2>&1 || $(PYTHON) -m uv --version >/dev/null 2>&1 || \
 		$(PYTHON) -m pip install --quiet uv
-	$(UV) sync --frozen --python $(PYTHON) --compile-bytecode
+	$(UV) sync --frozen --python $(PYTHON) --compile-bytecode --reinstall-package armweight
 	@touch $@
 
 demo: $(STAMP)
@@ -42,4 +48,4 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix .
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .ruff_cache
+	rm -rf $(VENV) out build .pytest_cache .ruff_cache

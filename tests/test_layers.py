@@ -10,7 +10,7 @@ import armweight
 # The data flow, lowest first (docs/architecture in the package docstring): a package may import
 # from its own level and the levels below, never from a level above.
 LEVELS = (
-    ("errors", "executor"),
+    ("errors", "executor", "_core"),  # _core: the compiled native core (cpp/)
     ("io",),
     ("models",),
     ("identify", "arm"),

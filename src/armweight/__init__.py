@@ -4,6 +4,12 @@ The package follows the data flow of a weight-support study: recordings in, mode
 identification, control laws, a simulator standing in for the hardware, signals and their
 evaluation, tables and reports out, and the study that runs it all.
 
+The native core
+---------------
+_core     -- the laws, their weight and robot models in C++ (``cpp/``), bound with nanobind;
+             the same code behind the C ABI of ``armweight/armweight.h`` for a device's own
+             loop (:func:`get_include`, :func:`get_library`)
+
 Recordings in
 -------------
 io        -- recordings (CSV/Parquet + JSON sidecar), parameter files, atomic writes
@@ -50,6 +56,7 @@ doi:10.1186/s12984-020-0644-3.
 """
 
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 
 from armweight.errors import ArmweightError, IdentificationError, RecordingError
 
@@ -58,4 +65,53 @@ try:
 except PackageNotFoundError:  # running from a source tree that was never installed
     __version__ = "0+unknown"
 
-__all__ = ["ArmweightError", "IdentificationError", "RecordingError", "__version__"]
+__all__ = [
+    "ArmweightError",
+    "IdentificationError",
+    "RecordingError",
+    "__version__",
+    "get_include",
+    "get_library",
+]
+
+
+def _installed(*relatives: str) -> Path:
+    # The native files are installed beside the compiled module, which an editable install
+    # keeps apart from the sources: look in every folder of the package.
+    for relative in relatives:
+        for folder in __path__:
+            candidate = Path(folder) / relative
+            if candidate.exists():
+                return candidate
+    raise ArmweightError(
+        f"armweight's native core is not installed ({relatives[0]} not found): run `uv sync` "
+        "(it needs a C++17 compiler)"
+    )
+
+
+def get_include() -> str:
+    """The folder to put on a C or C++ compiler's include path for ``armweight/armweight.h``.
+
+    Returns
+    -------
+    str
+        An absolute path, e.g. ``…/site-packages/armweight/include``.
+
+    Examples
+    --------
+    >>> (Path(get_include()) / "armweight" / "armweight.h").is_file()
+    True
+    """
+    return str(_installed("include/armweight/armweight.h").parent.parent)
+
+
+def get_library() -> str:
+    """The shared library that implements the C ABI of ``armweight/armweight.h``.
+
+    Returns
+    -------
+    str
+        An absolute path to ``libarmweight.so`` (``.dylib`` on macOS, ``armweight.dll`` on
+        Windows), to link or to load (``ctypes.CDLL``).
+    """
+    return str(_installed("lib/libarmweight.so", "lib/libarmweight.dylib", "lib/armweight.dll"))

@@ -18,10 +18,10 @@ Files may be given as paths or as the dicts they hold. ``params`` is a ``sagitta
 """
 
 import inspect
+import json
 from pathlib import Path
 
-import numpy as np
-
+from armweight import _core
 from armweight.control.laws import Feedforward, ForceLaw, SupportModel
 from armweight.errors import ArmweightError
 from armweight.io.params import read_params
@@ -47,13 +47,15 @@ def _load(source, kind):
     return read_params(Path(source), kind=kind)
 
 
-def _parse(kind, source, build):
+def _native(kind, source, read, *args):
+    """Read a parameter file (path or dict) with the native core's reader: one reading of the
+    files for devices (the C ABI) and for Python."""
+    text = json.dumps(_load(source, kind), allow_nan=True)
     try:
-        return build()
-    except (KeyError, TypeError, ValueError, AttributeError) as error:
+        return read(text, *args)
+    except ValueError as error:
         where = source if not isinstance(source, dict) else "the dict"
-        detail = f"missing {error}" if isinstance(error, KeyError) else str(error)
-        raise ArmweightError(f"{where}: not a usable '{kind}' file ({detail})") from None
+        raise ArmweightError(f"{where}: {error}") from None
 
 
 def read_support(params, *, lever_m=None) -> SupportModel:
@@ -77,26 +79,10 @@ def read_support(params, *, lever_m=None) -> SupportModel:
     ArmweightError
         Not a usable ``sagittal_weight`` file, or no lever arm from either source.
     """
-    return _parse("sagittal_weight", params, lambda: _support(params, lever_m))
-
-
-def _support(params, lever_m):
-    p = _load(params, "sagittal_weight")
-    lever = lever_m if lever_m is not None else p.get("l_m")
-    if lever is None:
-        raise ArmweightError(
-            "the parameter file has no l_m (the recording had no sidecar lever arm): "
-            "pass lever_m= (metres) to make_law"
-        )
-    phi = tuple(float(c) for c in np.atleast_1d(p.get("phi_poly_rad", p.get("phi_rad", 0.0))))
-    if p.get("model") == "nojm":
-        phi = (0.0,)
-    return SupportModel(
-        m_eq_kg=float(p["m_eq_kg"]),
-        phi_poly_rad=phi,
-        lever_m=float(lever),
-        g=float(p.get("g_m_s2", SupportModel.g)),
+    m_eq, phi, lever, g = _native(
+        "sagittal_weight", params, _core.read_support, -1.0 if lever_m is None else lever_m
     )
+    return SupportModel(m_eq_kg=m_eq, phi_poly_rad=tuple(phi), lever_m=lever, g=g)
 
 
 def read_robot(robot) -> RobotCompensation:
@@ -119,18 +105,10 @@ def read_robot(robot) -> RobotCompensation:
     ArmweightError
         Not a usable ``robot_dynamics`` file.
     """
-    r = _load(robot, "robot_dynamics")
-    return _parse("robot_dynamics", robot, lambda: RobotCompensation(
-        inertia_kgm2=float(r["inertia_kgm2"]),
-        gravity_cos_Nm=float(r["gravity_cos_Nm"]),
-        gravity_sin_Nm=float(r["gravity_sin_Nm"]),
-        coulomb_Nm=float(r["coulomb_Nm"]),
-        viscous_Nms_rad=float(r["viscous_Nms_rad"]),
-        coulomb_velocity_rad_s=float(r.get("coulomb_velocity_rad_s", 0.02)),
-    ))  # fmt: skip
+    return RobotCompensation(*_native("robot_dynamics", robot, _core.read_robot))
 
 
-def read_feedforward(ff) -> Feedforward:
+def read_feedforward(ff, *, law=None) -> Feedforward:
     """The learned terms of a ``feedforward`` file (path or dict).
 
     Parameters
@@ -139,6 +117,9 @@ def read_feedforward(ff) -> Feedforward:
         The ``feedforward`` file of ``armweight learn-ff``, or the dict it holds: its ``fftf``
         line (``slope``, ``intercept_N`` [N]) and ``ffcm`` line (``slope_N_rad`` [N/rad],
         ``intercept_N`` [N]); a stage not learned yet counts as zero.
+    law : {"fftf", "ffcm"}, optional
+        The law the terms are for: ``fftf`` (V(13) + V(15)) keeps the FFTF line only, ``ffcm``
+        (V(17)) needs both lines; default every line the file has.
 
     Returns
     -------
@@ -149,18 +130,7 @@ def read_feedforward(ff) -> Feedforward:
     ArmweightError
         Not a usable ``feedforward`` file.
     """
-    f = _load(ff, "feedforward")
-
-    def build():
-        fftf, ffcm = f.get("fftf") or {}, f.get("ffcm") or {}
-        return Feedforward(
-            fftf_slope=float(fftf.get("slope", 0.0)),
-            fftf_intercept_N=float(fftf.get("intercept_N", 0.0)),
-            ffcm_slope_N_rad=float(ffcm.get("slope_N_rad", 0.0)),
-            ffcm_intercept_N=float(ffcm.get("intercept_N", 0.0)),
-        )
-
-    return _parse("feedforward", ff, build)
+    return Feedforward(*_native("feedforward", ff, _core.read_feedforward, law or ""))
 
 
 def make_law(name, params=None, robot=None, ff=None, alpha=1.0, **gains) -> ForceLaw:
@@ -212,15 +182,5 @@ def make_law(name, params=None, robot=None, ff=None, alpha=1.0, **gains) -> Forc
     if name in ("fftf", "ffcm"):
         if ff is None:
             raise ArmweightError(f"law {name!r} needs ff= (the file of `armweight learn-ff`)")
-        terms = read_feedforward(ff)
-        if name == "fftf":
-            terms = Feedforward(terms.fftf_slope, terms.fftf_intercept_N, 0.0, 0.0)
-        else:
-            stages = _load(ff, "feedforward")
-            if not stages.get("fftf") or not stages.get("ffcm"):
-                raise ArmweightError(
-                    "law 'ffcm' is V(17): it needs both the FFTF and the FFCM lines in ff= "
-                    "(learn the FFCM stage from FFTF blocks)"
-                )
-        feedforward = terms
+        feedforward = read_feedforward(ff, law=name)
     return ForceLaw(compensation, support, feedforward, alpha=alpha, name=name, **gains)

@@ -4,11 +4,13 @@
 (the cos/sin pair covers a centre of mass off the link axis), Coulomb friction with a smooth
 zero crossing (``sign`` would chatter on a noisy velocity) and viscous friction. V leaves the
 inertial term out in control because the numerically differentiated acceleration is too noisy;
-:meth:`RobotCompensation.torque` therefore takes the acceleration only when asked.
+:meth:`RobotCompensation.torque` therefore takes the acceleration only when asked. The torque is
+computed by the native core (``cpp/src/law.cpp``), the same code the laws run.
 """
 
-import math
 from dataclasses import asdict, dataclass
+
+from armweight import _core
 
 __all__ = ["RobotCompensation"]
 
@@ -46,13 +48,12 @@ class RobotCompensation:
         >>> RobotCompensation(gravity_cos_Nm=1.8).torque(0.0, 0.0)
         1.8
         """
-        return (
-            self.inertia_kgm2 * ddq
-            + self.gravity_cos_Nm * math.cos(q)
-            + self.gravity_sin_Nm * math.sin(q)
-            + self.coulomb_Nm * math.tanh(dq / self.coulomb_velocity_rad_s)
-            + self.viscous_Nms_rad * dq
-        )
+        return _core.robot_torque(self.native(), q, dq, ddq)
+
+    def native(self) -> tuple:
+        """The parameters as the native core takes them, in the order of the attributes."""
+        return (self.inertia_kgm2, self.gravity_cos_Nm, self.gravity_sin_Nm, self.coulomb_Nm,
+                self.viscous_Nms_rad, self.coulomb_velocity_rad_s)  # fmt: skip
 
     def to_dict(self) -> dict:
         """The parameters as a dict."""

@@ -1,0 +1,79 @@
+# The native core of armweight (C++17): the laws, their models, the C ABI and the Python module.
+# Built by `uv sync` through scikit-build-core; `cmake -S . -B build -DARMWEIGHT_PYTHON=OFF`
+# builds the core, the C ABI and the C++ tests alone (ARMWEIGHT_SANITIZE=ON: address and
+# undefined-behaviour sanitizers).
+cmake_minimum_required(VERSION 3.18...3.31)
+project(armweight VERSION 0.1.0 LANGUAGES C CXX)
+
+option(ARMWEIGHT_PYTHON "Build the Python module armweight._core" ON)
+option(ARMWEIGHT_TESTS "Build the C++ tests and the C example" OFF)
+option(ARMWEIGHT_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+set(CMAKE_C_VISIBILITY_PRESET hidden)
+
+find_package(Python 3.11 COMPONENTS Interpreter REQUIRED)
+
+# nlohmann/json (header only) from its PyPI wheel, a build requirement: parameter files are read
+# at construction only.
+if(NOT ARMWEIGHT_JSON_INCLUDE)
+  execute_process(
+    COMMAND "${Python_EXECUTABLE}" -c
+            "import nlohmann_json, pathlib; print(pathlib.Path(nlohmann_json.__file__).parent / 'include')"
+    OUTPUT_VARIABLE ARMWEIGHT_JSON_INCLUDE OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE found)
+  if(NOT found EQUAL 0)
+    message(FATAL_ERROR "nlohmann-json is missing: pip install nlohmann-json (a build requirement)")
+  endif()
+endif()
+
+set(ARMWEIGHT_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
+set(ARMWEIGHT_SANITIZERS)
+if(ARMWEIGHT_SANITIZE)
+  set(ARMWEIGHT_SANITIZERS -fsanitize=address,undefined -fno-omit-frame-pointer
+                           -fno-sanitize-recover=all)
+endif()
+
+add_library(armweight_core STATIC cpp/src/law.cpp cpp/src/params.cpp)
+target_include_directories(armweight_core PUBLIC cpp/include)
+target_include_directories(armweight_core SYSTEM PRIVATE "${ARMWEIGHT_JSON_INCLUDE}")
+target_compile_definitions(armweight_core PRIVATE ARMWEIGHT_VERSION="${PROJECT_VERSION}")
+target_compile_options(armweight_core PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
+target_link_options(armweight_core PUBLIC ${ARMWEIGHT_SANITIZERS})
+
+# The C ABI of armweight.h, for any host.
+add_library(armweight SHARED cpp/src/c_api.cpp)
+target_link_libraries(armweight PRIVATE armweight_core)
+target_include_directories(armweight PUBLIC cpp/include)
+target_compile_options(armweight PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
+
+if(ARMWEIGHT_PYTHON)
+  find_package(Python 3.11 COMPONENTS Interpreter Development.Module REQUIRED)
+  execute_process(
+    COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+    OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
+  find_package(nanobind CONFIG REQUIRED)
+  nanobind_add_module(_core NB_STATIC cpp/python/bindings.cpp)
+  target_link_libraries(_core PRIVATE armweight_core)
+  # nanobind's own headers are not -Wshadow/-Wconversion clean: the strict set is for our code.
+  target_compile_options(_core PRIVATE -Wall -Wextra -Werror)
+  install(TARGETS _core LIBRARY DESTINATION armweight)
+  install(TARGETS armweight LIBRARY DESTINATION armweight/lib)
+  install(FILES cpp/include/armweight/armweight.h DESTINATION armweight/include/armweight)
+endif()
+
+if(ARMWEIGHT_TESTS)
+  enable_testing()
+  add_executable(test_law cpp/tests/test_law.cpp)
+  target_link_libraries(test_law PRIVATE armweight_core)
+  target_include_directories(test_law SYSTEM PRIVATE "${ARMWEIGHT_JSON_INCLUDE}")
+  target_compile_options(test_law PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
+  add_test(NAME test_law COMMAND test_law "${CMAKE_SOURCE_DIR}/tests/data/law_vectors")
+  add_executable(law_example examples/law_example.c)
+  target_link_libraries(law_example PRIVATE armweight m)
+  target_compile_options(law_example PRIVATE -Wall -Wextra -Wpedantic -Werror ${ARMWEIGHT_SANITIZERS})
+  target_link_options(law_example PRIVATE ${ARMWEIGHT_SANITIZERS})
+endif()

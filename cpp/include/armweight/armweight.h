@@ -1,0 +1,107 @@
+/* armweight: arm weight support for upper-limb exoskeletons, the C ABI of the native core.
+ *
+ * The weight-support laws of Verdel et al. (2021), section 2.2, with their safety, built from
+ * the parameter files armweight's identification commands write, for any host that can call C:
+ * a robot's real-time process, Simulink, LabVIEW, Rust, Python's ctypes.
+ *
+ *   char err[256];
+ *   aw_law *law = aw_law_create("ffcm", "params.json", "robot.json", "ff.json", 1.0,
+ *                               err, sizeof err);
+ *   if (!law) { fprintf(stderr, "%s\n", err); return 1; }
+ *   for (;;) {                       // at 1-2 kHz
+ *       double tau = aw_law_step(law, q, dq, F, dt);
+ *       ...
+ *   }
+ *   aw_law_destroy(law);
+ *
+ * Units: SI and radians. q is the robot elbow angle from the horizontal, positive upward [rad];
+ * dq its velocity [rad/s]; F the normal interaction force, positive when the robot carries
+ * weight [N] (V(7)); dt the control period [s]; the torque is the motor torque [N m].
+ *
+ * Threads: a law is a small object with state; one law per control loop (never share one
+ * between threads without a lock). aw_law_step allocates nothing, takes bounded time and never
+ * fails: on a non-finite or implausible input it holds the last safe torque, then falls back
+ * (see aw_law_mode), and it never returns NaN or a torque beyond the law's limit.
+ */
+#ifndef ARMWEIGHT_H
+#define ARMWEIGHT_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#if defined(_WIN32)
+#define AW_API __declspec(dllexport)
+#else
+#define AW_API __attribute__((visibility("default")))
+#endif
+
+/* An opaque law. */
+typedef struct aw_law aw_law;
+
+/* Gains, limits and safety settings of a law; start from aw_settings_default(). */
+typedef struct aw_settings {
+    double kp;            /* proportional gain on the force error [N m / N] */
+    double ki;            /* integral gain [N m / (N s)] */
+    double torque_limit;  /* |tau| limit [N m] */
+    double rate_limit;    /* |d tau / dt| limit [N m / s] */
+    double force_range;   /* largest plausible |F| [N]; beyond it the reading is a fault */
+    double max_speed;     /* largest plausible |dq| [rad/s]; a larger jump of q is a fault */
+    double lever_m;       /* lever of the feedforward torques [m]; < 0: the file's l_m */
+    int stuck_samples;    /* equal F readings that mean a frozen sensor (0: no check) */
+    int hold_samples;     /* periods the last safe torque is held after a fault */
+    int fallback;         /* after a sustained fault: 0 no torque, 1 the robot's V(14) only */
+} aw_settings;
+
+/* armweight's defaults: kp 0.3, ki 0.005, 20 N m, 2000 N m/s, 130 N, 20 rad/s, lever from
+ * the file, 250 equal readings, 50 periods held, fallback 0. */
+AW_API aw_settings aw_settings_default(void);
+
+/* Build a law from parameter files.
+ *
+ * name:        "transparent", "bc" (V(13)), "fftf" (V(15)) or "ffcm" (V(17)).
+ * params_json: path of the sagittal_weight file of `armweight identify` (NULL for transparent).
+ * robot_json:  path of the robot_dynamics file of `armweight identify-robot`.
+ * ff_json:     path of the feedforward file of `armweight learn-ff` (fftf, ffcm), or NULL.
+ * alpha:       support level of V(12) in [0, 1].
+ * err:         receives one line naming the problem when the result is NULL (may be NULL).
+ * err_len:     size of err [bytes].
+ *
+ * The gains and limits are aw_settings_default()'s. Returns NULL on any error. */
+AW_API aw_law *aw_law_create(const char *name, const char *params_json, const char *robot_json,
+                             const char *ff_json, double alpha, char *err, size_t err_len);
+
+/* aw_law_create with the gains and limits of *settings (NULL: the defaults). */
+AW_API aw_law *aw_law_create_with(const char *name, const char *params_json,
+                                  const char *robot_json, const char *ff_json, double alpha,
+                                  const aw_settings *settings, char *err, size_t err_len);
+
+/* One control period: the motor torque [N m]. A NULL law returns 0. */
+AW_API double aw_law_step(aw_law *law, double q, double dq, double F, double dt);
+
+/* 0 normal, 1 holding the last safe torque after a fault, 2 fallback (kept until reset);
+ * -1 for a NULL law. */
+AW_API int aw_law_mode(const aw_law *law);
+
+/* Why the law left its normal mode, one line ("" in normal mode or for a NULL law). */
+AW_API const char *aw_law_reason(const aw_law *law);
+
+/* The target force F^ = alpha V(7) of the last normal step [N] (NaN before the first). */
+AW_API double aw_law_target(const aw_law *law);
+
+/* Clear the integral, the fault state and the rate limiter (leaves fallback). */
+AW_API void aw_law_reset(aw_law *law);
+
+/* Free a law (NULL is allowed). */
+AW_API void aw_law_destroy(aw_law *law);
+
+/* The core's version, e.g. "0.1.0". */
+AW_API const char *aw_version(void);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* ARMWEIGHT_H */

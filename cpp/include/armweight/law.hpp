@@ -1,0 +1,170 @@
+// armweight native core: the weight-support laws of V section 2.2 with their safety.
+//
+// One implementation, used by devices (through the C ABI of armweight.h), by Python (the
+// nanobind module armweight._core) and by the simulator. SI units and radians throughout.
+//
+// Structure (as Pinocchio's Model/Data): the parameters are immutable value types validated at
+// construction (which may throw std::invalid_argument); ForceLaw::step and everything it calls
+// allocate nothing, throw nothing and take bounded time.
+#ifndef ARMWEIGHT_LAW_HPP
+#define ARMWEIGHT_LAW_HPP
+
+#include <array>
+#include <cstddef>
+#include <string>
+
+namespace armweight {
+
+//! Standard gravity [m/s^2], as armweight.models.sagittal.STANDARD_GRAVITY.
+constexpr double kStandardGravity = 9.80665;
+//! Highest order + 1 of the phi_h(q) polynomial a weight model may carry.
+constexpr std::size_t kMaxPhiCoefficients = 8;
+
+//! The identified weight model a law tracks, V(7) and V(12).
+struct SupportModel {
+  double m_eq_kg = 0.0;  //!< equivalent mass [kg]
+  //! phi_h(q) polynomial coefficients, low order first [rad, rad/rad, ...]
+  std::array<double, kMaxPhiCoefficients> phi_poly_rad{};
+  std::size_t phi_terms = 1;  //!< number of coefficients used (1: constant phi_h)
+  double lever_m = 0.18;      //!< l of V(8): robot axis to slider [m]
+  double g = kStandardGravity;  //!< gravity [m/s^2]
+
+  //! phi_h(q) [rad], Horner's scheme.
+  double phi(double q) const noexcept;
+  //! V(7): m_eq g cos(q + phi_h) / cos phi_h = m_eq g (cos q - tan phi_h sin q) [N].
+  double force(double q) const noexcept;
+};
+
+//! The robot-dynamics compensation of V(14) for one joint.
+struct RobotCompensation {
+  double inertia_kgm2 = 0.0;     //!< M, link plus reflected rotor inertia [kg m^2]
+  double gravity_cos_Nm = 0.0;   //!< a of a cos q [N m]
+  double gravity_sin_Nm = 0.0;   //!< b of b sin q [N m]
+  double coulomb_Nm = 0.0;       //!< tau_C [N m]
+  double viscous_Nms_rad = 0.0;  //!< nu [N m s/rad]
+  double coulomb_velocity_rad_s = 0.02;  //!< omega_C of the smooth Coulomb zero crossing [rad/s]
+
+  //! V(14): M ddq + a cos q + b sin q + tau_C tanh(dq / omega_C) + nu dq [N m].
+  double torque(double q, double dq, double ddq = 0.0) const noexcept;
+};
+
+//! Learned feedforward terms in force units (the torque is l times them), V(15)-V(16).
+struct Feedforward {
+  double fftf_slope = 0.0;        //!< K_FF,tau of V(15) [N/N]
+  double fftf_intercept_N = 0.0;  //!< F_FF,tau0 of V(15) [N]
+  double ffcm_slope_N_rad = 0.0;  //!< K_FF,q of V(16) [N/rad]
+  double ffcm_intercept_N = 0.0;  //!< F_FF,q0 of V(16) [N]
+};
+
+//! What a law does after a sustained fault.
+enum class Fallback { zero = 0, transparent = 1 };
+//! The law's mode after a step.
+enum class Mode { normal = 0, holding = 1, fallback = 2 };
+//! Why the law left its normal mode (kNone in normal mode).
+enum class Reason {
+  none = 0,
+  non_finite_input,
+  force_range,
+  angle_jump,
+  force_frozen,
+  non_finite_output,
+  invalid_period,
+};
+//! A reason as the one line the Python API shows ("" for Reason::none).
+const char *reason_text(Reason reason) noexcept;
+//! A mode as "normal", "holding" or "fallback".
+const char *mode_text(Mode mode) noexcept;
+
+//! Gains, limits and safety settings of a law (defaults: the Python ForceLaw's).
+struct LawSettings {
+  double alpha = 1.0;            //!< support level of V(12) in [0, 1]
+  double lever_m = -1.0;         //!< lever of the feedforward torque [m]; < 0: the model's
+  double kp = 0.3;               //!< proportional gain [N m per N of force error]
+  double ki = 0.005;             //!< integral gain [N m per N s]
+  double torque_limit = 20.0;    //!< |tau| limit [N m]
+  double rate_limit = 2000.0;    //!< |d tau / dt| limit [N m/s]
+  double force_range = 130.0;    //!< largest plausible |F| [N]
+  double max_speed = 20.0;       //!< largest plausible |dq| between samples [rad/s]
+  int stuck_samples = 250;       //!< identical F readings meaning a frozen sensor (0: off)
+  int hold_samples = 50;         //!< periods the last safe torque is held after a fault
+  Fallback fallback = Fallback::zero;
+};
+
+//! V(17) with the weight model, the feedforward terms and the safety of armweight.control.laws.
+//!
+//! tau = k_p (F^ - F) + k_i int (F^ - F) dt + tau_comp(q, dq) + l (K_tau F^ + F_tau0)
+//!       + l (K_q q + F_q0), with F^ = alpha V(7) (0 in transparent mode, without a model).
+class ForceLaw {
+ public:
+  //! Throws std::invalid_argument (one line) for parameters that would give NaN.
+  ForceLaw(const RobotCompensation &robot, const SupportModel *support,
+           const Feedforward *feedforward, const LawSettings &settings);
+
+  //! One control period: motor torque [N m] from q [rad], dq [rad/s], F [N], period dt [s].
+  double step(double q, double dq, double F, double dt) noexcept;
+  //! Clear the integral, the fault state, the rate limiter and the input history.
+  void reset() noexcept;
+  //! F^(q) = alpha V(7) [N]; 0 in transparent mode.
+  double target_force(double q) const noexcept;
+
+  Mode mode() const noexcept { return mode_; }
+  Reason reason() const noexcept { return reason_; }
+  bool saturated() const noexcept { return saturated_; }
+  double integral() const noexcept { return integral_; }
+  double last_torque() const noexcept { return last_torque_; }
+  double last_target() const noexcept { return last_target_; }
+  bool has_support() const noexcept { return has_support_; }
+  bool has_feedforward() const noexcept { return has_feedforward_; }
+  const RobotCompensation &robot() const noexcept { return robot_; }
+  const SupportModel &support() const noexcept { return support_; }
+  const Feedforward &feedforward() const noexcept { return feedforward_; }
+  const LawSettings &settings() const noexcept { return settings_; }
+  double lever_m() const noexcept { return lever_; }
+
+ private:
+  double limit(double torque, double dt) noexcept;
+  double fault(Reason why, double q, double dq, double dt) noexcept;
+  double fallback_torque(double q, double dq, double dt) noexcept;
+
+  RobotCompensation robot_;
+  SupportModel support_;
+  Feedforward feedforward_;
+  LawSettings settings_;
+  bool has_support_ = false;
+  bool has_feedforward_ = false;
+  double lever_ = 0.0;
+  // State.
+  double integral_ = 0.0;
+  double last_torque_ = 0.0;
+  Mode mode_ = Mode::normal;
+  Reason reason_ = Reason::none;
+  bool saturated_ = false;
+  double last_target_ = 0.0;
+  double faulty_ = 0.0;
+  double q_prev_ = 0.0;
+  double F_prev_ = 0.0;
+  long same_ = 0;
+};
+
+//! The four law names make_law accepts: transparent, bc, fftf, ffcm.
+bool is_law_name(const std::string &name) noexcept;
+
+//! Build a law from the texts of the parameter files `armweight identify` (params),
+//! `identify-robot` (robot) and `learn-ff` (ff) write, as armweight.control.make_law does.
+//! params_json may be empty for "transparent"; ff_json empty when the law needs none.
+//! Throws std::invalid_argument with one line naming the problem.
+ForceLaw make_law(const std::string &name, const std::string &params_json,
+                  const std::string &robot_json, const std::string &ff_json,
+                  const LawSettings &settings);
+
+//! The parameter-file readers make_law uses (JSON texts in, validated values out).
+SupportModel read_support(const std::string &params_json, double lever_m = -1.0);
+RobotCompensation read_robot(const std::string &robot_json);
+Feedforward read_feedforward(const std::string &ff_json, const std::string &law);
+
+//! The core's version string.
+const char *version() noexcept;
+
+}  // namespace armweight
+
+#endif  // ARMWEIGHT_LAW_HPP

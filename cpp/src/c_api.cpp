@@ -1,0 +1,133 @@
+// The C ABI of armweight.h over the C++ core: every exception stops here.
+#include "armweight/armweight.h"
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <new>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "armweight/law.hpp"
+
+struct aw_law {
+  armweight::ForceLaw law;
+};
+
+namespace {
+
+void write_error(char *err, size_t err_len, const std::string &message) {
+  if (err == nullptr || err_len == 0) return;
+  std::snprintf(err, err_len, "%s", message.c_str());
+}
+
+std::string read_file(const char *path, const char *what) {
+  if (path == nullptr) return std::string();
+  std::ifstream file(path, std::ios::binary);
+  if (!file) {
+    throw std::invalid_argument(std::string(path) + ": cannot read the " + what +
+                                " file; check the path");
+  }
+  std::ostringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+// "path: message", keeping the message one line.
+std::string in_file(const char *path, const std::string &message) {
+  return path ? std::string(path) + ": " + message : message;
+}
+
+
+armweight::LawSettings settings_of(const aw_settings &s, double alpha) {
+  armweight::LawSettings out;
+  out.alpha = alpha;
+  out.kp = s.kp;
+  out.ki = s.ki;
+  out.torque_limit = s.torque_limit;
+  out.rate_limit = s.rate_limit;
+  out.force_range = s.force_range;
+  out.max_speed = s.max_speed;
+  out.lever_m = s.lever_m;
+  out.stuck_samples = s.stuck_samples;
+  out.hold_samples = s.hold_samples;
+  if (s.fallback != 0 && s.fallback != 1) {
+    throw std::invalid_argument("settings.fallback must be 0 (no torque) or 1 (the robot's V(14))");
+  }
+  out.fallback = s.fallback ? armweight::Fallback::transparent : armweight::Fallback::zero;
+  return out;
+}
+
+}  // namespace
+
+extern "C" {
+
+aw_settings aw_settings_default(void) {
+  const armweight::LawSettings d;
+  return aw_settings{d.kp,          d.ki,       d.torque_limit,  d.rate_limit,
+                     d.force_range, d.max_speed, d.lever_m,      d.stuck_samples,
+                     d.hold_samples, d.fallback == armweight::Fallback::transparent ? 1 : 0};
+}
+
+aw_law *aw_law_create(const char *name, const char *params_json, const char *robot_json,
+                      const char *ff_json, double alpha, char *err, size_t err_len) {
+  return aw_law_create_with(name, params_json, robot_json, ff_json, alpha, nullptr, err, err_len);
+}
+
+aw_law *aw_law_create_with(const char *name, const char *params_json, const char *robot_json,
+                           const char *ff_json, double alpha, const aw_settings *settings,
+                           char *err, size_t err_len) {
+  try {
+    if (name == nullptr) throw std::invalid_argument("name is NULL; give a law name");
+    if (robot_json == nullptr) {
+      throw std::invalid_argument("robot_json is NULL: give the file of `armweight identify-robot`");
+    }
+    const std::string robot = read_file(robot_json, "robot_dynamics");
+    const std::string params = read_file(params_json, "sagittal_weight");
+    const std::string ff = read_file(ff_json, "feedforward");
+    const armweight::LawSettings chosen =
+        settings_of(settings ? *settings : aw_settings_default(), alpha);
+    // Name the file a reading error comes from.
+    try {
+      armweight::read_robot(robot);
+    } catch (const std::invalid_argument &e) {
+      throw std::invalid_argument(in_file(robot_json, e.what()));
+    }
+    if (params_json != nullptr) {
+      try {
+        armweight::read_support(params, chosen.lever_m);
+      } catch (const std::invalid_argument &e) {
+        throw std::invalid_argument(in_file(params_json, e.what()));
+      }
+    }
+    return new aw_law{armweight::make_law(name, params, robot, ff, chosen)};
+  } catch (const std::exception &e) {
+    write_error(err, err_len, e.what());
+  } catch (...) {
+    write_error(err, err_len, "unknown error");
+  }
+  return nullptr;
+}
+
+double aw_law_step(aw_law *law, double q, double dq, double F, double dt) {
+  return law ? law->law.step(q, dq, F, dt) : 0.0;
+}
+
+int aw_law_mode(const aw_law *law) { return law ? static_cast<int>(law->law.mode()) : -1; }
+
+const char *aw_law_reason(const aw_law *law) {
+  return law ? armweight::reason_text(law->law.reason()) : "";
+}
+
+double aw_law_target(const aw_law *law) { return law ? law->law.last_target() : 0.0; }
+
+void aw_law_reset(aw_law *law) {
+  if (law) law->law.reset();
+}
+
+void aw_law_destroy(aw_law *law) { delete law; }
+
+const char *aw_version(void) { return armweight::version(); }
+
+}  // extern "C"

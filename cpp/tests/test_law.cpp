@@ -1,0 +1,161 @@
+// The native laws against the stored reference vectors (tests/data/law_vectors) and against
+// their invariants on random inputs. Built with the sanitizers by tests/test_native.py:
+//   test_law DIR     (DIR holds <case>.json and <case>.csv pairs)
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <dirent.h>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "armweight/law.hpp"
+
+namespace {
+
+using nlohmann::json;
+int failures = 0;
+
+void fail(const std::string &what) {
+  if (++failures <= 20) std::fprintf(stderr, "FAIL %s\n", what.c_str());
+}
+
+std::string read(const std::string &path) {
+  std::ifstream file(path);
+  std::ostringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
+armweight::LawSettings settings_of(const json &c) {
+  armweight::LawSettings s;
+  s.alpha = c.value("alpha", 1.0);
+  const json gains = c.value("gains", json::object());
+  s.kp = gains.value("kp", s.kp);
+  s.ki = gains.value("ki", s.ki);
+  s.torque_limit = gains.value("torque_limit", s.torque_limit);
+  s.rate_limit = gains.value("rate_limit", s.rate_limit);
+  s.force_range = gains.value("force_range", s.force_range);
+  s.max_speed = gains.value("max_speed", s.max_speed);
+  s.stuck_samples = gains.value("stuck_samples", s.stuck_samples);
+  s.hold_samples = gains.value("hold_samples", s.hold_samples);
+  if (gains.contains("lever_m") && !gains["lever_m"].is_null()) s.lever_m = gains["lever_m"];
+  s.fallback = gains.value("fallback", std::string("zero")) == "transparent"
+                   ? armweight::Fallback::transparent
+                   : armweight::Fallback::zero;
+  return s;
+}
+
+std::string text_of(const json &c, const char *key) {
+  return c.contains(key) && !c[key].is_null() ? c[key].dump() : std::string();
+}
+
+bool same(double a, double b) {
+  if (std::isnan(a) || std::isnan(b)) return std::isnan(a) && std::isnan(b);
+  return std::fabs(a - b) <= 1e-12 + 1e-12 * std::fabs(b);
+}
+
+// Replay one case; returns the number of steps compared.
+long replay(const std::string &dir, const std::string &name) {
+  const json c = json::parse(read(dir + "/" + name + ".json"));
+  armweight::ForceLaw law = armweight::make_law(c["law"].get<std::string>(), text_of(c, "params"),
+                                                text_of(c, "robot"), text_of(c, "ff"),
+                                                settings_of(c));
+  std::ifstream csv(dir + "/" + name + ".csv");
+  std::string line;
+  std::getline(csv, line);  // header: q,dq,F,dt,tau,mode,saturated,target,integral
+  long row = 0;
+  while (std::getline(csv, line)) {
+    double v[9];
+    const char *p = line.c_str();
+    char *end = nullptr;
+    for (double &x : v) {
+      x = std::strtod(p, &end);
+      p = end + 1;
+    }
+    const double tau = law.step(v[0], v[1], v[2], v[3]);
+    const std::string at = name + " row " + std::to_string(row);
+    if (!same(tau, v[4])) fail(at + ": tau " + std::to_string(tau) + " != " + std::to_string(v[4]));
+    if (static_cast<int>(law.mode()) != static_cast<int>(v[5])) fail(at + ": mode");
+    if (static_cast<int>(law.saturated()) != static_cast<int>(v[6])) fail(at + ": saturated");
+    if (!same(law.last_target(), v[7])) fail(at + ": target");
+    if (!same(law.integral(), v[8])) fail(at + ": integral");
+    ++row;
+  }
+  return row;
+}
+
+// Invariants on random inputs: a finite torque within the limits, whatever comes in.
+void random_inputs() {
+  armweight::RobotCompensation robot;
+  robot.inertia_kgm2 = 0.04;
+  robot.gravity_cos_Nm = 2.0;
+  robot.gravity_sin_Nm = -0.17;
+  robot.coulomb_Nm = 0.05;
+  robot.viscous_Nms_rad = 0.04;
+  armweight::SupportModel support;
+  support.m_eq_kg = 1.93;
+  support.phi_poly_rad[0] = 0.21;
+  support.phi_poly_rad[1] = 0.05;
+  support.phi_terms = 2;
+  armweight::Feedforward ff{0.2, 0.4, -1.7, 0.8};
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double specials[] = {std::nan(""), INFINITY, -INFINITY, 1e308, -1e308, 0.0};
+  for (int fallback = 0; fallback < 2; ++fallback) {
+    armweight::LawSettings s;
+    s.torque_limit = 8.0;
+    s.rate_limit = 500.0;
+    s.fallback = fallback ? armweight::Fallback::transparent : armweight::Fallback::zero;
+    armweight::ForceLaw law(robot, &support, &ff, s);
+    double last = 0.0;
+    for (int k = 0; k < 20000; ++k) {
+      double in[4] = {-3 + 6 * unit(rng), -30 + 60 * unit(rng), -200 + 400 * unit(rng),
+                      1e-3 * (0.5 + unit(rng))};
+      for (double &x : in) {
+        if (unit(rng) < 0.02) x = specials[static_cast<int>(unit(rng) * 6) % 6];
+      }
+      if (unit(rng) < 0.001) law.reset(), last = 0.0;
+      const double tau = law.step(in[0], in[1], in[2], in[3]);
+      // A period that is not finite and > 0 allows no change at all.
+      const double dt = std::isfinite(in[3]) && in[3] > 0 ? in[3] : 0.0;
+      if (!std::isfinite(tau)) fail("random inputs: non-finite torque");
+      if (std::fabs(tau) > s.torque_limit) fail("random inputs: torque beyond the limit");
+      if (law.mode() != armweight::Mode::holding &&
+          std::fabs(tau - last) > s.rate_limit * dt + 1e-9) {
+        fail("random inputs: rate limit at step " + std::to_string(k));
+      }
+      last = tau;
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: %s VECTORS_DIR\n", argv[0]);
+    return 2;
+  }
+  const std::string dir = argv[1];
+  std::vector<std::string> cases;
+  if (DIR *d = opendir(dir.c_str())) {
+    while (dirent *e = readdir(d)) {
+      const std::string file = e->d_name;
+      if (file.size() > 5 && file.compare(file.size() - 5, 5, ".json") == 0) {
+        cases.push_back(file.substr(0, file.size() - 5));
+      }
+    }
+    closedir(d);
+  }
+  long steps = 0;
+  for (const std::string &name : cases) steps += replay(dir, name);
+  random_inputs();
+  std::printf("%zu cases, %ld steps replayed, 40000 random steps; %d failures\n", cases.size(),
+              steps, failures);
+  return failures == 0 && !cases.empty() ? 0 : 1;
+}

@@ -1,0 +1,146 @@
+"""The native core from outside Python: the sanitizer build and the C ABI a device would call.
+
+- The core's own test (``cpp/tests/test_law.cpp``) is built with the address and
+  undefined-behaviour sanitizers and replays every stored reference vector
+  (``tests/data/law_vectors``), then 40 000 random inputs (NaN, ±inf, huge values, bad periods)
+  against the law's invariants: a finite torque within the torque and rate limits.
+- ``examples/law_example.c`` is compiled against :func:`armweight.get_include` and
+  :func:`armweight.get_library` and must command exactly the Python binding's torques.
+"""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import armweight
+from armweight.control import make_law
+
+ROOT = Path(__file__).resolve().parent.parent
+VECTORS = ROOT / "tests" / "data" / "law_vectors"
+BIN = Path(sys.executable).parent
+
+
+def _tool(name):
+    found = shutil.which(name, path=str(BIN)) or shutil.which(name)
+    if found is None:
+        pytest.fail(f"{name} is missing: `make test` installs the dev tools (uv sync)")
+    return found
+
+
+def _run(command, **options):
+    return subprocess.run(command, capture_output=True, text=True, check=False, **options)
+
+
+@pytest.fixture(scope="module")
+def sanitized(tmp_path_factory):
+    """The core and its C++ test built with -fsanitize=address,undefined."""
+    build = tmp_path_factory.mktemp("sanitized")
+    configure = _run([
+        _tool("cmake"), "-S", str(ROOT), "-B", str(build), "-G", "Ninja",
+        f"-DCMAKE_MAKE_PROGRAM={_tool('ninja')}", f"-DPython_EXECUTABLE={sys.executable}",
+        "-DCMAKE_BUILD_TYPE=Debug", "-DARMWEIGHT_PYTHON=OFF", "-DARMWEIGHT_TESTS=ON",
+        "-DARMWEIGHT_SANITIZE=ON",
+    ])  # fmt: skip
+    assert configure.returncode == 0, configure.stdout + configure.stderr
+    compiled = _run([_tool("cmake"), "--build", str(build)])
+    assert compiled.returncode == 0, compiled.stdout + compiled.stderr
+    return build
+
+
+def test_the_core_replays_the_reference_under_the_sanitizers(sanitized):
+    result = _run([str(sanitized / "test_law"), str(VECTORS)])
+    assert result.returncode == 0, result.stdout + result.stderr
+    cases = len(list(VECTORS.glob("*.json")))
+    assert f"{cases} cases" in result.stdout and "0 failures" in result.stdout
+    assert "runtime error" not in result.stderr  # UBSan reports without stopping otherwise
+
+
+@pytest.fixture(scope="module")
+def example(tmp_path_factory):
+    """examples/law_example.c compiled as a user would, against the installed library."""
+    out = tmp_path_factory.mktemp("example") / "law_example"
+    library = Path(armweight.get_library())
+    compiled = _run([
+        _tool("cc"), "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
+        str(ROOT / "examples" / "law_example.c"), "-I", armweight.get_include(), str(library),
+        f"-Wl,-rpath,{library.parent}", "-lm", "-o", str(out),
+    ])  # fmt: skip
+    assert compiled.returncode == 0, compiled.stderr
+    return out
+
+
+def _files(case, folder):
+    """The case's parameter files, written as the commands write them; '-' where none."""
+    paths = []
+    for key in ("params", "robot", "ff"):
+        if case.get(key) is None:
+            paths.append("-")
+            continue
+        path = folder / f"{key}.json"
+        path.write_text(json.dumps(case[key]))
+        paths.append(str(path))
+    return paths
+
+
+CASES = sorted(p.stem for p in VECTORS.glob("*.json"))
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_the_c_example_commands_the_bindings_torques_exactly(example, tmp_path, name):
+    case = json.loads((VECTORS / f"{name}.json").read_text())
+    data = pd.read_csv(VECTORS / f"{name}.csv")
+    inputs = data[["q", "dq", "F", "dt"]].to_csv(index=False, float_format="%.17g", na_rep="nan")
+    settings = [f"{k}={v}" for k, v in case["gains"].items()]
+    command = [str(example), case["law"], *_files(case, tmp_path), repr(case["alpha"])]
+    run = _run([*command, *settings], input=inputs)
+    assert run.returncode == 0, run.stderr
+    out = np.loadtxt(run.stdout.splitlines(), delimiter=",", ndmin=2)
+    law = make_law(case["law"], params=case["params"], robot=case["robot"], ff=case["ff"],
+                   alpha=case["alpha"], **case["gains"])  # fmt: skip
+    expected = []
+    for q, dq, F, dt in data[["q", "dq", "F", "dt"]].itertuples(index=False):
+        expected.append((law.step(q=q, dq=dq, F=F, dt=dt), law.mode_code))
+    expected = np.array(expected)
+    np.testing.assert_array_equal(out[:, 0], expected[:, 0])  # bit for bit
+    np.testing.assert_array_equal(out[:, 1], expected[:, 1])
+
+
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        ({"robot": "missing.json"}, "cannot read"),
+        ({"robot_text": "{not json"}, "not a JSON 'robot_dynamics' file"),
+        ({"robot_text": '{"kind": "feedforward"}'}, "expected a 'robot_dynamics'"),
+        ({"robot_text": '{"kind": "robot_dynamics", "inertia_kgm2": 0.1}'}, "missing"),
+        ({"law": "pid"}, "unknown law 'pid'"),
+        ({"params": "-"}, "needs the weight parameters"),
+        ({"alpha": "1.5"}, "alpha must be in [0, 1]"),
+    ],
+)
+def test_a_bad_file_gives_null_and_one_line(example, tmp_path, change, needle):
+    case = json.loads((VECTORS / "bc.json").read_text())
+    params, robot, _ = _files(case, tmp_path)
+    if "robot_text" in change:
+        robot = str(tmp_path / "bad_robot.json")
+        Path(robot).write_text(change["robot_text"])
+    args = [change.get("law", "bc"), change.get("params", params), change.get("robot", robot),
+            "-", change.get("alpha", "1.0")]  # fmt: skip
+    run = _run([str(example), *args], input="")
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], run.stderr
+
+
+def test_the_library_reports_its_version():
+    import ctypes
+
+    library = ctypes.CDLL(armweight.get_library())
+    library.aw_version.restype = ctypes.c_char_p
+    # The core carries the project's version (CMake's project(VERSION), pyproject's version).
+    assert library.aw_version().decode() == armweight._core.version() == armweight.__version__
