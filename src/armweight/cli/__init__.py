@@ -14,6 +14,7 @@ sensitivity        -- J's sensitivity analysis of Full and Equilibrium over a ca
 Control
 -------
 learn-ff           -- the FFTF (V(15)) or FFCM (V(16)) feedforward line from logged blocks
+replay             -- a law run open-loop over a recorded block, beside the recorded torque
 
 Simulation
 ----------
@@ -46,6 +47,7 @@ from armweight.cli import (
     identify_arm,
     identify_robot,
     learn_ff,
+    replay,
     report,
     sensitivity,
     simulate,
@@ -62,6 +64,7 @@ _COMMANDS = (
     identify_arm,
     identify_robot,
     learn_ff,
+    replay,
     report,
     sensitivity,
     simulate,
