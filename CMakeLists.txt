@@ -30,15 +30,28 @@ if(NOT ARMWEIGHT_JSON_INCLUDE)
   endif()
 endif()
 
+# Pinocchio's C++ library from the `pin` wheel, with Eigen's and urdfdom's headers from their cmeel
+# wheels (build requirements): all install into <site-packages>/cmeel.prefix.
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+          "import pathlib, sysconfig; print(pathlib.Path(sysconfig.get_paths()['purelib']) / 'cmeel.prefix')"
+  OUTPUT_VARIABLE ARMWEIGHT_CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE)
+list(APPEND CMAKE_PREFIX_PATH "${ARMWEIGHT_CMEEL_PREFIX}")
+find_package(pinocchio REQUIRED)
+
 set(ARMWEIGHT_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
 set(ARMWEIGHT_SANITIZERS)
 if(ARMWEIGHT_SANITIZE)
+  # Eigen switches to its own aligned allocator under AddressSanitizer (Memory.h tests
+  # __SANITIZE_ADDRESS__), while the uninstrumented Pinocchio library uses glibc's malloc:
+  # memory allocated by one and freed by the other would be a false heap error. Keep glibc's.
   set(ARMWEIGHT_SANITIZERS -fsanitize=address,undefined -fno-omit-frame-pointer
-                           -fno-sanitize-recover=all)
+                           -fno-sanitize-recover=all -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
-add_library(armweight_core STATIC cpp/src/law.cpp cpp/src/params.cpp)
+add_library(armweight_core STATIC cpp/src/law.cpp cpp/src/params.cpp cpp/src/arm.cpp)
 target_include_directories(armweight_core PUBLIC cpp/include)
+target_link_libraries(armweight_core PUBLIC pinocchio::pinocchio)
 target_include_directories(armweight_core SYSTEM PRIVATE "${ARMWEIGHT_JSON_INCLUDE}")
 target_compile_definitions(armweight_core PRIVATE ARMWEIGHT_VERSION="${PROJECT_VERSION}")
 target_compile_options(armweight_core PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
@@ -60,6 +73,9 @@ if(ARMWEIGHT_PYTHON)
   target_link_libraries(_core PRIVATE armweight_core)
   # nanobind's own headers are not -Wshadow/-Wconversion clean: the strict set is for our code.
   target_compile_options(_core PRIVATE -Wall -Wextra -Werror)
+  # At run time Pinocchio's libraries are those of the installed `pin` wheel.
+  set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
+  set_target_properties(armweight PROPERTIES INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib")
   install(TARGETS _core LIBRARY DESTINATION armweight)
   install(TARGETS armweight LIBRARY DESTINATION armweight/lib)
   install(FILES cpp/include/armweight/armweight.h DESTINATION armweight/include/armweight)
@@ -71,9 +87,20 @@ if(ARMWEIGHT_TESTS)
   target_link_libraries(test_law PRIVATE armweight_core)
   target_include_directories(test_law SYSTEM PRIVATE "${ARMWEIGHT_JSON_INCLUDE}")
   target_compile_options(test_law PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
-  add_test(NAME test_law COMMAND test_law "${CMAKE_SOURCE_DIR}/tests/data/law_vectors")
+  add_test(NAME test_law COMMAND test_law "${CMAKE_SOURCE_DIR}/tests/data/law_vectors"
+                                 "${CMAKE_SOURCE_DIR}/src/armweight/data/armin5.urdf" ua_cuff fa_cuff)
   add_executable(law_example examples/law_example.c)
   target_link_libraries(law_example PRIVATE armweight m)
   target_compile_options(law_example PRIVATE -Wall -Wextra -Wpedantic -Werror ${ARMWEIGHT_SANITIZERS})
   target_link_options(law_example PRIVATE ${ARMWEIGHT_SANITIZERS})
+endif()
+
+# The C++ benchmark of ForceLaw::step alone (benchmarks/bench_control.py builds and runs it into
+# out/bench/build): `cmake -S . -B out/bench/build -DARMWEIGHT_PYTHON=OFF -DARMWEIGHT_BENCH=ON
+# -DCMAKE_BUILD_TYPE=Release`.
+option(ARMWEIGHT_BENCH "Build the C++ benchmark of the law's step (bench_law)" OFF)
+if(ARMWEIGHT_BENCH)
+  add_executable(bench_law cpp/bench/bench_law.cpp)
+  target_link_libraries(bench_law PRIVATE armweight_core)
+  target_compile_options(bench_law PRIVATE ${ARMWEIGHT_WARNINGS})
 endif()

@@ -458,9 +458,9 @@ def test_identify_arm_support_levels(tmp_path, capsys):
     assert json.loads(half.read_text())["support"] == {"upper_arm": 1.0, "forearm": 0.5}
     q = POSES[2]
     forearm_only = load_arm_model(full).torque(q) - load_arm_model(half).torque(q)
-    model = load_arm_model(full)
-    model._model.support = {"upper_arm": 0.0, "forearm": 0.5}
-    np.testing.assert_allclose(forearm_only, model.torque(q), atol=1e-12)
+    # Half the forearm's torque is what the forearm level takes away (the model is linear in it).
+    forearm_half = {**json.loads(full.read_text()), "support": {"upper_arm": 0.0, "forearm": 0.5}}
+    np.testing.assert_allclose(forearm_only, load_arm_model(forearm_half).torque(q), atol=1e-12)
     assert main([*base, "--support-forearm", "1.5"]) == 2
     assert "support level" in capsys.readouterr().err
 

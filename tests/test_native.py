@@ -54,7 +54,8 @@ def sanitized(tmp_path_factory):
 
 
 def test_the_core_replays_the_reference_under_the_sanitizers(sanitized):
-    result = _run([str(sanitized / "test_law"), str(VECTORS)])
+    urdf = ROOT / "src" / "armweight" / "data" / "armin5.urdf"
+    result = _run([str(sanitized / "test_law"), str(VECTORS), str(urdf), "ua_cuff", "fa_cuff"])
     assert result.returncode == 0, result.stdout + result.stderr
     cases = len(list(VECTORS.glob("*.json")))
     assert f"{cases} cases" in result.stdout and "0 failures" in result.stdout
@@ -144,3 +145,66 @@ def test_the_library_reports_its_version():
     library.aw_version.restype = ctypes.c_char_p
     # The core carries the project's version (CMake's project(VERSION), pyproject's version).
     assert library.aw_version().decode() == armweight._core.version() == armweight.__version__
+
+
+def _arm_library():
+    import ctypes
+
+    library = ctypes.CDLL(armweight.get_library())
+    library.aw_arm_create.restype = ctypes.c_void_p
+    library.aw_arm_create.argtypes = [ctypes.c_char_p] * 3 + [ctypes.c_char_p, ctypes.c_size_t]
+    library.aw_arm_nq.argtypes = [ctypes.c_void_p]
+    library.aw_arm_torque.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+    library.aw_arm_destroy.argtypes = [ctypes.c_void_p]
+    return library
+
+
+def test_the_arm_abi_gives_load_arm_models_torques(tmp_path):
+    import ctypes
+
+    from armweight.arm import ArmRobot, load_arm_model
+
+    robot = ArmRobot()
+    arm = {"kind": "arm_weight", "method": "equilibrium", "support": {"forearm": 0.5},
+           "support_N": {"upper_arm": 11.0, "forearm": 7.5}}  # fmt: skip
+    path = tmp_path / "arm.json"
+    path.write_text(json.dumps(arm))
+    library = _arm_library()
+    err = ctypes.create_string_buffer(256)
+    handle = library.aw_arm_create(str(path).encode(), str(robot.urdf).encode(),
+                                   str(robot.device).encode(), err, 256)  # fmt: skip
+    assert handle, err.value.decode()
+    try:
+        assert library.aw_arm_nq(handle) == robot.nq
+        model = load_arm_model(arm, robot=robot)
+        for q in np.random.default_rng(2).uniform(-1.2, 1.2, (20, robot.nq)):
+            tau = np.zeros(robot.nq)
+            library.aw_arm_torque(handle, q.ctypes.data, tau.ctypes.data)
+            np.testing.assert_array_equal(tau, model.torque(q))
+    finally:
+        library.aw_arm_destroy(handle)
+
+
+@pytest.mark.parametrize(
+    ("arm", "needle"),
+    [
+        (None, "cannot read the arm_weight file"),
+        ('{"kind": "arm_weight", "method": "guess"}', "unknown arm_weight method 'guess'"),
+        ('{"kind": "arm_weight", "method": "equilibrium", "support_N": {}}', "no support_N"),
+        ('{"kind": "sagittal_weight"}', "not an 'arm_weight' parameter file"),
+    ],
+)
+def test_a_bad_arm_file_gives_null_and_one_line(tmp_path, arm, needle):
+    import ctypes
+
+    from armweight.arm import ArmRobot
+
+    robot = ArmRobot()
+    path = tmp_path / "arm.json"
+    if arm is not None:
+        path.write_text(arm)
+    err = ctypes.create_string_buffer(256)
+    handle = _arm_library().aw_arm_create(str(path).encode(), str(robot.urdf).encode(),
+                                          str(robot.device).encode(), err, 256)  # fmt: skip
+    message = err.value.decode()
+    assert not handle and needle in message and "\n" not in message

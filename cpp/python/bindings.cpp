@@ -1,5 +1,6 @@
 // armweight._core: the Python face of the native core (nanobind). Names mirror the C++ ones.
 #include <nanobind/nanobind.h>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
@@ -11,6 +12,7 @@
 #include <tuple>
 #include <vector>
 
+#include "armweight/arm.hpp"
 #include "armweight/law.hpp"
 
 namespace nb = nanobind;
@@ -69,6 +71,14 @@ armweight::Fallback fallback_of(const std::string &name) {
 
 }  // namespace
 
+// A model with its own scratch memory, for Python (one per thread, as in C).
+struct Arm {
+  Arm(const std::string &urdf, const std::array<std::string, 2> &cuffs, const std::string &arm)
+      : model(urdf, cuffs, arm), data(model) {}
+  armweight::ArmModel model;
+  armweight::ArmData data;
+};
+
 NB_MODULE(_core, m) {
   m.doc() = "The native core of armweight: weight models, V(14) and the laws of V section 2.2.";
   m.def("version", &armweight::version, "The core's version string.");
@@ -104,6 +114,27 @@ NB_MODULE(_core, m) {
       "text"_a, "law"_a = "",
       "A feedforward file's text: (fftf_slope, fftf_intercept_N, ffcm_slope_N_rad, "
       "ffcm_intercept_N), for a law ('fftf' drops the FFCM line, 'ffcm' needs both).");
+
+  m.def("read_device_cuffs", &armweight::read_device_cuffs, "text"_a,
+        "The [cuffs] frames (upper_arm, forearm) of a device file's text.");
+
+  nb::class_<Arm>(m, "ArmModel", "J's compensation torque on a URDF robot (armweight.arm).")
+      .def(nb::init<const std::string &, const std::array<std::string, 2> &, const std::string &>(),
+           "urdf"_a, "cuffs"_a, "arm_json"_a,
+           "The robot's URDF path, its (upper-arm, forearm) cuff frames, an arm_weight text.")
+      .def_prop_ro("nq", [](const Arm &a) { return a.model.nq(); }, "Number of joints.")
+      .def(
+          "torque",
+          [](Arm &a, const std::vector<double> &q) {
+            if (q.size() != static_cast<std::size_t>(a.model.nq())) {
+              throw std::invalid_argument("q must hold " + std::to_string(a.model.nq()) +
+                                          " joint angles");
+            }
+            std::vector<double> tau(q.size());
+            armweight::arm_torque(a.model, a.data, q.data(), tau.data());
+            return tau;
+          },
+          "q"_a, "Joint torques [N m] that carry the arm at q [rad], J(2)/J(4)/J(5).");
 
   nb::class_<ForceLaw>(m, "ForceLaw", nb::dynamic_attr(),
                        "V(17) with its safety (armweight.control.laws.ForceLaw binds it).")

@@ -9,10 +9,17 @@
 #include <stdexcept>
 #include <string>
 
+#include "armweight/arm.hpp"
 #include "armweight/law.hpp"
 
 struct aw_law {
   armweight::ForceLaw law;
+};
+
+struct aw_arm {
+  explicit aw_arm(armweight::ArmModel &&m) : model(std::move(m)), data(model) {}
+  armweight::ArmModel model;
+  armweight::ArmData data;
 };
 
 namespace {
@@ -127,6 +134,46 @@ void aw_law_reset(aw_law *law) {
 }
 
 void aw_law_destroy(aw_law *law) { delete law; }
+
+aw_arm *aw_arm_create(const char *arm_json, const char *urdf, const char *device_toml,
+                      char *err, size_t err_len) {
+  try {
+    if (arm_json == nullptr || urdf == nullptr || device_toml == nullptr) {
+      throw std::invalid_argument("aw_arm_create needs the arm_weight, URDF and device paths");
+    }
+    const std::string arm = read_file(arm_json, "arm_weight");
+    const std::string device = read_file(device_toml, "device");
+    std::array<std::string, 2> cuffs;
+    try {
+      cuffs = armweight::read_device_cuffs(device);
+    } catch (const std::invalid_argument &e) {
+      throw std::invalid_argument(in_file(device_toml, e.what()));
+    }
+    if (!std::ifstream(urdf)) {
+      throw std::invalid_argument(std::string(urdf) + ": cannot read the URDF; check the path");
+    }
+    try {
+      return new aw_arm(armweight::ArmModel(urdf, cuffs, arm));
+    } catch (const std::invalid_argument &e) {
+      const std::string message = e.what();
+      // Errors of the arm_weight file name it; the URDF's already name the URDF.
+      throw std::invalid_argument(message.rfind(urdf, 0) == 0 ? message : in_file(arm_json, message));
+    }
+  } catch (const std::exception &e) {
+    write_error(err, err_len, e.what());
+  } catch (...) {
+    write_error(err, err_len, "unknown error");
+  }
+  return nullptr;
+}
+
+int aw_arm_nq(const aw_arm *arm) { return arm ? arm->model.nq() : -1; }
+
+void aw_arm_torque(aw_arm *arm, const double *q, double *tau) {
+  if (arm && q && tau) armweight::arm_torque(arm->model, arm->data, q, tau);
+}
+
+void aw_arm_destroy(aw_arm *arm) { delete arm; }
 
 const char *aw_version(void) { return armweight::version(); }
 

@@ -1,6 +1,9 @@
-// The native laws against the stored reference vectors (tests/data/law_vectors) and against
-// their invariants on random inputs. Built with the sanitizers by tests/test_native.py:
-//   test_law DIR     (DIR holds <case>.json and <case>.csv pairs)
+// The native core against the stored reference vectors (tests/data/law_vectors), against its
+// invariants on random inputs, and for allocations on the real-time path. Built with the
+// sanitizers by tests/test_native.py:
+//   test_law VECTORS_DIR URDF CUFF_UA CUFF_FA
+// (VECTORS_DIR holds <case>.json and <case>.csv pairs; URDF and its two cuff frames give the
+// robot of the arm checks.)
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -13,7 +16,23 @@
 #include <string>
 #include <vector>
 
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/parsers/urdf.hpp>
+
+#include "armweight/arm.hpp"
 #include "armweight/law.hpp"
+
+// Every allocation while `counting` is set is counted: the real-time path must make none.
+static bool counting = false;
+static long allocations = 0;
+void *operator new(std::size_t size) {
+  if (counting) ++allocations;
+  if (void *p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void *p) noexcept { std::free(p); }
+void operator delete(void *p, std::size_t) noexcept { std::free(p); }
 
 namespace {
 
@@ -113,6 +132,7 @@ void random_inputs() {
     s.fallback = fallback ? armweight::Fallback::transparent : armweight::Fallback::zero;
     armweight::ForceLaw law(robot, &support, &ff, s);
     double last = 0.0;
+    counting = true;
     for (int k = 0; k < 20000; ++k) {
       double in[4] = {-3 + 6 * unit(rng), -30 + 60 * unit(rng), -200 + 400 * unit(rng),
                       1e-3 * (0.5 + unit(rng))};
@@ -131,14 +151,72 @@ void random_inputs() {
       }
       last = tau;
     }
+    counting = false;
   }
+  if (allocations != 0) fail("ForceLaw::step allocated " + std::to_string(allocations) + " times");
+}
+
+// The arm's compensation torque: the gradient of the carried masses' potential energy
+// (J(2): the torque that holds them), computed from Pinocchio's forward kinematics by central
+// differences; zero torques for a non-finite q; no allocation.
+void arm_checks(const std::string &urdf, const std::array<std::string, 2> &cuffs) {
+  const std::string arm_json =
+      R"({"kind": "arm_weight", "method": "full", "support": {"upper_arm": 0.8},
+          "segments": {"upper_arm": {"mass_kg": 2.1, "com_cuff_m": [0.02, 0.01, -0.05]},
+                       "forearm": {"mass_kg": 1.6, "com_cuff_m": [0.05, -0.006, -0.04]}}})";
+  armweight::ArmModel model(urdf, cuffs, arm_json);
+  armweight::ArmData data(model);
+  pinocchio::Model robot;
+  pinocchio::urdf::buildModel(urdf, robot);
+  pinocchio::Data kin(robot);
+  const double mass[2] = {2.1, 1.6}, level[2] = {0.8, 1.0};
+  const Eigen::Vector3d com[2] = {{0.02, 0.01, -0.05}, {0.05, -0.006, -0.04}};
+  auto potential = [&](const Eigen::VectorXd &q) {
+    pinocchio::framesForwardKinematics(robot, kin, q);
+    double energy = 0.0;
+    for (int s = 0; s < 2; ++s) {
+      const auto &oMc = kin.oMf[robot.getFrameId(cuffs[static_cast<std::size_t>(s)])];
+      const Eigen::Vector3d point = oMc.translation() + oMc.rotation() * com[s];
+      energy += level[s] * mass[s] * armweight::kStandardGravity * point.z();
+    }
+    return energy;
+  };
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> angle(-1.5, 1.5);
+  const int nq = model.nq();
+  std::vector<double> q(static_cast<std::size_t>(nq)), tau(q.size());
+  double worst = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    for (double &x : q) x = angle(rng);
+    counting = true;
+    armweight::arm_torque(model, data, q.data(), tau.data());
+    counting = false;
+    Eigen::VectorXd qv = Eigen::Map<Eigen::VectorXd>(q.data(), nq);
+    for (int j = 0; j < nq; ++j) {
+      const double h = 1e-6;
+      Eigen::VectorXd up = qv, down = qv;
+      up[j] += h;
+      down[j] -= h;
+      const double gradient = (potential(up) - potential(down)) / (2 * h);
+      worst = std::max(worst, std::fabs(gradient - tau[static_cast<std::size_t>(j)]));
+    }
+  }
+  if (worst > 1e-6) fail("arm torque differs from the potential's gradient by " + std::to_string(worst));
+  q[1] = std::nan("");
+  counting = true;
+  armweight::arm_torque(model, data, q.data(), tau.data());
+  counting = false;
+  for (double t : tau) {
+    if (t != 0.0) fail("arm torque of a non-finite q is not zero");
+  }
+  if (allocations != 0) fail("arm_torque allocated " + std::to_string(allocations) + " times");
 }
 
 }  // namespace
 
 int main(int argc, char **argv) {
-  if (argc != 2) {
-    std::fprintf(stderr, "usage: %s VECTORS_DIR\n", argv[0]);
+  if (argc != 5) {
+    std::fprintf(stderr, "usage: %s VECTORS_DIR URDF CUFF_UA CUFF_FA\n", argv[0]);
     return 2;
   }
   const std::string dir = argv[1];
@@ -155,7 +233,8 @@ int main(int argc, char **argv) {
   long steps = 0;
   for (const std::string &name : cases) steps += replay(dir, name);
   random_inputs();
-  std::printf("%zu cases, %ld steps replayed, 40000 random steps; %d failures\n", cases.size(),
-              steps, failures);
+  arm_checks(argv[2], {argv[3], argv[4]});
+  std::printf("%zu cases, %ld steps replayed, 40000 random steps, arm checked; %d failures\n",
+              cases.size(), steps, failures);
   return failures == 0 && !cases.empty() ? 0 : 1;
 }

@@ -97,6 +97,29 @@ AW_API void aw_law_reset(aw_law *law);
 /* Free a law (NULL is allowed). */
 AW_API void aw_law_destroy(aw_law *law);
 
+/* An opaque arm model: J's compensation (Average, Full or Equilibrium) on a URDF robot. */
+typedef struct aw_arm aw_arm;
+
+/* Load an arm_weight file (`armweight identify-arm`) on a robot.
+ *
+ * arm_json:    path of the arm_weight file.
+ * urdf:        path of the robot's URDF.
+ * device_toml: path of its device file (its [cuffs] table names the cuff frames).
+ * Returns NULL on any error, with one line in err. */
+AW_API aw_arm *aw_arm_create(const char *arm_json, const char *urdf, const char *device_toml,
+                             char *err, size_t err_len);
+
+/* Number of joint angles aw_arm_torque reads and of torques it writes (-1 for NULL). */
+AW_API int aw_arm_nq(const aw_arm *arm);
+
+/* The joint torques [N m] that carry the arm at the joint angles q [rad], in the URDF's joint
+ * order (J(2), J(4), J(5)). Allocates nothing. A non-finite q gives zero torques; a NULL arm
+ * writes nothing. One aw_arm per control loop: it holds its own scratch memory. */
+AW_API void aw_arm_torque(aw_arm *arm, const double *q, double *tau);
+
+/* Free an arm (NULL is allowed). */
+AW_API void aw_arm_destroy(aw_arm *arm);
+
 /* The core's version, e.g. "0.1.0". */
 AW_API const char *aw_version(void);
 

@@ -171,11 +171,27 @@ class SegmentWeightModel:
         return np.concatenate([force, moment])
 
     def torque(self, q):
-        """J(2): joint torques [N·m] that carry the arm, in the URDF's actuated-joint order."""
-        tau = np.zeros(self.robot.nq)
-        for segment, (R_c, J) in self.robot.cuff_kinematics(q).items():
-            tau -= self.support[segment] * (J.T @ self._wrench(R_c, segment))
-        return tau
+        """J(2): joint torques [N·m] that carry the arm, in the URDF's actuated-joint order.
+
+        Computed by the native core (:meth:`ArmRobot.native_arm`), the code a device runs.
+
+        Parameters
+        ----------
+        q : array_like, shape (nq,)
+            Joint angles [rad].
+
+        Returns
+        -------
+        numpy.ndarray, shape (nq,)
+        """
+        params = {
+            "method": "full",
+            "segments": {s: {"mass_kg": float(self.mass_kg[s]),
+                             "com_cuff_m": [float(x) for x in self.com_cuff_m[s]]}
+                         for s in SEGMENTS},
+            "support": {s: float(self.support[s]) for s in SEGMENTS},
+        }  # fmt: skip
+        return np.asarray(self.robot.native_arm(params).torque(self.robot._q(q)))
 
     def potential_energy(self, q) -> float:
         """Gravitational potential of the modelled point masses [J] (for checks)."""

@@ -153,13 +153,30 @@ class EquilibriumFit:
     condition_number: float = float("nan")
 
     def torque(self, robot: ArmRobot, q, *, support=None):
-        """J(5): the compensation torques at ``q`` [N·m], scaled per segment by ``support``."""
+        """J(5): the compensation torques at ``q`` [N·m], scaled per segment by ``support``.
+
+        Computed by the native core (:meth:`ArmRobot.native_arm`), the code a device runs.
+
+        Parameters
+        ----------
+        robot : ArmRobot
+            The robot carrying the arm.
+        q : array_like, shape (nq,)
+            Joint angles [rad].
+        support : dict, optional
+            Segment → support level in [0, 1] (default 1 for both).
+
+        Returns
+        -------
+        numpy.ndarray, shape (nq,)
+        """
         levels = support or dict.fromkeys(SEGMENTS, 1.0)
-        tau = np.zeros(robot.nq)
-        for segment, (R_c, J) in robot.cuff_kinematics(q).items():
-            # Row z of the base-aligned linear Jacobian: R[2] @ J_local[:3].
-            tau += levels[segment] * self.support_N[segment] * (R_c[2] @ J[:3])
-        return tau
+        params = {
+            "method": "equilibrium",
+            "support_N": {s: float(self.support_N[s]) for s in SEGMENTS},
+            "support": {s: float(levels[s]) for s in SEGMENTS},
+        }
+        return np.asarray(robot.native_arm(params).torque(robot._q(q)))
 
 
 def measured_torque(robot: ArmRobot, q, wrenches):

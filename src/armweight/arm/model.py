@@ -369,33 +369,35 @@ class ArmWeightModel:
     def __init__(self, params: dict, robot: ArmRobot):
         self.params, self.robot = params, robot
         self.method = params["method"]
+        if self.method not in ("average", "full", "equilibrium"):
+            raise ArmweightError(f"unknown arm_weight method {self.method!r}")
         support = {s: float(params.get("support", {}).get(s, 1.0)) for s in SEGMENTS}
-        if self.method in ("average", "full"):
-            seg = params["segments"]
-            self._model = SegmentWeightModel(
-                robot=robot,
-                mass_kg={s: float(seg[s]["mass_kg"]) for s in SEGMENTS},
-                com_cuff_m={s: np.asarray(seg[s]["com_cuff_m"], dtype=float) for s in SEGMENTS},
-                support=support,
-            )
-        elif self.method == "equilibrium":
-            from armweight.arm.calibrated import EquilibriumFit
-
+        if self.method == "equilibrium":
             missing = [s for s in SEGMENTS if s not in params["support_N"]]
             if missing:
                 raise ArmweightError(f"the arm_weight file has no support_N for {missing}")
-
-            self._fit = EquilibriumFit(support_N=dict(params["support_N"]), weights=np.empty(0),
-                                       residual_Nm=np.empty(0))  # fmt: skip
-            self._support = support
+            native = {"support_N": {s: float(params["support_N"][s]) for s in SEGMENTS}}
         else:
-            raise ArmweightError(f"unknown arm_weight method {self.method!r}")
+            seg = params["segments"]
+            native = {"segments": {s: {"mass_kg": float(seg[s]["mass_kg"]),
+                                       "com_cuff_m": [float(x) for x in seg[s]["com_cuff_m"]]}
+                                   for s in SEGMENTS}}  # fmt: skip
+        # The native core's model, built once: torque(q) is the code a device's loop runs.
+        self._native = robot.native_arm({"method": self.method, "support": support, **native})
 
     def torque(self, q):
-        """Joint torques [N·m], in the URDF's actuated-joint order, that carry the arm."""
-        if self.method == "equilibrium":
-            return self._fit.torque(self.robot, q, support=self._support)
-        return self._model.torque(q)
+        """Joint torques [N·m], in the URDF's actuated-joint order, that carry the arm.
+
+        Parameters
+        ----------
+        q : array_like, shape (nq,)
+            Joint angles [rad], in the URDF's actuated-joint order.
+
+        Returns
+        -------
+        numpy.ndarray, shape (nq,)
+        """
+        return np.asarray(self._native.torque(self.robot._q(q)))
 
 
 def load_arm_model(params, robot=None, device=None) -> ArmWeightModel:

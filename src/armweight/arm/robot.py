@@ -14,12 +14,14 @@ The shipped ARMin-like 5-DoF robot (``armweight/data/armin5.urdf`` and ``armin5.
 default device.
 """
 
+import json
 import tomllib
 from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
 
+from armweight import _core
 from armweight.errors import ArmweightError
 
 __all__ = ["SEGMENTS", "ArmRobot", "default_device"]
@@ -81,6 +83,7 @@ class ArmRobot:
         if self.model.nq != self.model.nv:
             raise ArmweightError(f"{urdf.name}: only revolute and prismatic joints are supported")
         self.gravity = np.array([0.0, 0.0, -9.80665])
+        self._native = {}
 
     def _frames(self, spec, table, device):
         entries = spec.get(table)
@@ -95,6 +98,33 @@ class ArmRobot:
                     f"{self.urdf.name}; frames are the URDF's links and joints"
                 )
         return {segment: entries[segment] for segment in SEGMENTS}
+
+    def native_arm(self, params: dict):
+        """The native core's model of an ``arm_weight`` parameter dict on this robot.
+
+        The compensation torque of J(2), J(4) and J(5) runs in the native core
+        (``cpp/src/arm.cpp``, Pinocchio's C++ kinematics), the code a device's loop calls through
+        ``aw_arm_torque``; models are built once per parameter set and kept.
+
+        Parameters
+        ----------
+        params : dict
+            An ``arm_weight`` dict: ``method``, ``segments`` (``mass_kg`` [kg], ``com_cuff_m``
+            [m]) or ``support_N`` [N], optional ``support`` levels in [0, 1].
+
+        Returns
+        -------
+        armweight._core.ArmModel
+            ``torque(q)`` [N·m] at the joint angles q [rad].
+        """
+        text = json.dumps({"kind": "arm_weight", **params}, sort_keys=True, default=list)
+        if text not in self._native:
+            cuffs = (self.cuffs["upper_arm"], self.cuffs["forearm"])
+            try:
+                self._native[text] = _core.ArmModel(str(self.urdf), cuffs, text)
+            except ValueError as error:
+                raise ArmweightError(str(error)) from None
+        return self._native[text]
 
     @property
     def nq(self) -> int:

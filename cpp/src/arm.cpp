@@ -1,0 +1,232 @@
+// J's compensation torques with Pinocchio's kinematics; see arm.hpp.
+#include "armweight/arm.hpp"
+
+#include <nlohmann/json.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/model.hpp>
+#include <pinocchio/parsers/urdf.hpp>
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "armweight/law.hpp"
+
+namespace armweight {
+
+struct ArmModelImpl {
+  pinocchio::Model model;
+  std::array<pinocchio::FrameIndex, 2> cuffs{};
+  ArmMethod method = ArmMethod::average;
+  std::array<SegmentLoad, 2> loads{};
+  Eigen::Vector3d gravity{0.0, 0.0, -kStandardGravity};
+};
+
+struct ArmDataImpl {
+  explicit ArmDataImpl(const pinocchio::Model &model)
+      : data(model), q(Eigen::VectorXd::Zero(model.nq)), tau(Eigen::VectorXd::Zero(model.nv)),
+        J(pinocchio::Data::Matrix6x::Zero(6, model.nv)) {}
+  pinocchio::Data data;
+  Eigen::VectorXd q;
+  Eigen::VectorXd tau;
+  pinocchio::Data::Matrix6x J;
+};
+
+namespace {
+
+using nlohmann::json;
+
+double number(const json &j, const char *key, const std::string &where) {
+  const auto found = j.find(key);
+  if (found == j.end() || !found->is_number()) {
+    throw std::invalid_argument("the arm_weight file has no number " + where + "." + key);
+  }
+  const double value = found->get<double>();
+  if (!std::isfinite(value)) {
+    throw std::invalid_argument("the arm_weight file's " + where + "." + key + " is not finite");
+  }
+  return value;
+}
+
+std::array<SegmentLoad, 2> read_loads(const json &p, ArmMethod method) {
+  std::array<SegmentLoad, 2> loads{};
+  const json support = p.value("support", json::object());
+  for (int s = 0; s < 2; ++s) {
+    const std::string segment = kSegments[s];
+    SegmentLoad &load = loads[static_cast<std::size_t>(s)];
+    if (support.is_object() && support.contains(segment)) {
+      load.support = number(support, segment.c_str(), "support");
+      if (load.support < 0.0 || load.support > 1.0) {
+        throw std::invalid_argument("support levels must be in [0, 1], got " +
+                                    std::to_string(load.support) + " for " + segment);
+      }
+    }
+    if (method == ArmMethod::equilibrium) {
+      const json forces = p.value("support_N", json::object());
+      if (!forces.is_object() || !forces.contains(segment)) {
+        throw std::invalid_argument("the arm_weight file has no support_N for " + segment);
+      }
+      load.support_N = number(forces, segment.c_str(), "support_N");
+      continue;
+    }
+    const json segments = p.value("segments", json::object());
+    if (!segments.is_object() || !segments.contains(segment)) {
+      throw std::invalid_argument("the arm_weight file has no segments." + segment);
+    }
+    const json &seg = segments[segment];
+    load.mass_kg = number(seg, "mass_kg", "segments." + segment);
+    const auto com = seg.find("com_cuff_m");
+    if (com == seg.end() || !com->is_array() || com->size() != 3) {
+      throw std::invalid_argument("segments." + segment + ".com_cuff_m must hold 3 numbers [m]");
+    }
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (!(*com)[k].is_number()) {
+        throw std::invalid_argument("segments." + segment + ".com_cuff_m must hold 3 numbers");
+      }
+      load.com_cuff_m[k] = (*com)[k].get<double>();
+    }
+  }
+  return loads;
+}
+
+ArmMethod read_method(const json &p) {
+  const std::string method = p.value("method", std::string());
+  if (method == "average") return ArmMethod::average;
+  if (method == "full") return ArmMethod::full;
+  if (method == "equilibrium") return ArmMethod::equilibrium;
+  throw std::invalid_argument("unknown arm_weight method '" + method +
+                              "'; expected average, full or equilibrium");
+}
+
+std::string strip(const std::string &text) {
+  const auto begin = text.find_first_not_of(" \t\r");
+  if (begin == std::string::npos) return std::string();
+  const auto end = text.find_last_not_of(" \t\r");
+  return text.substr(begin, end - begin + 1);
+}
+
+}  // namespace
+
+ArmModel::ArmModel(const std::string &urdf_path, const std::array<std::string, 2> &cuff_frames,
+                   const std::string &arm_json)
+    : impl_(std::make_unique<ArmModelImpl>()) {
+  json p;
+  try {
+    p = json::parse(arm_json);
+  } catch (const json::exception &) {
+    throw std::invalid_argument("not a JSON 'arm_weight' file");
+  }
+  if (!p.is_object() || p.value("kind", std::string()) != "arm_weight") {
+    throw std::invalid_argument("not an 'arm_weight' parameter file (its kind is not arm_weight)");
+  }
+  impl_->method = read_method(p);
+  impl_->loads = read_loads(p, impl_->method);
+  try {
+    pinocchio::urdf::buildModel(urdf_path, impl_->model);
+  } catch (const std::exception &e) {
+    std::string first = e.what();
+    first = first.substr(0, first.find('\n'));
+    throw std::invalid_argument(urdf_path + ": not a readable URDF (" + first + ")");
+  }
+  if (impl_->model.nq != impl_->model.nv) {
+    throw std::invalid_argument(urdf_path + ": only revolute and prismatic joints are supported");
+  }
+  for (std::size_t s = 0; s < 2; ++s) {
+    if (!impl_->model.existFrame(cuff_frames[s])) {
+      throw std::invalid_argument("the cuff frame '" + cuff_frames[s] + "' is not a frame of " +
+                                  urdf_path);
+    }
+    impl_->cuffs[s] = impl_->model.getFrameId(cuff_frames[s]);
+  }
+}
+
+ArmModel::~ArmModel() = default;
+ArmModel::ArmModel(ArmModel &&) noexcept = default;
+ArmModel &ArmModel::operator=(ArmModel &&) noexcept = default;
+int ArmModel::nq() const noexcept { return impl_->model.nq; }
+ArmMethod ArmModel::method() const noexcept { return impl_->method; }
+const SegmentLoad &ArmModel::load(int segment) const noexcept {
+  return impl_->loads[static_cast<std::size_t>(segment)];
+}
+
+ArmData::ArmData(const ArmModel &model)
+    : impl_(std::make_unique<ArmDataImpl>(model.impl().model)) {}
+ArmData::~ArmData() = default;
+ArmData::ArmData(ArmData &&) noexcept = default;
+ArmData &ArmData::operator=(ArmData &&) noexcept = default;
+
+void arm_torque(const ArmModel &model, ArmData &data, const double *q, double *tau) noexcept {
+  const ArmModelImpl &m = model.impl();
+  ArmDataImpl &d = data.impl();
+  const Eigen::Index nq = m.model.nq;
+  bool finite = true;
+  for (Eigen::Index k = 0; k < nq; ++k) {
+    d.q[k] = q[k];
+    finite = finite && std::isfinite(q[k]);
+  }
+  d.tau.setZero();
+  if (finite) {
+    pinocchio::computeJointJacobians(m.model, d.data, d.q);
+    pinocchio::updateFramePlacements(m.model, d.data);
+    for (std::size_t s = 0; s < 2; ++s) {
+      const SegmentLoad &load = m.loads[s];
+      d.J.setZero();
+      pinocchio::getFrameJacobian(m.model, d.data, m.cuffs[s], pinocchio::LOCAL, d.J);
+      const Eigen::Matrix3d &R = d.data.oMf[m.cuffs[s]].rotation();
+      if (m.method == ArmMethod::equilibrium) {
+        // J(5): a vertical force at the cuff; row z of the base-aligned linear Jacobian.
+        const Eigen::RowVector3d up = R.row(2);
+        d.tau.noalias() += (load.support * load.support_N) * (up * d.J.topRows<3>()).transpose();
+        continue;
+      }
+      // J(1)-J(2): the segment's weight wrench at its cuff, in the cuff frame.
+      const Eigen::Vector3d force = R.transpose() * (load.mass_kg * m.gravity);
+      const Eigen::Vector3d r(load.com_cuff_m[0], load.com_cuff_m[1], load.com_cuff_m[2]);
+      Eigen::Matrix<double, 6, 1> wrench;
+      wrench << force, r.cross(force);
+      d.tau.noalias() -= load.support * (d.J.transpose() * wrench);
+    }
+  }
+  for (Eigen::Index k = 0; k < nq; ++k) tau[k] = d.tau[k];
+}
+
+std::array<std::string, 2> read_device_cuffs(const std::string &toml_text) {
+  std::array<std::string, 2> cuffs;
+  std::istringstream lines(toml_text);
+  std::string line, table;
+  while (std::getline(lines, line)) {
+    const auto hash = line.find('#');
+    line = strip(hash == std::string::npos ? line : line.substr(0, hash));
+    if (line.empty()) continue;
+    if (line.front() == '[') {
+      table = strip(line.substr(1, line.find(']') - 1));
+      continue;
+    }
+    if (table != "cuffs") continue;
+    const auto eq = line.find('=');
+    if (eq == std::string::npos) {
+      throw std::invalid_argument("device file: a line of [cuffs] is not segment = \"frame\"");
+    }
+    const std::string key = strip(line.substr(0, eq));
+    std::string value = strip(line.substr(eq + 1));
+    if (value.size() < 2 || value.front() != '"' || value.back() != '"') {
+      throw std::invalid_argument("device file: [cuffs] " + key + " must be a quoted frame name");
+    }
+    value = value.substr(1, value.size() - 2);
+    for (std::size_t s = 0; s < 2; ++s) {
+      if (key == kSegments[s]) cuffs[s] = value;
+    }
+  }
+  for (std::size_t s = 0; s < 2; ++s) {
+    if (cuffs[s].empty()) {
+      throw std::invalid_argument(std::string("device file: [cuffs] must name a frame for ") +
+                                  kSegments[s]);
+    }
+  }
+  return cuffs;
+}
+
+}  // namespace armweight
