@@ -1,20 +1,48 @@
-"""Cost of one control step, as a fraction of the 1 ms control period.
+"""Cost of one control step of the FFCM law, from Python and in C++ alone.
 
-10⁶ calls of ``step`` of the FFCM law (the most complete, V(17)) on a realistic stream of
-inputs, each call timed alone; the median and the 99.9th percentile are reported, with the same
-statistics of a function that only returns its input (the cost of the call and of the timing
-itself) as the baseline. "ratio" is the law's cost over that baseline; the fraction of the
-period is printed beside it.
+The FFCM law (V(17) with V(7), V(14), V(15) and V(16): the most complete) runs 10⁶ steps at
+1 kHz on a realistic stream of inputs (q a slow sine, q̇ its derivative, F near the target plus
+noise), each step timed alone; the median and the 99.9th percentile are reported, each against
+the same statistic of a baseline timed in the same run:
+
+- ``law_step_python``: ``ForceLaw.step(q=, dq=, F=, dt=)`` (the native law called from Python,
+  as a Python controller or the simulator calls it) against a Python function that takes the
+  same keyword arguments and does nothing. Aim: a median ratio of at most 4.
+- ``law_step_native``: ``armweight::ForceLaw::step`` alone in C++ (``cpp/bench/bench_law.cpp``,
+  built here with the venv's CMake and Ninja into ``out/bench/build``) against an empty function
+  that the compiler may not inline: the cost of the timing itself. Aim: at most 100 ns median
+  and 1 µs at the 99.9th percentile.
+
+Every row carries its quantiles in ns (``median_ns``, ``p999_ns``: the law's, ``baseline_*``:
+the baseline's) and its fraction of the 1 ms control period.
 """
 
+import json
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from armweight.control import Feedforward, ForceLaw, RobotCompensation, SupportModel
 
-N_CALLS = 1_000_000
+N_STEPS = 1_000_000
 PERIOD_S = 1e-3
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "out" / "bench" / "build"
+# The quantiles reported, as (row label, quantile).
+QUANTILES = (("median", 0.5), ("p99.9", 0.999))
+
+
+def _ffcm_law():
+    # The same law as ffcm_law() of cpp/bench/bench_law.cpp.
+    return ForceLaw(
+        RobotCompensation(0.04, 2.0, -0.17, 0.05, 0.04),
+        SupportModel(1.93, (0.21,), 0.18),
+        Feedforward(0.205, 0.398, -1.71, 0.81),
+        name="ffcm",
+    )
 
 
 def _timed(fn, inputs):
@@ -27,36 +55,96 @@ def _timed(fn, inputs):
     return times
 
 
-def _baseline(*, q, dq, F, dt):
-    return F
+def _no_op(*, q, dq, F, dt):
+    pass
+
+
+def _rows(case, law_ns, baseline, baseline_ns, aims):
+    """One row per quantile from the quantiles [ns] of the law and of its baseline.
+
+    ``aims`` maps a row label to ``(text, met)`` for the rows the issue sets an aim on.
+    """
+    rows = []
+    for label, _ in QUANTILES:
+        seconds = law_ns[label] * 1e-9
+        row = {
+            "case": f"{case}, {label}",
+            "seconds": seconds,
+            "baseline": baseline,
+            "baseline_seconds": baseline_ns[label] * 1e-9,
+            "median_ns": law_ns["median"],
+            "p999_ns": law_ns["p99.9"],
+            "baseline_median_ns": baseline_ns["median"],
+            "baseline_p999_ns": baseline_ns["p99.9"],
+            "fraction_of_period": seconds / PERIOD_S,
+            "n_steps": N_STEPS,
+        }
+        if label in aims:
+            row["aim"], row["meets_aim"] = aims[label]
+        rows.append(row)
+    return rows
+
+
+def _python_rows():
+    rng = np.random.default_rng(0)
+    t = np.arange(N_STEPS) * PERIOD_S
+    q = 0.5 * np.sin(2 * np.pi * 0.3 * t)
+    dq = np.gradient(q, t)
+    law = _ffcm_law()
+    F = np.array([law.target_force(x) for x in q]) + 0.1 * rng.standard_normal(N_STEPS)
+    inputs = list(zip(q.tolist(), dq.tolist(), F.tolist(), strict=True))
+    _timed(law.step, inputs[:10_000])  # warm-up
+    law.reset()
+    law_times = _timed(law.step, inputs)
+    if law.mode != "normal":
+        raise RuntimeError(f"the law left its normal mode: {law.reason}")
+    base_times = _timed(_no_op, inputs)
+    law_ns = {label: float(np.quantile(law_times, p)) for label, p in QUANTILES}
+    base_ns = {label: float(np.quantile(base_times, p)) for label, p in QUANTILES}
+    ratio = law_ns["median"] / base_ns["median"]
+    aims = {"median": ("ratio <= 4", ratio <= 4.0)}
+    return _rows("law_step_python", law_ns, "no-op Python function, same kwargs", base_ns, aims)
+
+
+def _run(command):
+    result = subprocess.run(command, capture_output=True, text=True, check=False)
+    if result.returncode != 0:
+        raise RuntimeError(
+            f"{' '.join(map(str, command))} failed ({result.returncode}):\n"
+            f"{result.stdout[-4000:]}{result.stderr[-4000:]}"
+        )
+    return result.stdout
+
+
+def _build_native():
+    """Configure (once; later runs reuse the folder) and build cpp/bench/bench_law.cpp."""
+    tools = Path(sys.executable).parent
+    cmake, ninja = tools / "cmake", tools / "ninja"
+    for tool in (cmake, ninja):
+        if not tool.exists():
+            raise RuntimeError(f"{tool} is missing: `uv sync` installs the dev tools")
+    _run([
+        cmake, "-S", ROOT, "-B", BUILD, "-G", "Ninja", f"-DCMAKE_MAKE_PROGRAM={ninja}",
+        "-DARMWEIGHT_PYTHON=OFF", "-DARMWEIGHT_BENCH=ON", "-DCMAKE_BUILD_TYPE=Release",
+        f"-DPython_EXECUTABLE={sys.executable}",
+    ])  # fmt: skip
+    _run([cmake, "--build", BUILD, "--target", "bench_law"])
+    return BUILD / "bench_law"
+
+
+def _native_rows():
+    measured = json.loads(_run([_build_native(), str(N_STEPS)]))
+    law = {"median": measured["law"]["median_ns"], "p99.9": measured["law"]["p999_ns"]}
+    empty = {"median": measured["empty"]["median_ns"], "p99.9": measured["empty"]["p999_ns"]}
+    aims = {
+        "median": ("median_ns <= 100", law["median"] <= 100.0),
+        "p99.9": ("p999_ns <= 1000", law["p99.9"] <= 1000.0),
+    }
+    return _rows("law_step_native", law, "empty noinline C++ call, same timing", empty, aims)
 
 
 def run():
-    rng = np.random.default_rng(0)
-    t = np.arange(N_CALLS) * PERIOD_S
-    q = 0.5 * np.sin(2 * np.pi * 0.3 * t)
-    dq = np.gradient(q, t)
-    F = 18.0 * np.cos(q) + 0.1 * rng.standard_normal(N_CALLS)
-    inputs = list(zip(q.tolist(), dq.tolist(), F.tolist(), strict=True))
-    law = ForceLaw(
-        RobotCompensation(0.04, 2.0, -0.17, 0.05, 0.04),
-        SupportModel(1.93, (0.21,), 0.18),
-        Feedforward(0.205, 0.398, -1.71, 0.81),
-        name="ffcm",
-    )
-    law_ns = _timed(law.step, inputs)
-    base_ns = _timed(_baseline, inputs)
-    rows = []
-    for label, quantile in (("median", 0.5), ("99.9th percentile", 0.999)):
-        cost = float(np.quantile(law_ns, quantile)) * 1e-9
-        base = float(np.quantile(base_ns, quantile)) * 1e-9
-        rows.append(
-            {
-                "case": f"FFCM step, {label} ({100 * cost / PERIOD_S:.2f} % of 1 ms)",
-                "seconds": cost,
-                "baseline": "an empty step, same quantile",
-                "baseline_seconds": base,
-                "fraction_of_period": cost / PERIOD_S,
-            }
-        )
+    rows = _python_rows() + _native_rows()
+    for row in rows:
+        print(f"  {row['case']}: {100 * row['fraction_of_period']:.3f} % of the 1 ms period")
     return rows
