@@ -13,8 +13,9 @@ import pandas as pd
 import pytest
 
 from armweight.cli import main
-from armweight.control import make_law
-from armweight.io import Protocol, RecordingMeta, read_recording, write_recording
+from armweight.control import GAIN_NAMES, make_law, replay_law
+from armweight.errors import ArmweightError, RecordingError
+from armweight.io import Protocol, Recording, RecordingMeta, read_recording, write_recording
 from armweight.sim import loop
 from armweight.sim.able import AbleRobot
 from armweight.sim.participant import sample_participant
@@ -149,6 +150,14 @@ USER_ERRORS = {
     "over_sidecar": ({"--out": "log.json"}, "would overwrite the input file"),
     "out_suffix": ({"--out": "out.txt"}, "must end in"),
     "delay": ({"--delay": "-1"}, "--delay must be ≥ 0"),
+    "long_delay": ({"--delay": "50"}, "shorter than the recording (50 samples), got 50"),
+    "gain_key": ({"--gain": "kd=0.1"}, "unknown gain 'kd'; known: lever_m, kp, ki"),
+    "gain_form": ({"--gain": "kp"}, "--gain takes KEY=VALUE, e.g. kp=0.2; got 'kp'"),
+    "gain_number": ({"--gain": "kp=high"}, "--gain kp takes a number, got 'high'"),
+    "gain_count": ({"--gain": "hold_samples=2.5"}, "--gain hold_samples takes a whole number"),
+    "gain_nan": ({"--gain": "kp=nan"}, "--gain kp must be finite, got 'nan'"),
+    "gain_fallback": ({"--gain": "fallback=hold"}, "fallback must be 'zero' or 'transparent'"),
+    "gain_range": ({"--gain": "torque_limit=0"}, "gains must be >= 0 and limits > 0"),
 }
 
 
@@ -177,3 +186,134 @@ def test_replay_user_errors(tmp_path, files, capsys, case):
     assert captured.err.count("\n") == 1
     # Nothing written, nothing replaced: no output, no temporary file, the inputs unchanged.
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_replay_refuses_a_gain_given_twice(tmp_path, files, capsys):
+    log = _small_block(tmp_path / "log.csv")
+    argv = ["replay", str(log), *_law_options("bc", files), "--gain", "kp=0.2", "--gain",
+            "kp=0.3", "--out", str(tmp_path / "out.csv")]  # fmt: skip
+    assert main(argv) == 2
+    assert capsys.readouterr().err == "armweight replay: error: --gain kp given twice\n"
+    assert not (tmp_path / "out.csv").exists()
+
+
+def test_replay_takes_counts_and_the_fallback_as_gains(tmp_path, files, capsys):
+    log, out = _small_block(tmp_path / "log.csv"), tmp_path / "out.csv"
+    gains = ["--gain", "hold_samples=20", "--gain", " fallback = transparent", "--gain", "ki=0"]
+    assert main(["replay", str(log), *_law_options("bc", files), *gains, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "(alpha 1, hold_samples 20, fallback transparent, ki 0; params" in printed
+    assert {"hold_samples", "fallback", "ki"} <= set(GAIN_NAMES)
+
+
+# Gains other than make_law's defaults (kp 0.3, torque_limit 20 N·m). The torque limit must be
+# one the block reaches: under BC with kp 0.2 this block peaks at 6 N·m (the rate limit at its
+# start), and 4.5 N·m saturates it on 240 samples, so a replay without the limit differs there.
+OTHER_GAINS = {"kp": 0.2, "torque_limit": 4.5}
+
+
+def test_replay_needs_the_gains_the_block_ran_under(tmp_path, files, capsys):
+    law = make_law("bc", params=files["params"], robot=files["robot"], **OTHER_GAINS)
+    recording, _ = simulate_block(sample_participant(PARTICIPANT), law, law_name="bc",
+                                  n_movements=2, seed=PARTICIPANT)  # fmt: skip
+    assert recording.data["saturated"].sum() > 100
+    block = write_recording(recording, tmp_path / "gains.parquet")
+    replayed = tmp_path / "replay.parquet"
+    argv = ["replay", str(block), *_law_options("bc", files), "--out", str(replayed)]
+    gains = [a for k, v in OTHER_GAINS.items() for a in ("--gain", f"{k}={v}")]
+    assert main([*argv, *gains]) == 0
+    _assert_reproduced(block, replayed)
+    assert "replayed law bc (alpha 1, kp 0.2, torque_limit 4.5; params" in capsys.readouterr().out
+    # With the default gains, or with only one of the two, the largest difference is 2.65, 1.50
+    # (kp alone) and 0.93 N·m (torque_limit alone), measured when this test was written.
+    assert main(argv) == 0
+    assert "within 1e-9 N·m 100.00 %" not in capsys.readouterr().out
+    difference = read_recording(replayed, required=("difference_Nm",)).data["difference_Nm"]
+    assert difference.abs().max() > 0.5
+    for key, value in OTHER_GAINS.items():
+        alone = make_law("bc", params=files["params"], robot=files["robot"], **{key: value})
+        result = replay_law(recording, alone)
+        assert result.max_abs_Nm > 0.5 and result.within_share < 0.01
+
+
+def _logged_block(law, *, delay, fault=()):
+    """A synthetic block whose tau_motor is ``law``'s own output, stepped here at the exact
+    period and applied ``delay`` samples later; F reads 500 N on the ``fault`` samples."""
+    n, dt = 400, 1e-3
+    t = np.arange(n) * dt
+    q = 0.3 + 0.4 * np.sin(2 * np.pi * 0.5 * t)
+    dq = 0.4 * 2 * np.pi * 0.5 * np.cos(2 * np.pi * 0.5 * t)
+    F = 12.0 + 2.0 * np.sin(2 * np.pi * 1.3 * t)
+    F[list(fault)] = 500.0
+    law.reset()
+    tau, mode = np.empty(n), np.empty(n, dtype=np.int64)
+    for k in range(n):
+        tau[k] = law.step(q=q[k], dq=dq[k], F=F[k], dt=dt)
+        mode[k] = law.mode_code
+    applied = np.concatenate([np.zeros(delay), tau[: n - delay]])
+    return pd.DataFrame({"t": t, "q": q, "dq": dq, "F": F, "tau_motor": applied}), mode
+
+
+def test_replay_law_gives_the_torques_a_law_logged(files):
+    law = make_law("bc", params=files["params"], robot=files["robot"])
+    data, mode = _logged_block(law, delay=2, fault=(100, 101, 102))
+    result = replay_law(Recording(data), law, delay=2)
+    frame = result.frame
+    assert list(frame.columns) == ["t", "tau_recorded_Nm", "tau_law_Nm", "difference_Nm",
+                                   "law_mode", "saturated"]  # fmt: skip
+    np.testing.assert_array_equal(frame["tau_recorded_Nm"], data["tau_motor"])
+    # The replay's dt (differences of t) differs from the exact period by rounding only.
+    np.testing.assert_allclose(frame["tau_law_Nm"], data["tau_motor"], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(frame["law_mode"], mode)
+    assert result.delay == 2 and result.within_share == 1.0
+    assert result.mae_Nm == pytest.approx(frame["difference_Nm"].abs().mean(), rel=1e-12)
+    assert result.max_abs_Nm == frame["difference_Nm"].abs().max() <= 1e-12
+    assert result.t_of_max_s == frame["t"].iloc[frame["difference_Nm"].abs().argmax()]
+    # 500 N at samples 100-102: the law holds for those 3 periods, then recovers.
+    assert result.mode_counts == {"normal": 397, "holding": 3, "fallback": 0}
+    assert result.first_fault == (data["t"][100], "force at or beyond the sensor range")
+    assert result.best_delay() is None
+    # A DataFrame is taken as it is, and gives the same.
+    again = replay_law(data, law, delay=2)
+    np.testing.assert_array_equal(again.frame["tau_law_Nm"], frame["tau_law_Nm"])
+
+
+def test_replay_law_finds_the_delay_of_the_recording(files):
+    law = make_law("bc", params=files["params"], robot=files["robot"])
+    data, _ = _logged_block(law, delay=3)
+    result = replay_law(data, law, delay=1)
+    assert result.within_share < 0.5 and result.first_fault is None
+    assert result.best_delay() == 3 and result.best_delay(max_delay=2) is None
+    assert result.mae_at(3) <= 1e-12 < result.mae_at(1) == result.mae_Nm
+    # tau_law_Nm is the computed torque shifted by the delay, 0 before the first.
+    np.testing.assert_array_equal(result.frame["tau_law_Nm"][1:], result.tau_computed_Nm[:-1])
+    assert result.frame["tau_law_Nm"][0] == 0.0
+
+
+# Each case: a change to a valid call of replay_law (the recording's table or sidecar, or the
+# delay), the error class and what its one line says.
+LIBRARY_ERRORS = {
+    "no_dq": ({"drop": "dq"}, RecordingError, "<memory>: missing required column(s) ['dq']"),
+    "no_tau": ({"drop": "tau_motor"}, RecordingError, "missing required column(s) ['tau_motor']"),
+    "time_back": ({"t_back": 10}, RecordingError, "'t' is not strictly increasing at row 10"),
+    "protocol": ({"protocol": "calibration"}, ArmweightError, "'calibration' recording; replay"),
+    "delay_long": ({"delay": 400}, ArmweightError, "shorter than the recording (400 samples)"),
+    "delay_negative": ({"delay": -1}, ArmweightError, "delay must be ≥ 0"),
+    "delay_float": ({"delay": 1.5}, ArmweightError, "delay must be an integer number of samples"),
+    "not_a_table": ({"table": [1, 2]}, ArmweightError, "must be a Recording or a pandas DataFrame"),
+}
+
+
+@pytest.mark.parametrize("case", LIBRARY_ERRORS)
+def test_replay_law_errors(files, case):
+    change, error, needle = LIBRARY_ERRORS[case]
+    law = make_law("bc", params=files["params"], robot=files["robot"])
+    data, _ = _logged_block(law, delay=1)
+    data = data.drop(columns=change.get("drop", []))
+    if "t_back" in change:
+        data.loc[change["t_back"], "t"] = data["t"][change["t_back"] - 1]
+    meta = RecordingMeta(protocol=Protocol(change["protocol"])) if "protocol" in change else None
+    recording = change.get("table", Recording(data, meta=meta or RecordingMeta()))
+    with pytest.raises(error) as raised:
+        replay_law(recording, law, delay=change.get("delay", 1))
+    assert needle in str(raised.value) and "\n" not in str(raised.value)

@@ -1,11 +1,16 @@
 """Run a control law open-loop over a recorded block: the torque it would have commanded.
 
-The law, built from the files as `armweight simulate` builds it (make_law, default gains),
-steps once per recorded sample on the logged q, dq and F, with dt the difference of consecutive
-t (the first step: the median period). Its output computed from sample k is compared with the
-recorded motor torque tau_motor of sample k + --delay (the loop delay of the device: the torque
-of one measurement is applied --delay periods later, default 1 as in `armweight simulate`; 0
-before the law's first torque). The law starts from reset, as at the start of a block.
+The law, built from the files as `armweight simulate` builds it (make_law, default gains; a
+robot that runs other gains gives each with --gain KEY=VALUE), steps once per recorded sample
+on the logged q, dq and F, with dt the difference of consecutive t (the first step: the median
+period). Its output computed from sample k is compared with the recorded motor torque tau_motor
+of sample k + --delay (the loop delay of the device: the torque of one measurement is applied
+--delay periods later, default 1 as in `armweight simulate`; 0 before the law's first torque).
+The law starts from reset, as at the start of a block (armweight.control.replay_law).
+
+--gain keys are the gain options of make_law: kp, ki, torque_limit, rate_limit, force_range,
+max_speed, lever_m (numbers), stuck_samples, hold_samples (whole numbers of samples) and
+fallback (zero or transparent).
 
 Written to --out (.csv or .parquet): t, tau_recorded_Nm, tau_law_Nm, difference_Nm (law minus
 recorded), law_mode (0 normal, 1 holding, 2 fallback) and saturated (1 where the law limited
@@ -15,10 +20,11 @@ law reached. Use it to check a law on your own robot's data before switching it 
 
 example:
   armweight replay block_P03.parquet --law ffcm --params params_P03.json --robot robot.json \\
-      --ff ff_ffcm.json --out replay_P03.csv
+      --ff ff_ffcm.json --gain kp=0.2 --gain torque_limit=12 --out replay_P03.csv
 """
 
 import argparse
+import math
 import sys
 
 import numpy as np
@@ -27,11 +33,8 @@ from armweight.cli._common import add_subcommand, check_output_path
 
 __all__ = ["add_parser", "run"]
 
-# Differences at most this large [N·m] count as reproduced (printed as written here).
-_AGREEMENT_NM, _AGREEMENT_TEXT = 1e-9, "1e-9"
-# Delays tried for the hint that another --delay fits the recording better.
-_DELAYS_TRIED = 10
-_MODES = ("normal", "holding", "fallback")
+# Gains that count samples (whole numbers); every other gain but fallback is a number.
+_COUNTS = ("stuck_samples", "hold_samples")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -47,7 +50,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     -------
     argparse.ArgumentParser
         The ``replay`` parser: LOG, ``--law``, ``--params``, ``--robot``, ``--ff``, ``--alpha``,
-        ``--delay`` and ``--out``.
+        ``--gain`` (repeatable), ``--delay`` and ``--out``.
     """
     parser = add_subcommand(subparsers, "replay", sys.modules[__name__])
     parser.add_argument("log", metavar="LOG", help="block recording (t, q, dq, F, tau_motor)")
@@ -59,14 +62,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help="robot compensation (armweight identify-robot)")  # fmt: skip
     parser.add_argument("--ff", metavar="FF.json", help="learned terms (laws fftf, ffcm)")
     parser.add_argument("--alpha", type=float, default=1.0, help="support level (default 1)")
+    parser.add_argument("--gain", action="append", metavar="KEY=VALUE",
+                        help="a gain the robot runs, e.g. kp=0.2 (repeat for each)")  # fmt: skip
     parser.add_argument("--delay", type=int, default=1, metavar="K",
                         help="loop delay of the recording in samples (default 1)")  # fmt: skip
     parser.add_argument("--out", required=True, metavar="OUT", help=".csv or .parquet to write")
     return parser
 
 
-def _check_law(args) -> None:
-    """Refuse an unknown law, or one without the files it needs, before reading anything."""
+def _check_arguments(args) -> None:
+    """Refuse an unknown law, one without the files it needs, or a negative delay, before
+    reading anything."""
     from armweight.control import LAW_NAMES
     from armweight.errors import ArmweightError
 
@@ -76,67 +82,37 @@ def _check_law(args) -> None:
         raise ArmweightError(f"--law {args.law} needs --params PARAMS.json (armweight identify)")
     if args.law in ("fftf", "ffcm") and not args.ff:
         raise ArmweightError(f"--law {args.law} needs --ff FF.json (armweight learn-ff)")
+    if args.delay < 0:
+        raise ArmweightError(f"--delay must be ≥ 0, got {args.delay}")
 
 
-def _check_recording(args, recording) -> None:
-    """Refuse a recording of another protocol, or a delay as long as the recording."""
+def _gains(items) -> dict:
+    """The ``--gain KEY=VALUE`` options as make_law's keywords: a count for the sample counts,
+    the name for ``fallback`` (which the law checks), a finite number for the others."""
+    from armweight.control import GAIN_NAMES
     from armweight.errors import ArmweightError
 
-    protocol = recording.meta.protocol
-    if protocol is not None and protocol.name != "block":
-        raise ArmweightError(
-            f"{recording.name} is a '{protocol.name}' recording; replay needs a block, "
-            "recorded under a force law"
-        )
-    if not 0 <= args.delay < len(recording.data):
-        raise ArmweightError(
-            f"--delay must be ≥ 0 and shorter than the recording ({len(recording.data)} "
-            f"samples), got {args.delay}"
-        )
-
-
-def _periods(t: np.ndarray) -> np.ndarray:
-    """dt [s] of each step: the difference of consecutive t, the median period first."""
-    steps = np.diff(t)
-    return np.concatenate([[np.median(steps)], steps])
-
-
-def _step_through(law, data) -> dict:
-    """The law stepped once per sample from reset: its torque [N·m], mode code and saturation
-    after each step, and the first sample where it left the normal mode with its reason."""
-    law.reset()
-    n = len(data)
-    torque = np.empty(n)
-    mode = np.empty(n, dtype=np.int64)
-    saturated = np.empty(n, dtype=np.int64)
-    first_fault = None
-    inputs = zip(data["q"].tolist(), data["dq"].tolist(), data["F"].tolist(),
-                 _periods(data["t"].to_numpy()).tolist(), strict=True)  # fmt: skip
-    for k, (q, dq, F, dt) in enumerate(inputs):
-        torque[k] = law.step(q=q, dq=dq, F=F, dt=dt)
-        mode[k] = law.mode_code
-        saturated[k] = law.saturated
-        if first_fault is None and mode[k] != 0:
-            first_fault = (k, law.reason)
-    return {"torque": torque, "mode": mode, "saturated": saturated, "first_fault": first_fault}
-
-
-def _delayed(torque: np.ndarray, delay: int) -> np.ndarray:
-    """The torque applied at each sample: the one computed ``delay`` samples before, 0 first."""
-    if delay == 0:
-        return torque.copy()
-    return np.concatenate([np.zeros(delay), torque[:-delay]])
-
-
-def _better_delay(torque, recorded, delay):
-    """(delay, MAE) of a delay that fits the recording at least twice as well, or None."""
-    mae = {d: float(np.mean(np.abs(_delayed(torque, d) - recorded)))
-           for d in range(min(_DELAYS_TRIED, recorded.size - 1) + 1)}  # fmt: skip
-    best = min(mae, key=mae.get)
-    current = float(np.mean(np.abs(_delayed(torque, delay) - recorded)))
-    if best != delay and mae[best] < 0.5 * current:
-        return best, mae[best]
-    return None
+    gains = {}
+    for item in items or ():
+        key, equals, text = (part.strip() for part in item.partition("="))
+        if not equals or not text:
+            raise ArmweightError(f"--gain takes KEY=VALUE, e.g. kp=0.2; got {item!r}")
+        if key not in GAIN_NAMES:
+            raise ArmweightError(f"unknown gain {key!r}; known: {', '.join(GAIN_NAMES)}")
+        if key in gains:
+            raise ArmweightError(f"--gain {key} given twice")
+        if key == "fallback":
+            gains[key] = text
+            continue
+        try:
+            value = int(text) if key in _COUNTS else float(text)
+        except ValueError:
+            what = "a whole number of samples" if key in _COUNTS else "a number"
+            raise ArmweightError(f"--gain {key} takes {what}, got {text!r}") from None
+        if not math.isfinite(value):
+            raise ArmweightError(f"--gain {key} must be finite, got {text!r}")
+        gains[key] = value
+    return gains
 
 
 def _write(frame, out) -> None:
@@ -160,33 +136,35 @@ def _recorded_law(recording):
     return protocol.law if protocol is not None else None
 
 
-def _summary(args, recording, replay, frame) -> str:
+def _summary(args, gains, recording, result) -> str:
     """The lines printed for people: agreement, modes and what was replayed."""
-    difference = np.abs(frame["difference_Nm"].to_numpy())
-    n = difference.size
-    worst = int(np.argmax(difference))
-    within = int(np.count_nonzero(difference <= _AGREEMENT_NM))
-    counts = np.bincount(replay["mode"], minlength=3)
+    from armweight.control import AGREEMENT_NM
+
+    n = len(result.frame)
+    within = round(result.within_share * n)
+    tolerance = np.format_float_scientific(AGREEMENT_NM, trim="-", exp_digits=1)
+    options = [f"alpha {args.alpha:g}"]
+    options += [f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in gains.items()]
     files = [f"params {args.params}" if args.params else None, f"robot {args.robot}",
              f"ff {args.ff}" if args.ff else None]  # fmt: skip
     under = _recorded_law(recording)
     lines = [
-        f"replayed law {args.law} (alpha {args.alpha:g}; {', '.join(f for f in files if f)}) "
+        f"replayed law {args.law} ({', '.join(options)}; {', '.join(f for f in files if f)}) "
         f"over {recording.name}" + (f", recorded under {under}" if under else ""),
-        f"  samples          {n}, delay {args.delay} sample(s), compared with tau_motor",
-        f"  MAE              {float(np.mean(difference)):.3g} N·m",
-        f"  max |difference| {float(difference[worst]):.3g} N·m at t = "
-        f"{float(frame['t'].iloc[worst]):.4f} s",
-        f"  within {_AGREEMENT_TEXT} N·m {100.0 * within / n:.2f} % ({within} of {n})",
-        "  modes            " + ", ".join(f"{m} {c}" for m, c in zip(_MODES, counts, strict=True)),
+        f"  samples          {n}, delay {result.delay} sample(s), compared with tau_motor",
+        f"  MAE              {result.mae_Nm:.3g} N·m",
+        f"  max |difference| {result.max_abs_Nm:.3g} N·m at t = {result.t_of_max_s:.4f} s",
+        f"  within {tolerance} N·m {100.0 * result.within_share:.2f} % ({within} of {n})",
+        "  modes            " + ", ".join(f"{m} {c}" for m, c in result.mode_counts.items()),
     ]
-    if replay["first_fault"] is not None:
-        k, reason = replay["first_fault"]
-        lines.append(f"  first fault      t = {float(frame['t'].iloc[k]):.4f} s: {reason}")
-    hint = _better_delay(replay["torque"], frame["tau_recorded_Nm"].to_numpy(), args.delay)
-    if hint is not None:
-        lines.append(f"  note: --delay {hint[0]} fits this recording better (MAE {hint[1]:.3g} "
-                     "N·m): is that the device's loop delay?")  # fmt: skip
+    if result.first_fault is not None:
+        t, reason = result.first_fault
+        lines.append(f"  first fault      t = {t:.4f} s: {reason}")
+    better = result.best_delay()
+    if better is not None:
+        mae = result.mae_at(better)
+        lines.append(f"  note: --delay {better} fits this recording better (MAE {mae:.3g} N·m): "
+                     "is that the device's loop delay?")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -198,37 +176,26 @@ def run(args) -> int:
     args : argparse.Namespace
         From the parser of :func:`add_parser`: ``log`` (path of the block recording), ``law``
         (its name), ``params``, ``robot`` and ``ff`` (paths or None), ``alpha`` (support level),
-        ``delay`` (loop delay in samples) and ``out``.
+        ``gain`` (``KEY=VALUE`` texts or None), ``delay`` (loop delay in samples) and ``out``.
 
     Returns
     -------
     int
         Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
     """
-    import pandas as pd
-
-    from armweight.control import make_law
+    from armweight.control import make_law, replay_law
     from armweight.io import read_recording, sidecar_path
 
     inputs = [args.log, sidecar_path(args.log), *(f for f in (args.params, args.robot, args.ff)
                                                    if f)]  # fmt: skip
     out = check_output_path(args.out, suffixes={".csv", ".parquet", ".pq"}, protect=inputs)
-    _check_law(args)
-    recording = read_recording(args.log, required=("t", "q", "dq", "F", "tau_motor"))
-    _check_recording(args, recording)
-    law = make_law(args.law, params=args.params, robot=args.robot, ff=args.ff, alpha=args.alpha)
-    replay = _step_through(law, recording.data)
-    recorded = recording.data["tau_motor"].to_numpy()
-    applied = _delayed(replay["torque"], args.delay)
-    frame = pd.DataFrame({
-        "t": recording.t,
-        "tau_recorded_Nm": recorded,
-        "tau_law_Nm": applied,
-        "difference_Nm": applied - recorded,
-        "law_mode": replay["mode"],
-        "saturated": replay["saturated"],
-    })  # fmt: skip
-    print(_summary(args, recording, replay, frame))
-    _write(frame, out)
+    _check_arguments(args)
+    gains = _gains(args.gain)
+    law = make_law(args.law, params=args.params, robot=args.robot, ff=args.ff, alpha=args.alpha,
+                   **gains)  # fmt: skip
+    recording = read_recording(args.log)
+    result = replay_law(recording, law, delay=args.delay)
+    print(_summary(args, gains, recording, result))
+    _write(result.frame, out)
     print(f"wrote {out}")
     return 0

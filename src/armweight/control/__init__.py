@@ -8,6 +8,7 @@ Building a law from parameter files (:mod:`armweight.control.factory`)
 ----------------------------------------------------------------------
 make_law           -- the stable entry point: a law by name from the files the commands write
 LAW_NAMES          -- ``transparent``, ``bc``, ``fftf``, ``ffcm``
+GAIN_NAMES         -- the gain options ``make_law`` takes (those of ``ForceLaw``)
 read_support       -- the weight model of a ``sagittal_weight`` file (``armweight identify``)
 read_robot         -- the V(14) compensation of a ``robot_dynamics`` file
 read_feedforward   -- the learned terms of a ``feedforward`` file (``armweight learn-ff``)
@@ -23,9 +24,16 @@ RobotCompensation  -- the robot-dynamics compensation V(14) every law runs over
 Learning the feedforward, V section 2.2 (:mod:`armweight.control.learning`)
 ---------------------------------------------------------------------------
 learn_feedforward  -- the FFTF or FFCM line fitted to logged blocks (FeedforwardFit)
+
+Checking a law on recorded data (:mod:`armweight.control.replay`)
+-----------------------------------------------------------------
+replay_law         -- a law run open-loop over a recorded block, beside its ``tau_motor``
+ReplayResult       -- its tidy frame, MAE, largest difference, modes, first fault, best delay
+AGREEMENT_NM       -- 1e-9 N·m: a difference that counts as the recorded torque reproduced
 """
 
 from armweight.control.factory import (
+    _GAINS,
     LAW_NAMES,
     make_law,
     read_feedforward,
@@ -33,13 +41,22 @@ from armweight.control.factory import (
     read_support,
 )
 from armweight.control.laws import Feedforward, ForceLaw, SupportModel
+from armweight.control.replay import AGREEMENT_NM, ReplayResult, replay_law
 from armweight.control.transparent import TransparentLaw
 from armweight.models.robot import RobotCompensation
 
+#: The gain options of :func:`make_law` (keywords of :class:`ForceLaw`): ``lever_m``, ``kp``,
+#: ``ki``, ``torque_limit``, ``rate_limit``, ``force_range``, ``max_speed``, ``stuck_samples``,
+#: ``hold_samples``, ``fallback``.
+GAIN_NAMES = _GAINS
+
 __all__ = [
+    "AGREEMENT_NM",
+    "GAIN_NAMES",
     "LAW_NAMES",
     "Feedforward",
     "ForceLaw",
+    "ReplayResult",
     "RobotCompensation",
     "SupportModel",
     "TransparentLaw",
@@ -47,4 +64,5 @@ __all__ = [
     "read_feedforward",
     "read_robot",
     "read_support",
+    "replay_law",
 ]
