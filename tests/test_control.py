@@ -333,6 +333,8 @@ def test_the_rate_limit_counts_as_saturation_for_anti_windup():
         {"support": SupportModel(m_eq_kg=-1.0)},
         {"robot": RobotCompensation(coulomb_Nm=0.05, coulomb_velocity_rad_s=0.0)},
         {"feedforward": Feedforward(fftf_slope=math.inf)},
+        {"lever_m": -0.18},  # would silently mean "the model's lever" in the core
+        {"lever_m": math.nan},
     ],
 )
 def test_laws_refuse_parameters_that_would_give_nan(broken):

@@ -33,7 +33,7 @@ AGREEMENT_NM       -- 1e-9 N·m: a difference that counts as the recorded torque
 """
 
 from armweight.control.factory import (
-    _GAINS,
+    GAIN_NAMES,
     LAW_NAMES,
     make_law,
     read_feedforward,
@@ -44,11 +44,6 @@ from armweight.control.laws import Feedforward, ForceLaw, SupportModel
 from armweight.control.replay import AGREEMENT_NM, ReplayResult, replay_law
 from armweight.control.transparent import TransparentLaw
 from armweight.models.robot import RobotCompensation
-
-#: The gain options of :func:`make_law` (keywords of :class:`ForceLaw`): ``lever_m``, ``kp``,
-#: ``ki``, ``torque_limit``, ``rate_limit``, ``force_range``, ``max_speed``, ``stuck_samples``,
-#: ``hold_samples``, ``fallback``.
-GAIN_NAMES = _GAINS
 
 __all__ = [
     "AGREEMENT_NM",

@@ -27,12 +27,15 @@ from armweight.errors import ArmweightError
 from armweight.io.params import read_params
 from armweight.models.robot import RobotCompensation
 
-__all__ = ["LAW_NAMES", "make_law", "read_feedforward", "read_robot", "read_support"]
+__all__ = ["GAIN_NAMES", "LAW_NAMES", "make_law", "read_feedforward", "read_robot", "read_support"]
 
 #: Names accepted by :func:`make_law`.
 LAW_NAMES = ("transparent", "bc", "fftf", "ffcm")
 
-_GAINS = tuple(
+#: The gain options of :func:`make_law` (keywords of :class:`ForceLaw`): ``lever_m``, ``kp``,
+#: ``ki``, ``torque_limit``, ``rate_limit``, ``force_range``, ``max_speed``, ``stuck_samples``,
+#: ``hold_samples``, ``fallback``.
+GAIN_NAMES = tuple(
     name
     for name in inspect.signature(ForceLaw).parameters
     if name not in ("robot", "support", "feedforward", "alpha", "name")
@@ -165,9 +168,9 @@ def make_law(name, params=None, robot=None, ff=None, alpha=1.0, **gains) -> Forc
     """
     if name not in LAW_NAMES:
         raise ArmweightError(f"unknown law {name!r}; choose one of {', '.join(LAW_NAMES)}")
-    unknown = sorted(set(gains) - set(_GAINS))
+    unknown = sorted(set(gains) - set(GAIN_NAMES))
     if unknown:
-        raise ArmweightError(f"unknown option(s) {unknown}; known: {', '.join(_GAINS)}")
+        raise ArmweightError(f"unknown option(s) {unknown}; known: {', '.join(GAIN_NAMES)}")
     if robot is None:
         raise ArmweightError(
             "robot= is required: the robot-dynamics file of `armweight identify-robot`"

@@ -163,6 +163,8 @@ class ForceLaw(_core.ForceLaw):
         fallback="zero",
         name="law",
     ):
+        if lever_m is not None and not lever_m >= 0:  # the core reads < 0 as "the model's"
+            raise ArmweightError(f"lever_m must be ≥ 0 m (None: the weight model's), got {lever_m}")
         try:
             super().__init__(
                 robot.native(),
