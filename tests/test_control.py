@@ -361,3 +361,17 @@ def test_identify_robot_does_not_replace_a_sidecar(tmp_path, capsys):
     assert main(["identify-robot", str(run), "--out", str(other)]) == 2
     assert "not a 'robot_dynamics' file" in capsys.readouterr().err
     assert other.read_text() == '{"sample_rate_hz": 1000}'
+
+
+def test_the_native_weight_model_is_the_identifications_v7():
+    # The law's V(7) (native) and the one the identification fits (numpy, with its Jacobian)
+    # are the same function: a law tracks exactly the model that was identified.
+    from armweight.models.sagittal import interaction_force, phi_of_q
+
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-1.5, 0.7, 200)
+    for coeffs in [(0.21,), (0.21, 0.05), (0.18, -0.04, 0.02)]:
+        model = SupportModel(m_eq_kg=1.93, phi_poly_rad=coeffs, lever_m=0.18)
+        native = np.array([model.force(x) for x in q])
+        np.testing.assert_allclose(native, interaction_force(q, 1.93, phi_of_q(q, coeffs)),
+                                   rtol=1e-14, atol=1e-13)  # fmt: skip
