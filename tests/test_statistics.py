@@ -416,6 +416,36 @@ def test_bad_input_is_one_clear_line():
         _one_line(excinfo)
 
 
+def test_noise_free_data_are_refused_not_given_f_1e30():
+    # additive subject, method and pose effects, no noise: every error SS is rounding (~1e-32);
+    # before the relative tolerance rm_anova returned F ≈ 6e30 (and F = 18.6 for the null
+    # interaction, from rounding alone) and mixed_model t ≈ 3e5 with p ≈ 1e-206
+    rows = [
+        (s, m, p, 0.3 + 0.1 * s + 0.05 * i + 0.02 * j)
+        for s in range(6)
+        for i, m in enumerate("ABC")
+        for j, p in enumerate(["P1", "P2", "P3"])
+    ]
+    d = pd.DataFrame(rows, columns=["subject", "method", "pose", "MEI"])
+    for call in (
+        lambda: S.rm_anova(d, dv="MEI", within=["method", "pose"], subject="subject"),
+        lambda: S.rm_anova(d, dv="MEI", within="method", subject="subject", aggregate="mean"),
+        lambda: S.mixed_model(d),
+    ):
+        with pytest.raises(ArmweightError, match="no residual variability") as excinfo:
+            call()
+        _one_line(excinfo)
+    # units do not matter (relative tolerance), and a residual of 1e-5 of the spread is accepted
+    d["MEI"] *= 1e-9
+    with pytest.raises(ArmweightError, match="no residual variability"):
+        S.rm_anova(d, dv="MEI", within="method", subject="subject", aggregate="mean")
+    d["MEI"] += 1e-14 * np.random.default_rng(0).normal(size=len(d))
+    assert np.isfinite(
+        S.rm_anova(d, dv="MEI", within=["method", "pose"], subject="subject").F
+    ).all()
+    assert S.mixed_model(d).converged
+
+
 # ---------------------------------------------------------------------------------------------
 # calibration under simulated nulls
 # ---------------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ import pandas as pd
 from scipy import linalg, stats
 
 from armweight.errors import ArmweightError
-from armweight.evaluate.statistics._common import _wide
+from armweight.evaluate.statistics._common import _require_residual, _wide
 
 __all__ = ["rm_anova"]
 
@@ -66,6 +66,11 @@ def rm_anova(data, *, dv, within, subject, aggregate=None) -> pd.DataFrame:
     F(2,36) = 36.7 with η² = 0.67 and F(3,54) = 553 with η² = 0.97 are partial η²);
     ``ng2`` the generalised η², comparable across designs (Bakeman 2005).
 
+    An effect whose ``SS_error`` is at most 1e-12 of the total sum of squares of ``Y`` (noise-free
+    data: rounding noise) raises :class:`~armweight.errors.ArmweightError` rather than returning
+    F ≈ 1e30 (pingouin returns F = inf, p = 0); the ratio is relative so that it does not depend
+    on the units of ``dv``.
+
     References
     ----------
     .. [1] Greenhouse S.W., Geisser S., 1959, On methods in the analysis of profile data,
@@ -103,6 +108,7 @@ def rm_anova(data, *, dv, within, subject, aggregate=None) -> pd.DataFrame:
             (f"{factors[0]} * {factors[1]}", np.kron(H[0], H[1])),
         ]
     ss_subjects = k * float(((Y.mean(axis=1) - Y.mean()) ** 2).sum())
+    ss_total = float(((Y - Y.mean()) ** 2).sum())
     rows = []
     for source, C in effects:
         Z = Y @ C
@@ -110,8 +116,7 @@ def rm_anova(data, *, dv, within, subject, aggregate=None) -> pd.DataFrame:
         zbar = Z.mean(axis=0)
         ss = n * float(zbar @ zbar)
         ss_error = float(((Z - zbar) ** 2).sum())
-        if not ss_error > 0:
-            raise ArmweightError(f"no within-subject variability for '{source}': F is undefined")
+        _require_residual(ss_error, ss_total, f"'{source}'")
         ddof1, ddof2 = q, q * (n - 1)
         F = (ss / ddof1) / (ss_error / ddof2)
         S = np.atleast_2d(np.cov(Z, rowvar=False))

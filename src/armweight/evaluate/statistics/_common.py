@@ -79,6 +79,22 @@ def _wide(data, *, dv, factors, subject, aggregate):
     return wide, levels
 
 
+#: An error sum of squares at most this fraction of the total sum of squares is treated as zero.
+#: Rounding leaves relative residuals of about 1e-16 per value (an SS ratio near 1e-30); 1e-12 is
+#: a residual standard deviation of one millionth of the data's spread, finer than any
+#: measurement, so the test refuses rounding noise and nothing measured.
+NOISE_FREE_RATIO = 1e-12
+
+
+def _require_residual(ss_error: float, ss_total: float, what: str) -> None:
+    """Refuse an F or t statistic whose error term is rounding noise (``NOISE_FREE_RATIO``)."""
+    if not ss_error > NOISE_FREE_RATIO * ss_total:
+        raise ArmweightError(
+            f"no residual variability for {what} (error SS {ss_error:.3g} ≤ 1e-12 × total SS "
+            f"{ss_total:.3g}): the data are noise-free and the statistic is undefined"
+        )
+
+
 def _holm(p: np.ndarray) -> np.ndarray:
     """Holm's step-down adjustment (Holm 1979)."""
     p = np.asarray(p, float)

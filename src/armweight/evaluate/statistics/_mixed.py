@@ -15,7 +15,11 @@ import pandas as pd
 from scipy import stats
 
 from armweight.errors import ArmweightError
-from armweight.evaluate.statistics._common import _factor_levels, _require_columns
+from armweight.evaluate.statistics._common import (
+    _factor_levels,
+    _require_columns,
+    _require_residual,
+)
 
 __all__ = ["MixedModelResult", "mixed_model"]
 
@@ -187,6 +191,15 @@ def _residual_dof(dof, *, n_obs, n_groups, n_params) -> float:
     return dof
 
 
+def _require_within_noise(y, X, groups) -> None:
+    """Refuse noise-free data: the fixed-effect-per-group least squares must leave a residual."""
+    dummies = pd.get_dummies(pd.Series(groups), dtype=float).to_numpy()
+    design = np.column_stack([dummies, X.to_numpy()[:, 1:]])
+    fitted = design @ np.linalg.lstsq(design, y, rcond=None)[0]
+    ss_total = float(((y - y.mean()) ** 2).sum())
+    _require_residual(float(((y - fitted) ** 2).sum()), ss_total, "the mixed model's residual")
+
+
 def _coefficients(fit, names, *, y_scale, dof):
     """REML fixed effects in the units of ``dv``, their covariance and the coefficient table."""
     p = len(names)
@@ -284,6 +297,10 @@ def mixed_model(
     with few subjects. The t statistic of the intercept has fewer effective dofs (between
     subjects); it is rarely of interest.
 
+    Noise-free data (the residual sum of squares of the model with a fixed effect per group at
+    most 1e-12 of the total, i.e. rounding noise) raise :class:`~armweight.errors.ArmweightError`:
+    σ² would be estimated at the optimiser's tolerance and every t statistic be ≈ 1e6.
+
     The model is fitted to ``dv / sd(dv)`` and the estimates scaled back (``beta``, ``cov_beta``,
     variances; the LR statistics are scale-free). Without this, statsmodels' boundary check
     (random-effect variance < 0.01 in the units of ``dv``) fires for every MEI-sized variable.
@@ -331,6 +348,7 @@ def mixed_model(
     if not y_scale > 0:
         raise ArmweightError(f"'{dv}' is constant; there is nothing to model")
     y = y / y_scale
+    _require_within_noise(y, X, groups)
     fit, converged, messages = _fit_mixed(y, X, groups, reml=True, label="REML")
     beta, cov_beta, coefficients = _coefficients(fit, names, y_scale=y_scale, dof=dof)
     lr_tests, lr_converged, lr_messages = _lr_tests(
