@@ -371,3 +371,15 @@ def test_a_sidecar_with_a_byte_order_mark_is_read(tmp_path, capsys):
     side.write_bytes(b"\xef\xbb\xbf" + side.read_bytes())
     assert main(["identify", str(calib), "--trim-start", "0.00"]) == 0
     assert "with JM" in capsys.readouterr().out
+
+
+def test_a_european_export_is_identified_with_a_note(tmp_path, capsys, frame):
+    # issue 14: a ';'-separated export with decimal commas was refused as "missing ['t;q;F']".
+    text = frame.to_csv(index=False, sep=";", decimal=",")
+    calib = tmp_path / "eu.csv"
+    calib.write_text(text, encoding="utf-8")
+    assert main(["identify", str(calib)]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    assert captured.out.startswith("note: eu.csv: read as a ';'-separated table with decimal")
+    assert "eu.csv: 8 holds" in captured.out

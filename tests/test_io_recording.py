@@ -734,3 +734,67 @@ def test_params_without_common_fields_are_refused(tmp_path):
     with pytest.raises(ArmweightError, match=r"lacks \['provenance'\]"):
         write_params(tmp_path / "params.json", incomplete)
     assert listing(tmp_path) == []
+
+
+# ------------------------------------------------------------ hostile files (issue 14)
+# A file must be refused in bounded memory and in one short line: the scan before pandas
+# refuses NUL bytes, non-UTF-8 text and absurd lines, so pandas never sees them.
+
+
+@pytest.fixture
+def pandas_must_not_read(monkeypatch):
+    """Make ``pandas.read_csv`` fail loudly: the refusal must come before pandas reads."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("pandas.read_csv was called on a file the scan should refuse")
+
+    monkeypatch.setattr(pd, "read_csv", refuse)
+
+
+@pytest.mark.parametrize(
+    ("content", "needle"),
+    [
+        pytest.param(b"\0" * (4 << 20), "NUL bytes (byte 0)", id="nul-4MB"),
+        pytest.param(b"t,q,F\n0,0,1\n" + b"\0" * (3 << 20), "NUL bytes (byte 12)", id="nul-tail"),
+        pytest.param(b"t,q,F\n" + b"7" * (3 << 20) + b"\n", "a line is over", id="long-line"),
+        pytest.param(b"t" * (2 << 20), "a line is over", id="long-header"),
+        pytest.param("t,q,F,café\n0,0,1,2\n".encode("latin-1"), "not UTF-8", id="latin-1"),
+    ],
+)
+def test_hostile_csv_is_refused_before_pandas_in_one_short_line(
+    tmp_path, pandas_must_not_read, content, needle
+):
+    message = read_error(write_file(tmp_path / "disk.csv", content))
+    assert_names(message, ["disk.csv: ", "cannot be read as CSV", needle])
+    assert len(message) < 160 and "\n" not in message, message
+
+
+def test_parquet_numbers_stored_as_text_are_refused(tmp_path, table):
+    frame = table.drop(columns=["pose"], errors="ignore").assign(F=table["F"].astype(str))
+    path = tmp_path / "text.parquet"
+    frame.to_parquet(path, index=False)
+    message = read_error(path)
+    assert_names(message, ["text.parquet: ", "column 'F'", "stored as text", "float64"])
+    assert len(message) < 160, message
+
+
+def test_european_export_is_read_with_a_note(tmp_path):
+    from armweight.io import RecordingNote
+
+    body = "t;q;F;law\n0,000;0,10;5,25;jm\n0,001;-0,20;5,5;jm\n0,002;1,5e-1;6;jm\n"
+    path = write_file(tmp_path / "eu.csv", body)
+    with pytest.warns(RecordingNote, match=r"eu\.csv: read as a ';'-separated .*decimal commas"):
+        recording = read_recording(path)
+    assert recording.t.tolist() == [0.0, 0.001, 0.002]
+    assert recording.q.tolist() == [0.1, -0.2, 0.15]
+    assert recording.F.tolist() == [5.25, 5.5, 6.0]
+    assert recording.data["law"].tolist() == ["jm"] * 3
+
+
+def test_semicolon_export_with_decimal_points_is_read(tmp_path):
+    from armweight.io import RecordingNote
+
+    path = write_file(tmp_path / "semi.csv", "t;q;F\n0.0;0.1;5.25\n0.001;0.2;5.5\n")
+    with pytest.warns(RecordingNote, match=r"';'-separated table \("):
+        recording = read_recording(path)
+    assert recording.F.tolist() == [5.25, 5.5]

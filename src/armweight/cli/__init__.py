@@ -40,6 +40,7 @@ armweight ...
 import argparse
 import os
 import sys
+import warnings
 
 from armweight.cli import (
     analyze,
@@ -115,9 +116,14 @@ def main(argv=None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.run(args) or 0)
+        with warnings.catch_warnings():
+            from armweight.io.recording import RecordingNote
+
+            warnings.simplefilter("always", RecordingNote)
+            warnings.showwarning = _show_note(warnings.showwarning)
+            return int(args.run(args) or 0)
     except ArmweightError as error:
-        print(f"armweight {args.command}: error: {error}", file=sys.stderr)
+        print(f"armweight {args.command}: error: {_one_line(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"armweight {args.command}: interrupted", file=sys.stderr)
@@ -126,3 +132,27 @@ def main(argv=None) -> int:
         # The reader went away (`armweight identify ... | head`): not an error of ours.
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silences the flush at exit
         return 0
+
+
+# The longest error message printed; the sources keep theirs shorter, this is a safety net.
+_MAX_MESSAGE = 400
+
+
+def _one_line(error) -> str:
+    """An error's message on one line (whitespace collapsed), cut to ``_MAX_MESSAGE``."""
+    text = " ".join(str(error).split())
+    return text if len(text) <= _MAX_MESSAGE else text[: _MAX_MESSAGE - 3] + "..."
+
+
+def _show_note(show):
+    """A ``warnings.showwarning`` that prints a :class:`~armweight.io.RecordingNote` as one
+    ``note:`` line on stdout and passes any other warning to ``show``."""
+    from armweight.io.recording import RecordingNote
+
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RecordingNote):
+            print(f"note: {message}")
+        else:
+            show(message, category, filename, lineno, file, line)
+
+    return showwarning

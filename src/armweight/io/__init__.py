@@ -6,6 +6,7 @@ read_recording          -- read and validate a CSV or Parquet recording and its 
 write_recording         -- write one and its sidecar, each file atomically
 validate_recording      -- check a table against ``docs/formats.md``, with clean dtypes
 Recording, RecordingMeta -- a validated table, and its sidecar's metadata
+RecordingNote           -- the warning that says how an unusual CSV (``;``, decimal commas) was read
 sidecar_path            -- the sidecar of a recording: the same stem with ``.json``
 SAGITTAL_COLUMNS        -- the columns of a sagittal recording
 
@@ -33,6 +34,7 @@ from armweight.io.recording import (
     SAGITTAL_COLUMNS,
     Recording,
     RecordingMeta,
+    RecordingNote,
     read_recording,
     sidecar_path,
     validate_recording,
@@ -47,6 +49,7 @@ __all__ = [
     "Protocol",
     "Recording",
     "RecordingMeta",
+    "RecordingNote",
     "atomic_path",
     "file_sha256",
     "provenance",

@@ -14,6 +14,8 @@ robot or from the simulator.
 
 import json
 import math
+import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,6 +30,7 @@ __all__ = [
     "SAGITTAL_COLUMNS",
     "Recording",
     "RecordingMeta",
+    "RecordingNote",
     "read_recording",
     "sidecar_path",
     "validate_recording",
@@ -44,6 +47,25 @@ _STRICT_PREFIXES = ("emg_", "q_")
 _SIDECAR_FIELDS = ("sample_rate_hz", "l_m", "subject", "device", "notes")
 # Relative disagreement tolerated between the sidecar rate and the median sample interval.
 _RATE_TOLERANCE = 0.05
+# A CSV is scanned in blocks of this size before pandas reads it (bounded memory).
+_SCAN_BYTES = 1 << 20
+# The longest CSV line accepted [bytes]: a row of hundreds of channels is far shorter.
+_MAX_LINE_BYTES = 1 << 16
+# Most characters of a file's content quoted in a message.
+_QUOTE_CHARS = 24
+# A number written with a decimal comma (a European spreadsheet's export).
+_DECIMAL_COMMA = re.compile(r"^\s*[-+]?\d+,\d+(?:[eE][-+]?\d+)?\s*$")
+
+
+class RecordingNote(UserWarning):
+    """How a recording was read when it departs from the plain format (a ``;``-separated CSV
+    with decimal commas): a warning, which the command line prints as a ``note:`` line."""
+
+
+def _quote(value) -> str:
+    """``repr`` of a file's content, cut to a few dozen characters."""
+    text = repr(value)
+    return text if len(text) <= _QUOTE_CHARS else text[: _QUOTE_CHARS - 3] + "..."
 
 
 @dataclass(frozen=True)
@@ -202,31 +224,86 @@ def _meta_from_dict(raw: dict, name: str) -> RecordingMeta:
     return RecordingMeta(**values, protocol=protocol, extra=extra)
 
 
+def _scan_csv(path: Path) -> dict:
+    """``pandas.read_csv`` options for a CSV text file, checked in bounded memory first.
+
+    The file is read in blocks: NUL bytes (binary data, a disk that lost its content), a first
+    block that is not UTF-8 or a line longer than ``_MAX_LINE_BYTES`` is refused before pandas
+    sees it. A header without a comma but with ``;`` (or a tab) sets the separator, and data
+    with decimal commas under ``;`` sets the decimal mark, with a :class:`RecordingNote`.
+    """
+    head, line = b"", 0
+    unreadable = "cannot be read as CSV: {}; check the file or export it again"
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(_SCAN_BYTES), b""):
+            offset = handle.tell() - len(block)
+            nul = block.find(b"\0")
+            if nul >= 0:
+                where = f"NUL bytes (byte {offset + nul}), binary data or a damaged disk"
+                _fail(path.name, unreadable.format(where))
+            head = head or block
+            lines = block.split(b"\n")
+            longest = max([line + len(lines[0]), *map(len, lines[1:-1])])
+            line = len(lines[-1]) if len(lines) > 1 else line + len(lines[0])
+            if max(longest, line) > _MAX_LINE_BYTES:
+                _fail(path.name, unreadable.format(f"a line is over {_MAX_LINE_BYTES} bytes"))
+    try:
+        text = head.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        if error.start < len(head) - 3:  # not merely a character cut by the block's end
+            where = f"not UTF-8 text (byte 0x{head[error.start]:02x} at {error.start})"
+            _fail(path.name, f"cannot be read as CSV: {where}; export the CSV as UTF-8")
+        text = head[: error.start].decode("utf-8-sig")
+    rows = text.splitlines()
+    header = rows[0] if rows else ""
+    if "," in header or not (";" in header or "\t" in header):
+        return {}
+    sep = ";" if ";" in header else "\t"
+    cells = [cell for row in rows[1:50] for cell in row.split(sep)]
+    options = {"sep": sep}
+    if any(_DECIMAL_COMMA.match(cell) for cell in cells):
+        options["decimal"] = ","
+    shown = "a tab" if sep == "\t" else "';'"
+    mark = " with decimal commas" if "decimal" in options else ""
+    note = f"{path.name}: read as a {shown}-separated table{mark} (a spreadsheet's export)"
+    warnings.warn(note, RecordingNote, stacklevel=4)
+    return options
+
+
 def _read_table(path: Path) -> pd.DataFrame:
     suffix = path.suffix.lower()
     if not path.exists():
         _fail(path.name, f"no such file ({path}); check the path")
     if path.is_dir():
         _fail(path.name, "is a folder, not a recording; give a .csv or .parquet file")
+    kind = "CSV" if suffix in _CSV_SUFFIXES else "Parquet"
+    options = _scan_csv(path) if suffix in _CSV_SUFFIXES else {}
     try:
         if suffix in _CSV_SUFFIXES:
-            return pd.read_csv(path)
+            return pd.read_csv(path, **options)
         if suffix in _PARQUET_SUFFIXES:
             return pd.read_parquet(path)
     except pd.errors.EmptyDataError:
         _fail(path.name, "the file is empty; it needs a header row with t, q, F and data rows")
     except (OSError, UnicodeDecodeError, ValueError, pd.errors.ParserError) as exc:
-        kind = "CSV" if suffix in _CSV_SUFFIXES else "Parquet"
-        first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        _fail(path.name, f"cannot be read as {kind} ({first_line}); check the file is not corrupt")
+        _fail(path.name, f"cannot be read as {kind} ({_first_line(exc)}); check the file is not "
+              "corrupt")  # fmt: skip
     except Exception as exc:  # pyarrow raises its own hierarchy on corrupt Parquet
         if type(exc).__module__.startswith("pyarrow"):
-            _fail(path.name, f"cannot be read as Parquet ({exc}); check the file is not corrupt")
+            _fail(path.name, f"cannot be read as Parquet ({_first_line(exc)}); check the file is "
+                  "not corrupt")  # fmt: skip
         raise
     _fail(
         path.name,
         f"unknown file type '{suffix}'; recordings are .csv or .parquet (see docs/formats.md)",
     )
+
+
+def _first_line(exc: Exception) -> str:
+    """The first line of an exception's message, cut to 80 characters."""
+    text = str(exc).strip()
+    first = text.splitlines()[0] if text else type(exc).__name__
+    return first if len(first) <= 80 else first[:77] + "..."
 
 
 def _numeric_column(df: pd.DataFrame, column: str, name: str) -> np.ndarray:
@@ -243,10 +320,16 @@ def _numeric_column(df: pd.DataFrame, column: str, name: str) -> np.ndarray:
             row = int(np.flatnonzero(bad.to_numpy())[0])
             _fail(
                 name,
-                f"column '{column}' is not numeric (row {row}: {series.iloc[row]!r}); "
+                f"column '{column}' is not numeric (row {row}: {_quote(series.iloc[row])}); "
                 "write plain numbers in SI units",
             )
-        series = converted
+        # Every cell reads as a number but the column stores text (a Parquet string column):
+        # converting it silently would hide a wrong export.
+        _fail(
+            name,
+            f"column '{column}' holds numbers stored as text (type {series.dtype}, row 0: "
+            f"{_quote(series.iloc[0])}); store it as float64",
+        )
     values = series.to_numpy(dtype=float, na_value=np.nan)
     finite = np.isfinite(values)
     if not finite.all():
@@ -310,13 +393,16 @@ def _checked_columns(data, *, required, name) -> pd.DataFrame:
     columns = [str(c).strip() for c in data.columns]
     duplicated = sorted({c for c in columns if columns.count(c) > 1})
     if duplicated:
-        _fail(name, f"duplicated column(s) {duplicated}; each channel appears once")
+        shown = ", ".join(_quote(c) for c in duplicated[:4])
+        _fail(name, f"duplicated column(s) [{shown}]; each channel appears once")
     data = data.set_axis(columns, axis=1)
     missing = [c for c in required if c not in data.columns]
     if missing:
+        found = ", ".join(_quote(c) for c in columns[:5]) + (", ..." if len(columns) > 5 else "")
+        found = f"[{found}]"
         _fail(
             name,
-            f"missing required column(s) {missing} (found {columns[:8]}); "
+            f"missing required column(s) {missing} (found {found}); "
             f"a sagittal recording needs {list(required)}, see docs/formats.md",
         )
     if len(data) < 2:
