@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import numpy as np
 import pandas as pd
@@ -375,3 +376,41 @@ def test_the_native_weight_model_is_the_identifications_v7():
         native = np.array([model.force(x) for x in q])
         np.testing.assert_allclose(native, interaction_force(q, 1.93, phi_of_q(q, coeffs)),
                                    rtol=1e-14, atol=1e-13)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("tau", "needle"),
+    [
+        pytest.param(np.zeros, "constant (0 N·m on every sample)", id="zero-torque"),
+        pytest.param(lambda shape: np.full(shape, 1.5), "constant (1.5 N·m", id="constant"),
+    ],
+)
+def test_robot_identification_refuses_a_torque_that_cannot_identify_v14(tau, needle):
+    # issue 14: an all-zero torque was fitted as inertia 0, R² 0 and written.
+    t, q, _ = _v14_run(0)
+    with pytest.raises(IdentificationError, match=re.escape(needle)):
+        identify_robot(t, q, tau(t.shape))
+
+
+def test_robot_identification_refuses_a_joint_that_barely_moves():
+    t, q, tau = _v14_run(0)
+    with pytest.raises(IdentificationError, match=r"does not move the joint enough \(0\.57°"):
+        identify_robot(t, 1e-2 * (q - q.mean()) / np.ptp(q) - 0.3, tau)
+
+
+def test_robot_identification_prints_a_readable_condition_number():
+    # issue 14: a rank-deficient run printed "condition number 12345678901234567".
+    t = np.arange(0.0, 60.0, 1e-3)
+    q = -0.3 + t / 60.0  # a ramp: dq and tanh(dq/ω_C) are the same column, ddq is zero
+    with pytest.raises(IdentificationError, match=r"condition number (\d\.\de[+]\d\d|inf)\)"):
+        identify_robot(t, q, np.cos(q))
+
+
+def test_identify_robot_cli_refuses_a_run_without_torque(tmp_path, capsys):
+    t, q, _ = _v14_run(0)
+    run = tmp_path / "flat.csv"
+    pd.DataFrame({"t": t, "q": q, "tau_motor": 0.0}).to_csv(run, index=False)
+    assert main(["identify-robot", str(run), "--out", str(tmp_path / "robot.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "motor torque is constant" in err, err
+    assert not (tmp_path / "robot.json").exists()

@@ -71,7 +71,7 @@ def run(args) -> int:
     )
     print(
         f"{recording.name}: {fit.n_samples} samples, V(14) fit, RMS residual "
-        f"{fit.rmse_Nm:.4f} N·m, R² {fit.r2:.4f}, condition {fit.condition_number:.1f}"
+        f"{fit.rmse_Nm:.4f} N·m, R² {fit.r2:.4f}, condition number {fit.condition_number:.3g}"
     )
     print()
     print(f"{'parameter':<18}{'value':>12}  {'95% CI':<26}unit")

@@ -99,6 +99,10 @@ class RobotFit:
         }
 
 
+# The least range of motion [rad] (3°) over which V(14)'s terms can be told apart.
+_MIN_SPAN_RAD = np.radians(3.0)
+
+
 def newey_west_covariance(X, e, lags):
     """Newey–West (Bartlett kernel) covariance of OLS coefficients.
 
@@ -181,11 +185,23 @@ def identify_robot(
     scale = np.linalg.norm(X, axis=0)
     if np.any(scale == 0):
         raise IdentificationError("the run does not move the joint: nothing to identify")
-    condition = float(np.linalg.cond(X / scale))
-    if condition > 1e4:
+    span = float(np.ptp(q[keep]))
+    if span < _MIN_SPAN_RAD:
         raise IdentificationError(
-            f"the run does not excite every term of V(14) (condition number {condition:.0f}); "
+            f"the run does not move the joint enough ({np.degrees(span):.2g}° of range): "
             "move over the whole range, in both directions, at several speeds"
+        )
+    condition = float(np.linalg.cond(X / scale))
+    if not condition <= 1e4:
+        raise IdentificationError(
+            f"the run does not excite every term of V(14) (condition number {condition:.2g}); "
+            "move over the whole range, in both directions, at several speeds"
+        )
+    y_span = float(np.ptp(y))
+    if not y_span > 1e-9 * max(1.0, float(np.max(np.abs(y)))):
+        raise IdentificationError(
+            f"the motor torque is constant ({float(y[0]):.4g} N·m on every sample): it cannot "
+            "identify V(14); log the torque the motor applied (column tau_motor)"
         )
     theta, *_ = np.linalg.lstsq(X, y, rcond=None)
     residual = y - X @ theta
