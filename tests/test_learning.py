@@ -150,3 +150,19 @@ def test_simulate_does_not_overwrite_its_inputs(tmp_path, capsys):
     assert main(argv) == 2
     assert "would overwrite the input file" in capsys.readouterr().err
     assert params.read_text() == '{"kind": "sagittal_weight"}'
+
+
+@pytest.mark.parametrize("copy", [False, True], ids=["same-path", "same-content"])
+def test_learn_ff_refuses_a_log_given_twice(tmp_path, capsys, copy):
+    # issue 14: the same log twice was counted twice and narrowed the interval.
+    bc = [write_recording(_block(s), tmp_path / f"bc{s}.parquet") for s in range(3)]
+    twin = tmp_path / "twin.parquet"
+    if copy:
+        twin.write_bytes(bc[0].read_bytes())
+    logs = [*bc, twin if copy else bc[0]]
+    out = tmp_path / "ff.json"
+    assert main(["learn-ff", *map(str, logs), "--stage", "fftf", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    needle = "has the same content as bc0.parquet" if copy else "bc0.parquet given twice"
+    assert err.count("\n") == 1 and needle in err, err
+    assert not out.exists()

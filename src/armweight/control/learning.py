@@ -111,6 +111,7 @@ def learn_feedforward(recordings, *, stage="fftf", subject=None) -> FeedforwardF
     """
     if stage not in ("fftf", "ffcm"):
         raise ArmweightError(f"stage must be 'fftf' or 'ffcm', got {stage!r}")
+    _refuse_duplicates(recordings)
     chunks, rows = [], []
     excluded = 0
     for index, rec in enumerate(recordings):
@@ -150,6 +151,20 @@ def learn_feedforward(recordings, *, stage="fftf", subject=None) -> FeedforwardF
         ci_method=method,
         per_recording=pd.DataFrame(rows),
     )
+
+
+def _refuse_duplicates(recordings) -> None:
+    """An ArmweightError when a recording is given twice (same path or same content): counted
+    twice, it would narrow the interval with no new information."""
+    seen = {}
+    for rec in recordings:
+        keys = [("path", rec.source.resolve())] if rec.source is not None else []
+        keys += [("content", rec.sha256)] if rec.sha256 is not None else []
+        for key in keys:
+            if key in seen:
+                how = "given twice" if key[0] == "path" else f"has the same content as {seen[key]}"
+                raise ArmweightError(f"{rec.name} {how}; give each block's log once")
+            seen[key] = rec.name
 
 
 def _trial_samples(rec, *, stage):
