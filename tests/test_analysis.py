@@ -415,3 +415,48 @@ def test_too_few_subjects_skip_the_statistics_with_a_note(study, tmp_path):
     assert not (out / "stats_tracking.csv").exists()
     notes = json.loads((out / "analysis.json").read_text())["notes"]
     assert any("stats_tracking" in n and "skipped" in n for n in notes)
+
+
+# ------------------------------------------------------- what analyze removes (issue 14)
+
+
+@pytest.fixture
+def one_calibration(tmp_path):
+    """A small calibration, the cheapest input analyze accepts."""
+    from armweight.sim.participant import sample_participant
+    from armweight.sim.protocols import simulate_calibration
+
+    path = tmp_path / "calib_P1.csv"
+    rec = simulate_calibration(sample_participant(1), n_poses=8, hold_s=2.0, move_s=1.0, seed=1)
+    write_recording(rec, path)
+    return path
+
+
+def test_analyze_keeps_a_file_it_did_not_write(tmp_path, one_calibration, capsys):
+    out = tmp_path / "results"
+    out.mkdir()
+    mine = out / "tracking.csv"  # a table's name, but the user's own file
+    mine.write_text("my notes\n", encoding="utf-8")
+    assert main(["analyze", str(one_calibration), "--out", str(out)]) == 0
+    assert mine.read_text(encoding="utf-8") == "my notes\n"
+    assert "tracking" not in json.loads((out / "analysis.json").read_text())["tables"]
+
+
+def test_analyze_removes_the_tables_its_previous_run_listed(tmp_path, one_calibration, capsys):
+    out = tmp_path / "results"
+    assert main(["analyze", str(one_calibration), "--out", str(out)]) == 0
+    summary = json.loads((out / "analysis.json").read_text())
+    summary["tables"]["tracking"] = {"file": "tracking.csv", "rows": 1, "columns": []}
+    (out / "analysis.json").write_text(json.dumps(summary), encoding="utf-8")
+    (out / "tracking.csv").write_text("subject\n1\n", encoding="utf-8")
+    assert main(["analyze", str(one_calibration), "--out", str(out)]) == 0
+    assert not (out / "tracking.csv").exists()
+
+
+def test_analyze_that_fails_leaves_no_empty_folder(tmp_path, capsys):
+    empty = tmp_path / "empty.csv"
+    empty.write_bytes(b"")
+    out = tmp_path / "results"
+    assert main(["analyze", str(empty), "--out", str(out)]) == 2
+    assert "empty" in capsys.readouterr().err
+    assert not out.exists()

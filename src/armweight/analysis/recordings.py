@@ -374,11 +374,24 @@ def output_paths(directory) -> dict:
     return paths
 
 
+def _previous_tables(summary_path) -> set:
+    """Names of the tables a previous ``analysis.json`` lists (empty when there is none)."""
+    try:
+        summary = json.loads(Path(summary_path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return set()
+    if not isinstance(summary, dict) or summary.get("kind") != "analysis":
+        return set()
+    tables = summary.get("tables")
+    return {name for name in tables if name in TABLE_COLUMNS} if isinstance(tables, dict) else set()
+
+
 def write_analysis(analysis, directory) -> list:
     """Write the tables (CSV) and ``analysis.json`` into ``directory``, each atomically.
 
     Tables of a previous analysis that this one did not produce are removed, so that the folder
-    describes one analysis.
+    describes one analysis: only those its ``analysis.json`` lists, never another file that
+    happens to have a table's name.
 
     Parameters
     ----------
@@ -397,13 +410,14 @@ def write_analysis(analysis, directory) -> list:
 
     directory = Path(directory)
     paths = output_paths(directory)
+    previous = _previous_tables(paths["analysis"])
     written = []
     for name, table in analysis.tables.items():
         with atomic_path(paths[name]) as tmp:
             table.to_csv(tmp, index=False)
         written.append(paths[name])
     for name in TABLE_COLUMNS:
-        if name not in analysis.tables and paths[name].is_file():
+        if name in previous and name not in analysis.tables and paths[name].is_file():
             paths[name].unlink()
     summary = {
         "kind": "analysis",

@@ -114,19 +114,28 @@ def run(args) -> int:
     int
         Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
     """
+    from pathlib import Path
+
     from armweight.analysis import analyze_recordings, write_analysis
     from armweight.errors import ArmweightError
 
     if args.min_subjects < 2:
         raise ArmweightError(f"--min-subjects must be at least 2, got {args.min_subjects}")
+    created = not Path(args.out).exists()
     out = _output_dir(args.out, args.recordings)
-    analysis = analyze_recordings(
-        args.recordings,
-        min_subjects=args.min_subjects,
-        mei_reference=args.mei_reference,
-        progress=print,
-    )
-    written = write_analysis(analysis, out)
+    try:
+        analysis = analyze_recordings(
+            args.recordings,
+            min_subjects=args.min_subjects,
+            mei_reference=args.mei_reference,
+            progress=print,
+        )
+        written = write_analysis(analysis, out)
+    except BaseException:
+        # A failed run leaves no empty folder behind (a folder that existed is kept).
+        if created and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise
     for name, table in analysis.tables.items():
         print(f"wrote {out / (name + '.csv')} ({len(table)} rows)")
     for note in analysis.notes:
