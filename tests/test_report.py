@@ -127,3 +127,25 @@ def test_analysis_json_lists_the_tables_read(tmp_path):
     (tmp_path / "analysis.json").write_text('{"tables": {"mei": {}, "static": {}}}')
     with pytest.raises(ArmweightError, match="missing"):
         read_tables(tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("column", "value"),
+    [("mei", "heavy"), ("n_muscles", "six"), ("pose", None)],
+    ids=["statistic", "count", "text-column-kept"],
+)
+def test_a_number_column_holding_text_is_refused(tmp_path, capsys, column, value):
+    # issue 14: a table whose numbers were words rendered as if nothing were wrong.
+    tables = _mei_tables()
+    if value is not None:
+        tables["mei"][column] = tables["mei"][column].astype(object)
+        tables["mei"].loc[3, column] = value
+    _write(tmp_path, tables)
+    if value is None:  # a text column ('pose') holds text: nothing to refuse
+        assert set(read_tables(tmp_path)[0]) == {"mei", "holding_torques"}
+        return
+    assert main(["report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert f"mei.csv: column '{column}' holds '{value}' (row 3), not a number" in err
+    assert not (tmp_path / "index.html").exists()

@@ -70,8 +70,8 @@ def read_tables(directory) -> tuple:
     Raises
     ------
     ArmweightError
-        Not a folder, no table in it, a table without its columns, a table listed in
-        ``analysis.json`` but absent.
+        Not a folder, no table in it, a table without its columns, a number column holding
+        text, a table listed in ``analysis.json`` but absent.
     """
     from armweight.analysis import TABLE_COLUMNS
 
@@ -111,8 +111,33 @@ def read_tables(directory) -> tuple:
         missing = [c for c in TABLE_COLUMNS[name] if c not in table]
         if missing:
             raise ArmweightError(f"{path}: lacks the column(s) {missing}; rerun armweight analyze")
+        _check_numbers(table, path)
         tables[name] = table
     return tables, summary
+
+
+# A column holds numbers when its name ends in a unit, counts (n_...) or is one of these.
+_NUMBER_SUFFIXES = ("_kg", "_rad", "_N", "_Nm", "_s", "_m", "_m2", "_rad_s", "_rad_s2")
+_NUMBER_NAMES = {"rms", "peak", "time_norm", "p_val", "p_adj", "p_holm", "p_GG", "mei"}
+
+
+def _check_numbers(table, path) -> None:
+    """An ArmweightError naming the table, the column and the value when a column that holds
+    numbers (by its name: a unit suffix, ``n_...``, a statistic) holds something else."""
+    for column in table.columns:
+        numeric = column.endswith(_NUMBER_SUFFIXES) or column.startswith("n_")
+        if not (numeric or column in _NUMBER_NAMES) or pd.api.types.is_numeric_dtype(table[column]):
+            continue
+        values = table[column]
+        bad = pd.to_numeric(values, errors="coerce").isna() & values.notna()
+        if bad.any():
+            row = int(bad.to_numpy().nonzero()[0][0])
+            shown = repr(values.iloc[row])
+            shown = shown if len(shown) <= 24 else shown[:21] + "..."
+            raise ArmweightError(
+                f"{path.name}: column '{column}' holds {shown} (row {row}), not a number; "
+                "rerun armweight analyze"
+            )
 
 
 def render_report(tables, *, headline=None, title="armweight report", summary=None) -> str:
