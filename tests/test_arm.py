@@ -531,3 +531,40 @@ def test_recovery_over_many_seeds():
         force.append(max(abs(fit_eq.support_N[s] / f - 1) for s, f in forces.items()))
     assert max(mass) < 0.01 and max(com) < 0.002
     assert np.percentile(force, 95) < 0.01
+
+
+def test_identify_arm_names_what_is_wrong_with_poses_and_robots(tmp_path, capfd):
+    # issue 14: --poses 99 said "uses one hold (found 3; chose [99])"; a URDF that is not XML
+    # also printed the C++ parser's line; a URDF without the frames blamed armin5.toml.
+    from armweight.cli import main
+    from armweight.io import write_recording
+
+    rec = _multidof_calibration(TRUE, [*PAIR, np.array([0.0, -0.8, 0.0, 0.8, 0.0])])
+    calib = write_recording(rec, tmp_path / "calib.parquet")
+    base = ["identify-arm", str(calib), "--method", "equilibrium"]
+
+    def error(argv):
+        assert main(argv) == 2
+        captured = capfd.readouterr()
+        assert captured.err.count("\n") == 1, captured.err
+        return captured.err
+
+    assert "hold 99 does not exist: the recording has 3 holds, numbered 0–2" in error(
+        [*base, "--poses", "99"]
+    )
+    assert "hold -1 does not exist" in error([*base, "--poses", "-1"])
+    assert "uses one hold (chose [0, 1]); give --poses in 0–2" in error(
+        [*base, "--poses", "0", "1"]
+    )
+    not_xml = tmp_path / "robot.urdf"
+    not_xml.write_text("this is not xml\n", encoding="utf-8")
+    assert "robot.urdf: not a readable URDF (not XML" in error([*base, "--robot", str(not_xml)])
+    bare = tmp_path / "bare.urdf"
+    bare.write_text(
+        '<robot name="bare"><link name="base"/><link name="arm"/><joint name="j1" '
+        'type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
+    message = error([*base, "--robot", str(bare)])
+    assert "bare.urdf has no frame" in message and "pass --device" in message, message
+    assert "armin5.toml" not in message

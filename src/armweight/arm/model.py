@@ -312,11 +312,27 @@ def _average(robot, *, height_m, mass_kg, sex, table):
     return fitted, model.torque
 
 
+def _chosen_holds(poses, holds, *, default, method) -> list:
+    """The hold indices a method uses: ``poses`` or ``default``, each an existing hold."""
+    chosen = list(poses) if poses is not None else list(default)
+    need = "two holds" if len(default) == 2 else "one hold"
+    if len(holds) < len(default):
+        raise ArmweightError(f"{method} needs {need}; the recording has {len(holds)}")
+    valid = f"0–{len(holds) - 1}"
+    absent = [k for k in chosen if not 0 <= k < len(holds)]
+    if absent:
+        raise ArmweightError(
+            f"hold {absent[0]} does not exist: the recording has {len(holds)} holds, "
+            f"numbered {valid}; choose --poses in that range"
+        )
+    if len(chosen) != len(default):
+        raise ArmweightError(f"{method} uses {need} (chose {chosen}); give --poses in {valid}")
+    return chosen
+
+
 def _full(robot, holds, *, poses):
     """Full's fields of :class:`ArmIdentification` and its torque ``q → τ`` [N·m]."""
-    chosen = list(poses) if poses is not None else [0, 1]
-    if len(holds) < 2 or len(chosen) != 2 or max(chosen) >= len(holds):
-        raise ArmweightError(f"Full needs two holds (found {len(holds)}; chose {chosen})")
+    chosen = _chosen_holds(poses, holds, default=[0, 1], method="Full")
     fit = fit_full(robot, [holds[k][0] for k in chosen], [holds[k][1] for k in chosen])
     fitted = {
         "mass_kg": dict(fit.mass_kg),
@@ -330,9 +346,7 @@ def _full(robot, holds, *, poses):
 
 def _equilibrium(robot, holds, *, poses):
     """Equilibrium's fields of :class:`ArmIdentification` and its torque ``q → τ`` [N·m]."""
-    chosen = list(poses) if poses is not None else [0]
-    if len(chosen) != 1 or chosen[0] >= len(holds):
-        raise ArmweightError(f"Equilibrium uses one hold (found {len(holds)}; chose {chosen})")
+    chosen = _chosen_holds(poses, holds, default=[0], method="Equilibrium")
     q, wrenches = holds[chosen[0]]
     fit = fit_equilibrium(robot, q, wrenches)
     fitted = {

@@ -36,6 +36,17 @@ def default_device() -> tuple[Path, Path]:
     return Path(str(data / "armin5.urdf")), Path(str(data / "armin5.toml"))
 
 
+def _check_xml(urdf: Path) -> None:
+    """An ArmweightError when ``urdf`` is not XML, before the C++ parser prints its own line."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        ET.parse(urdf)
+    except (ET.ParseError, UnicodeDecodeError) as error:
+        text = str(error).strip()[:60]
+        raise ArmweightError(f"{urdf.name}: not a readable URDF (not XML: {text})") from None
+
+
 class ArmRobot:
     """Kinematics and Jacobians of a URDF robot, with the frames of its device file.
 
@@ -60,9 +71,11 @@ class ArmRobot:
         self._pin = pinocchio
         default_urdf, default_toml = default_device()
         urdf = Path(urdf) if urdf is not None else default_urdf
+        self._shipped_device = device is None
         device = Path(device) if device is not None else default_toml
         if not urdf.is_file():
             raise ArmweightError(f"{urdf}: no such URDF file; check the path")
+        _check_xml(urdf)
         try:
             self.model = pinocchio.buildModelFromUrdf(str(urdf))
         except (RuntimeError, ValueError) as error:
@@ -93,6 +106,12 @@ class ArmRobot:
             )
         for segment, frame in entries.items():
             if not isinstance(frame, str) or not self.model.existFrame(frame):
+                if self._shipped_device:
+                    raise ArmweightError(
+                        f"{self.urdf.name} has no frame {frame!r} of the shipped device file "
+                        "(the ARMin-like robot's); pass --device DEVICE.toml naming this "
+                        "URDF's cuff and segment frames"
+                    )
                 raise ArmweightError(
                     f"{device.name}: [{table}] {segment} = {frame!r} is not a frame of "
                     f"{self.urdf.name}; frames are the URDF's links and joints"
