@@ -74,6 +74,20 @@ _COMMANDS = (
 )
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """A subcommand's parser whose errors are one line, as every other error of armweight."""
+
+    def error(self, message):
+        """Print ``message`` on one line with where the usage is, and exit with code 2.
+
+        Parameters
+        ----------
+        message : str
+            argparse's description of the mistake.
+        """
+        self.exit(2, f"{self.prog}: error: {_one_line(message)}; see usage: {self.prog} -h\n")
+
+
 def _parser() -> argparse.ArgumentParser:
     from armweight import __version__
 
@@ -83,7 +97,7 @@ def _parser() -> argparse.ArgumentParser:
         "evaluate. Units are SI and radians everywhere; formats are in docs/formats.md.",
     )
     parser.add_argument("--version", action="store_true", help="print the version and exit")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_OneLineParser)
     for module in _COMMANDS:
         module.add_parser(sub)
     parser.set_defaults(_version=__version__)

@@ -250,7 +250,7 @@ def _scan_csv(path: Path) -> dict:
     try:
         text = head.decode("utf-8-sig")
     except UnicodeDecodeError as error:
-        if error.start < len(head) - 3:  # not merely a character cut by the block's end
+        if len(head) < _SCAN_BYTES or error.start < len(head) - 3:  # not a cut character
             where = f"not UTF-8 text (byte 0x{head[error.start]:02x} at {error.start})"
             _fail(path.name, f"cannot be read as CSV: {where}; export the CSV as UTF-8")
         text = head[: error.start].decode("utf-8-sig")
