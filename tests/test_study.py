@@ -102,3 +102,65 @@ def test_study_refuses_a_file_as_its_folder(tmp_path, capsys):
     target.write_text("x")
     assert main(["study", "--out", str(target)]) == 2
     assert "not a directory" in capsys.readouterr().err
+
+
+def test_study_refuses_an_empty_out_and_a_folder_under_a_file(tmp_path, capsys, monkeypatch):
+    from armweight.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["study", "--out", ""]) == 2
+    assert "--out is empty" in capsys.readouterr().err
+    (tmp_path / "taken").write_text("x")
+    assert main(["study", "--out", "taken/deeper/study"]) == 2
+    err = capsys.readouterr().err
+    assert "under the file taken" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+
+
+def test_study_refuses_a_read_only_disk_in_one_line(tmp_path, capsys, monkeypatch):
+    import errno
+    import os
+
+    from armweight.cli import main
+
+    # A read-only mount refuses mkdir with EROFS whoever the user is (root included).
+    def read_only(path, mode=0o777):
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(path))
+
+    monkeypatch.setattr(os, "mkdir", read_only)
+    assert main(["study", "--out", str(tmp_path / "s"), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Read-only file system" in err
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("argv", [["--participants", "0"], ["--scheduler", "tcp://nowhere:1"]])
+def test_a_failed_study_leaves_no_empty_folder(tmp_path, capsys, monkeypatch, argv):
+    import armweight.executor
+    from armweight.cli import main
+
+    def unreachable(workers=None, *, scheduler=None, progress=True):
+        raise ArmweightError(f"cannot reach the Dask scheduler at {scheduler!r}")
+
+    # The real client waits 10 s for the scheduler; the refusal is the same.
+    monkeypatch.setattr(armweight.executor, "make_executor", unreachable)
+    out = tmp_path / "new" / "study"
+    assert main(["study", "--out", str(out), *argv]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_study_that_fails_midway_removes_only_the_folders_it_left_empty(tmp_path, monkeypatch):
+    import armweight.study
+    from armweight.cli import main
+
+    def broken(out, config, executor, *, log=print):
+        raise ArmweightError("a stage failed")
+
+    monkeypatch.setattr(armweight.study, "run_study", broken)
+    assert main(["study", "--out", str(tmp_path / "a" / "b"), "--workers", "1"]) == 2
+    assert list(tmp_path.iterdir()) == []
+    kept = tmp_path / "kept"
+    (kept / "stages").mkdir(parents=True)
+    assert main(["study", "--out", str(kept), "--workers", "1"]) == 2
+    assert (kept / "stages").is_dir()

@@ -15,6 +15,7 @@ example:
 
 import argparse
 import sys
+from pathlib import Path
 
 from armweight.cli._common import add_subcommand
 
@@ -82,7 +83,6 @@ def run(args) -> int:
         Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
     """
     import time
-    from pathlib import Path
 
     from armweight.errors import ArmweightError, check_seed
     from armweight.executor import make_executor
@@ -96,14 +96,16 @@ def run(args) -> int:
     else:
         participants = args.participants
     config = StudyConfig(participants=participants, seed=args.seed, quick=args.quick)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ArmweightError(f"{out} exists and is not a directory; choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
+    out = _check_out(args.out)
     start = time.perf_counter()
     executor = make_executor(args.workers, scheduler=args.scheduler)
     try:
-        tables = run_study(out, config, executor, log=lambda line: print(line, file=sys.stderr))
+        created = _make_out(out)
+        try:
+            tables = run_study(out, config, executor, log=lambda line: print(line, file=sys.stderr))
+        except BaseException:
+            _remove_if_empty(created)
+            raise
     finally:
         executor.close()
     headline = tables["headline"][["quantity", "paper", "paper_value", "study_value"]]
@@ -120,3 +122,55 @@ def run(args) -> int:
         f"\nreport: {out / 'index.html'}\ntables: {out / 'tables'}"
     )
     return 0
+
+
+def _check_out(text) -> Path:
+    """``--out`` as a path, refused (one line) when it is empty or sits under a file."""
+    from armweight.errors import ArmweightError
+
+    if not str(text).strip():
+        raise ArmweightError("--out is empty; give the study's folder (e.g. --out out/study)")
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise ArmweightError(f"{out} exists and is not a directory; choose another --out")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ArmweightError(
+                    f"--out {out} is under the file {parent}; choose another --out"
+                )
+            break
+    return out
+
+
+def _make_out(out: Path) -> list:
+    """Create ``out`` (and its missing parents) and check that a file can be written in it.
+
+    Returns the folders this call created, deepest first; a folder that cannot be created or
+    written is an :class:`~armweight.errors.ArmweightError` (read-only disk, no permission).
+    """
+    import tempfile
+
+    from armweight.errors import ArmweightError
+
+    missing = [p for p in (out, *out.parents) if not p.exists()]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as error:
+        _remove_if_empty(missing)
+        reason = error.strerror or type(error).__name__
+        raise ArmweightError(f"cannot write the study into {out}: {reason}") from None
+    return missing
+
+
+def _remove_if_empty(folders) -> None:
+    """Remove those of ``folders`` (deepest first) that are still empty."""
+    for folder in folders:
+        if not folder.is_dir():
+            continue
+        try:
+            folder.rmdir()
+        except OSError:
+            return
