@@ -8,7 +8,12 @@ import pingouin as pg
 import pytest
 from pandas.errors import Pandas4Warning
 
-from armweight.study.headline import HEADLINE_COLUMNS, PAPER_FIGURES, headline_table
+from armweight.study.headline import (
+    HEADLINE_COLUMNS,
+    PAPER_FIGURES,
+    format_headline,
+    headline_table,
+)
 
 
 def _row(table, quantity):
@@ -72,7 +77,11 @@ def test_tracking_rows_against_their_definitions(tracking):
     table = headline_table({"tracking": tracking})
     means = tracking.groupby("law")["mae_N"].mean()
     change = 100 * (means["fftf"] - means["bc"]) / means["bc"]
-    assert _row(table, "dynamic MAE change BC → FFTF")["study_value"] == f"{change:.1f} %"
+    # One minus sign in the whole table, the papers' (U+2212): "−27 %" beside "−25.0 %".
+    expected = f"{change:.1f} %".replace("-", "\u2212")
+    assert _row(table, "dynamic MAE change BC → FFTF")["study_value"] == expected
+    assert _row(table, "dynamic MAE change BC → FFTF")["paper_value"] == "\u221227 %"
+    assert not any("-" in v for v in table["study_value"])
     assert change == pytest.approx(-25.0)  # every participant's FFTF error is 3/4 of BC's
     # pingouin's rm_anova as an independent oracle of the F statistic and its dof.
     with warnings.catch_warnings():  # pingouin's own use of a deprecated pandas keyword
@@ -113,3 +122,40 @@ def test_workspace_and_mei_rows_from_known_tables():
     assert row["study_value"] == "70.0"
     ranking = _row(table, "MEI ranking (lowest first)")["study_value"]
     assert ranking == "equilibrium 0.200 (n=2) < average 0.400 (n=2)"
+
+
+def test_minus_signs_are_one_character_and_words_keep_their_hyphens():
+    from armweight.study.headline import _fmt_minus
+
+    assert _fmt_minus("-0.024 [-0.084, 0.036], p = 2.5e-11") == (
+        "\u22120.024 [\u22120.084, 0.036], p = 2.5e\u221211"
+    )
+    assert _fmt_minus("rm-ANOVA F(2, 4) = 3.1; -.5") == "rm-ANOVA F(2, 4) = 3.1; \u2212.5"
+
+
+def test_the_terminal_table_wraps_long_cells_instead_of_cutting_them():
+    long = "average 0.604 (n=3) < equilibrium 0.621 (n=1) < full 0.622 (n=3)"
+    table = pd.DataFrame(
+        {
+            "quantity": ["MEI ranking (lowest first)", "x"],
+            "paper": ["J Fig. 5", "V"],
+            "paper_value": ["equilibrium < average < full", "\u221227 %"],
+            "study_value": [long, "\u221230.5 %"],
+        }
+    )
+    text = format_headline(table, width=60)
+    lines = text.splitlines()
+    assert "..." not in text and "…" not in text
+    assert max(map(len, lines)) <= 60
+    # Every word of every cell is shown, in order.
+    words = " ".join(text.split())
+    for cell in [long, "equilibrium < average < full", "MEI ranking (lowest first)"]:
+        assert all(w in words for w in cell.split())
+    # The header starts where its column does, on every line.
+    header = lines[0]
+    starts = [header.index(h) for h in ("paper value", "study value")]
+    last = next(line for line in lines if line.startswith("x "))
+    assert [last.index("\u221227"), last.index("\u221230.5")] == starts
+    assert header.startswith("quantity")
+    # Continuation lines are indented under their column.
+    assert any(line[starts[1] :].startswith("  ") for line in lines[2:] if len(line) > starts[1])

@@ -82,11 +82,13 @@ def run(args) -> int:
     int
         Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
     """
+    import shutil
     import time
 
     from armweight.errors import ArmweightError, check_seed
     from armweight.executor import make_executor
     from armweight.study import StudyConfig, run_study
+    from armweight.study.headline import format_headline
 
     check_seed(args.seed)
     if args.workers is not None and args.workers < 1:
@@ -108,8 +110,8 @@ def run(args) -> int:
             raise
     finally:
         executor.close()
-    headline = tables["headline"][["quantity", "paper", "paper_value", "study_value"]]
-    print(headline.to_string(index=False, max_colwidth=48, justify="left"))
+    columns = shutil.get_terminal_size((100, 24)).columns
+    print(format_headline(tables["headline"], width=max(60, columns - 1)))
     wall = time.perf_counter() - start
     simulated, skipped = tables["simulated_s"], tables["stages_skipped"]
     speed = (

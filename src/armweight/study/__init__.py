@@ -22,7 +22,7 @@ seed, so the tables do not depend on the number or kind of workers.
 """
 
 from armweight.study.config import LawSettings, StudyConfig
-from armweight.study.headline import PAPER_FIGURES, PaperFigure, headline_table
+from armweight.study.headline import PAPER_FIGURES, PaperFigure, format_headline, headline_table
 from armweight.study.run import run_study
 
 __all__ = [
@@ -30,6 +30,7 @@ __all__ = [
     "LawSettings",
     "PaperFigure",
     "StudyConfig",
+    "format_headline",
     "headline_table",
     "run_study",
 ]

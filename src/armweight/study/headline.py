@@ -4,15 +4,19 @@ The papers' figures are data (:data:`PAPER_FIGURES`): a :class:`PaperFigure` nam
 its source in the paper, the value the paper prints, and how the study's value is computed from
 the study's tables (a function of the tables returning the text to show, or ``None`` when the
 tables cannot give it, e.g. too few participants). :func:`headline_table` evaluates them all;
-the number formats live in the small ``_fmt_*`` helpers, in one place.
+the number formats live in the small ``_fmt_*`` helpers, in one place, and every negative number
+of the table, the paper's and the study's, is written with one minus sign (U+2212, as the papers
+print it). :func:`format_headline` lays the table out for a terminal, wrapping long cells.
 """
 
+import re
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import pandas as pd
 
-__all__ = ["HEADLINE_COLUMNS", "PAPER_FIGURES", "PaperFigure", "headline_table"]
+__all__ = ["HEADLINE_COLUMNS", "PAPER_FIGURES", "PaperFigure", "format_headline", "headline_table"]
 
 #: Columns of :func:`headline_table`.
 HEADLINE_COLUMNS = ("quantity", "paper", "paper_value", "study_value", "note")
@@ -46,6 +50,16 @@ class PaperFigure:
 
 
 # ------------------------------------------------------------------------------ formats
+
+#: The minus sign of the table (U+2212), the papers' own.
+MINUS = "\u2212"
+# A hyphen-minus that is a sign: before a digit, not inside a word ("rm-ANOVA"), or an exponent's.
+_SIGN = re.compile(r"(?<![A-Za-z_])-(?=\.?\d)|(?<=\de)-(?=\d)")
+
+
+def _fmt_minus(text) -> str:
+    """``text`` with every negative sign written as :data:`MINUS`."""
+    return _SIGN.sub(MINUS, str(text))
 
 
 def _fmt_mean_sd(values, digits=2) -> str:
@@ -402,5 +416,70 @@ def headline_table(tables, *, figures=PAPER_FIGURES) -> pd.DataFrame:
     for figure in figures:
         value = figure.compute(tables)
         if value is not None:
-            rows.append((figure.quantity, figure.source, figure.paper_value, value, figure.note))
+            paper, study = _fmt_minus(figure.paper_value), _fmt_minus(value)
+            rows.append((figure.quantity, figure.source, paper, study, figure.note))
     return pd.DataFrame(rows, columns=list(HEADLINE_COLUMNS))
+
+
+#: The columns :func:`format_headline` shows, with their headers.
+_SHOWN = {"quantity": "quantity", "paper": "paper", "paper_value": "paper value",
+          "study_value": "study value"}  # fmt: skip
+
+
+def format_headline(table, *, width=100, min_column=10) -> str:
+    """The headline table as text for a terminal: long cells wrap, none is cut.
+
+    Each column is left-aligned under its header; when the columns do not fit in ``width``,
+    the widest is narrowed first and its cells wrap on spaces (continuation lines indented by
+    two spaces), so that every character of every cell is shown.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        From :func:`headline_table` (the columns ``quantity``, ``paper``, ``paper_value`` and
+        ``study_value`` are shown).
+    width : int, optional
+        Characters a line may take (e.g. the terminal's width).
+    min_column : int, optional
+        No column is narrowed below this many characters (or its header's length).
+
+    Returns
+    -------
+    str
+        The lines of the table, the header first, without a final newline.
+
+    Examples
+    --------
+    >>> t = pd.DataFrame({"quantity": ["change BC to FFTF"], "paper": ["V 3.2"],
+    ...                   "paper_value": ["\u221227 %"], "study_value": ["\u221230.5 %"]})
+    >>> print(format_headline(t))
+    quantity           paper  paper value  study value
+    change BC to FFTF  V 3.2  −27 %        −30.5 %
+    """
+    gap = "  "
+    cells = [[str(v) for v in table[name]] for name in _SHOWN]
+    headers = list(_SHOWN.values())
+    widths = [max([len(h), *map(len, c)]) for h, c in zip(headers, cells, strict=True)]
+    floors = [max(len(h), min_column) for h in headers]
+    budget = width - len(gap) * (len(widths) - 1)
+    while sum(widths) > budget:
+        above = [i for i in range(len(widths)) if widths[i] > floors[i]]
+        if not above:
+            break
+        widths[max(above, key=lambda i: widths[i])] -= 1
+
+    def lines(row):
+        wrapped = [
+            textwrap.wrap(text, w, subsequent_indent="  ", break_on_hyphens=False) or [""]
+            for text, w in zip(row, widths, strict=True)
+        ]
+        for k in range(max(map(len, wrapped))):
+            parts = [
+                (w[k] if k < len(w) else "").ljust(n) for w, n in zip(wrapped, widths, strict=True)
+            ]
+            yield gap.join(parts).rstrip()
+
+    out = list(lines(headers))
+    for row in zip(*cells, strict=True):
+        out.extend(lines(row))
+    return "\n".join(out)
