@@ -149,3 +149,89 @@ def test_a_number_column_holding_text_is_refused(tmp_path, capsys, column, value
     assert err.count("\n") == 1, err
     assert f"mei.csv: column '{column}' holds '{value}' (row 3), not a number" in err
     assert not (tmp_path / "index.html").exists()
+
+
+def _texts(ax):
+    return [t.get_text() for t in ax.texts]
+
+
+def _sensitivity_rows(best):
+    from types import SimpleNamespace
+
+    rows = pd.DataFrame(
+        {
+            "subject": "virtual-4000",
+            "method": "equilibrium",
+            "poses": ["0", "12", "26"],
+            "singular": False,
+            "f_upper_arm_N": [10.0, 12.0, 14.0],
+            "f_forearm_N": [5.0, 6.0, 7.0],
+            "temporal_sd_upper_arm_N": 0.1,
+            "temporal_sd_forearm_N": 0.1,
+            "within_delta": [True, False, True],
+            "distance_to_mean_N": np.nan,
+            "best": [best, False, False],
+        }
+    )
+    return SimpleNamespace(estimates=rows)
+
+
+def test_sensitivity_figures_number_poses_from_one_and_list_only_a_drawn_best():
+    from armweight.report._common import new_axes
+    from armweight.report.sensitivity import plot_sensitivity, pose_numbers
+
+    # J and estimation_poses.csv number the 27 poses 1 to 27; the table indexes them from 0.
+    assert pose_numbers("0") == "1" and pose_numbers("3,21") == "4,22"
+    ax = plot_sensitivity(_sensitivity_rows(True), method="equilibrium", ax=new_axes())
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "best (pose 1)" in labels
+    ax = plot_sensitivity(_sensitivity_rows(False), method="equilibrium", ax=new_axes())
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert not any(label.startswith("best") for label in labels)
+
+
+def test_efficacy_figures_show_n_per_box_and_per_method():
+    from armweight.report._common import new_axes
+    from armweight.report.effort import plot_mei, plot_mei_means
+
+    mei = _mei_tables()["mei"]
+    one = mei[(mei["method"] == "equilibrium") & (mei["subject"] != "S0")]
+    mei = pd.concat([mei[mei["method"] == "average"], one[one["subject"] == "S1"]])
+    assert sorted(_texts(plot_mei(mei, ax=new_axes()))) == ["n=1", "n=1", "n=4", "n=4"]
+    assert sorted(_texts(plot_mei_means(mei, ax=new_axes()))) == ["n=1", "n=4"]
+
+
+def test_the_equilibrium_outline_is_drawn_over_the_haptic_table():
+    from armweight.report.workspace import plot_workspace
+
+    t = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    circle = np.column_stack([0.2 * np.cos(t), 0.4 + 0.2 * np.sin(t)])
+    # Equilibrium reaching the whole table: the same outline, which must stay visible.
+    outlines = {"equilibrium": circle, "haptic_table": circle, "transparent": 0.7 * circle}
+    from armweight.report._common import new_axes
+
+    ax = plot_workspace(outlines, ax=new_axes())
+    lines = {line.get_label().split(" (")[0]: line for line in ax.get_lines()}
+    table, eq = lines["haptic table"], lines["equilibrium"]
+    assert eq.get_zorder() > lines["transparent"].get_zorder() > table.get_zorder()
+    assert eq.get_color() != table.get_color() and table.get_linewidth() > eq.get_linewidth()
+
+
+def test_the_force_tracking_legends_are_outside_the_data():
+    from armweight.report._common import new_axes
+    from armweight.report.tracking import plot_error_vs
+
+    samples = pd.DataFrame(
+        {
+            "law": np.repeat(["transparent", "bc", "fftf", "ffcm"], 50),
+            "q_rad": np.tile(np.linspace(-0.5, 0.5, 50), 4),
+            "F_theory_N": np.tile(np.linspace(10, 20, 50), 4),
+            "error_N": np.linspace(-3, 1, 200),
+        }
+    )
+    for x in ("F_theory_N", "q_rad"):
+        ax = plot_error_vs(samples, x=x, ax=new_axes())
+        fig = ax.figure
+        fig.canvas.draw()
+        legend = ax.get_legend().get_window_extent()
+        assert legend.y1 <= ax.get_window_extent().y0, x

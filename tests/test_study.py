@@ -164,3 +164,14 @@ def test_a_study_that_fails_midway_removes_only_the_folders_it_left_empty(tmp_pa
     (kept / "stages").mkdir(parents=True)
     assert main(["study", "--out", str(kept), "--workers", "1"]) == 2
     assert (kept / "stages").is_dir()
+
+
+def test_the_title_counts_participants_per_session_and_in_all_and_labels_are_one_kind():
+    from armweight.study._common import subject_label
+    from armweight.study.run import _participants_line
+
+    config = StudyConfig(participants=3, quick=True)
+    # V's sessions 1-3 and J's efficacy: 3 each; J's sensitivity cohort: 2 arms; stroke-like: 3.
+    assert _participants_line(config) == "3 virtual participants per session, 17 in all"
+    # The simulated recordings name their subject virtual-<seed> (armweight.sim.protocols).
+    assert subject_label(6000) == "virtual-6000"

@@ -15,7 +15,7 @@ __all__ = ["plot_holding_torques", "plot_mei", "plot_mei_means"]
 
 
 def plot_mei(mei, *, ax=None):
-    """Box plots of the MEI per pose and method over subjects, J Fig. 4.
+    """Box plots of the MEI per pose and method over subjects, J Fig. 4, with n under each box.
 
     Parameters
     ----------
@@ -61,6 +61,11 @@ def plot_mei(mei, *, ax=None):
             flierprops={"markersize": 3},
             manage_ticks=False,
         )
+        # n under each box: a box of one or two subjects must not read as a distribution.
+        for values, x in zip(data, positions, strict=True):
+            ax.annotate(f"n={values.size}", xy=(x, values.min()), xytext=(0, -4),
+                        textcoords="offset points", ha="center", va="top",
+                        fontsize=6, color="0.25")  # fmt: skip
         ax.plot([], [], "s", color=color, alpha=0.6, label=label_of(method))
     ax.set_xticks(range(len(poses)), poses)
     ax.set_xlim(-0.6, len(poses) - 0.4)
@@ -72,7 +77,7 @@ def plot_mei(mei, *, ax=None):
 
 
 def plot_mei_means(mei, *, ax=None):
-    """Mean MEI per method over subjects with its 95 % t interval, as J Fig. 5.
+    """Mean MEI per method over subjects with its 95 % t interval, as J Fig. 5, and each n.
 
     Parameters
     ----------
@@ -107,6 +112,8 @@ def plot_mei_means(mei, *, ax=None):
             else 0.0
         )
         ax.errorbar(mean, k, xerr=half, fmt="o", capsize=4, color=color_of(method, k))
+        ax.annotate(f"n={values.size}", xy=(mean, k), xytext=(0, -7), textcoords="offset points",
+                    ha="center", va="top", fontsize=7, color="0.25")  # fmt: skip
     ax.set_yticks(range(len(methods)), [label_of(m) for m in methods])
     ax.set_ylim(-0.6, len(methods) - 0.4)
     ax.set_xlabel("mean MEI over subjects, 95 % CI [–]")

@@ -62,7 +62,9 @@ def plot_error_vs(samples, *, x="F_theory_N", ax=None, max_points=4000):
     ax.set_xlabel("theoretical force F̂ [N]" if x == "F_theory_N" else "robot angle q [°]")
     ax.set_ylabel("tracking error F − F̂ [N]")
     ax.grid(True, linewidth=0.4, alpha=0.5)
-    ax.legend(fontsize=7, loc="best", title="law: slope, intercept", title_fontsize=7)
+    # Below the axes: inside, it covers the samples (panel b has four laws).
+    ax.legend(fontsize=7, ncols=2, loc="upper center", bbox_to_anchor=(0.5, -0.14),
+              frameon=False, title="law: slope, intercept", title_fontsize=7)  # fmt: skip
     return ax
 
 

@@ -7,11 +7,13 @@ from armweight.evaluate.workspace import workspace_boundary
 
 __all__ = ["plot_workspace"]
 
-# J Fig. 7: haptic table black solid, transparent red dotted, Equilibrium blue dashed.
+# J Fig. 7: haptic table black solid, transparent red dotted, Equilibrium blue dashed. The
+# haptic table is drawn wide and grey under the others: an Equilibrium workspace that reaches it
+# (100 % of the table) stays visible on top of it instead of vanishing under the black line.
 _J_STYLES = {
-    "haptic_table": {"color": "k", "linestyle": "-"},
-    "transparent": {"color": "tab:red", "linestyle": ":"},
-    "equilibrium": {"color": "tab:blue", "linestyle": "--"},
+    "haptic_table": {"color": "0.55", "linestyle": "-", "linewidth": 4.0, "zorder": 1},
+    "transparent": {"color": "tab:red", "linestyle": ":", "linewidth": 1.8, "zorder": 3},
+    "equilibrium": {"color": "tab:blue", "linestyle": "--", "linewidth": 1.6, "zorder": 4},
 }
 _OTHER_STYLES = [
     {"color": "tab:green", "linestyle": "-."},
@@ -22,7 +24,8 @@ _OTHER_STYLES = [
 
 def _style(name, k):
     key = str(name).lower().replace(" ", "_").replace("-", "_")
-    return dict(_J_STYLES.get(key, _OTHER_STYLES[k % len(_OTHER_STYLES)]))
+    style = {"linewidth": 1.6, "zorder": 2}
+    return style | _J_STYLES.get(key, _OTHER_STYLES[k % len(_OTHER_STYLES)])
 
 
 def plot_workspace(outlines, *, ax=None, start=None, shrink=0.5, title=None):
@@ -34,7 +37,8 @@ def plot_workspace(outlines, *, ax=None, start=None, shrink=0.5, title=None):
         Condition name → its workspace region (from
         :func:`armweight.evaluate.workspace.workspace_boundary`) or its hand path, an (n, 2)
         array of positions [m] whose region is computed here. Names ``haptic_table``,
-        ``transparent`` and ``equilibrium`` get J's styles (black solid, red dotted, blue dashed).
+        ``transparent`` and ``equilibrium`` get J's styles (red dotted, blue dashed) over the
+        haptic table, a wide grey line drawn under them so that an outline on it stays visible.
     ax : matplotlib.axes.Axes, optional
         Axes to draw on; a new figure is made when omitted.
     start : array_like, shape (2,), optional
@@ -67,11 +71,11 @@ def plot_workspace(outlines, *, ax=None, start=None, shrink=0.5, title=None):
             outline = workspace_boundary(outline, shrink=shrink)
         x, y = np.asarray(outline.exterior.coords).T
         label = f"{str(name).replace('_', ' ')} ({outline.area:.3f} m²)"
-        ax.plot(x, y, linewidth=1.6, label=label, **_style(name, k))
+        ax.plot(x, y, label=label, **_style(name, k))
     if start is not None:
         sx, sy = np.asarray(start, dtype=float)
         ax.plot([sx], [sy], marker="*", markersize=12, color="tab:green", linestyle="none",
-                label="initial hand pose")  # fmt: skip
+                label="initial hand pose", zorder=5)  # fmt: skip
     ax.set_xlabel("transverse axis [m]")
     ax.set_ylabel("sagittal axis [m]")
     ax.set_aspect("equal", adjustable="datalim")

@@ -1,6 +1,12 @@
 """Small helpers shared by the study's modules."""
 
-__all__ = ["simulated_seconds"]
+__all__ = ["simulated_seconds", "subject_label"]
+
+
+def subject_label(seed) -> str:
+    """The one label of a virtual participant in every table and figure: ``virtual-<seed>``,
+    as the simulated recordings name them (:mod:`armweight.sim.protocols`)."""
+    return f"virtual-{seed}"
 
 
 def simulated_seconds(recording) -> float:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from armweight.study._common import simulated_seconds
+from armweight.study._common import simulated_seconds, subject_label
 
 __all__ = [
     "ARM_PARAMETER_COLUMNS",
@@ -77,7 +77,7 @@ class SensitivityResult:
     Attributes
     ----------
     tables : dict
-        ``sensitivity`` (estimates per pose and pose pair, the subject ``arm-<seed>``) and
+        ``sensitivity`` (estimates per pose and pose pair, the subject ``virtual-<seed>``) and
         ``sensitivity_summary`` (temporal and spatial SD per method, the ``arm``).
     simulated_s : float
     """
@@ -107,7 +107,7 @@ def sensitivity_task(item: SensitivityItem) -> SensitivityResult:
     rec = simulate_arm_calibration(
         participant, robot, hold_s=item.hold_s, move_s=item.move_s, seed=item.seed
     )
-    tables = analyze_arm_calibration(rec, robot, subject=f"arm-{item.seed}")
+    tables = analyze_arm_calibration(rec, robot, subject=subject_label(item.seed))
     tables["sensitivity_summary"] = tables["sensitivity_summary"].assign(arm=item.seed)
     return SensitivityResult(tables=tables, simulated_s=simulated_seconds(rec))
 
@@ -175,7 +175,12 @@ def _identify_methods(calib, robot, participant, attempts, seed):
                 )
             except IdentificationError as error:
                 refused.append(
-                    {"subject": seed, "method": method, "attempt": k + 1, "reason": str(error)}
+                    {
+                        "subject": subject_label(seed),
+                        "method": method,
+                        "attempt": k + 1,
+                        "reason": str(error),
+                    }
                 )
                 continue
             models[method] = load_arm_model(fit.to_params(), robot=robot).torque
@@ -189,7 +194,7 @@ def _parameter_rows(fit, participant, seed):
     masses, forces = fit.mass_kg or {}, fit.support_N or {}
     return [
         {
-            "subject": seed,
+            "subject": subject_label(seed),
             "method": fit.method,
             "segment": segment,
             "mass_kg": masses.get(segment),
@@ -251,7 +256,7 @@ def efficacy_task(item: EfficacyItem) -> EfficacyResult:
         seed=item.seed,
     )
     emg = efficacy_emg(rec, participant, seed=item.seed)
-    tables = analyze_efficacy(rec, emg, subject=item.seed)
+    tables = analyze_efficacy(rec, emg, subject=subject_label(item.seed))
     tables["arm_parameters"] = pd.DataFrame(parameters, columns=ARM_PARAMETER_COLUMNS)
     return EfficacyResult(
         tables=tables,
@@ -335,12 +340,12 @@ def workspace_task(item: WorkspaceItem) -> WorkspaceResult:
     paths = workspace_paths(
         participant,
         equilibrium=forces,
-        subject=item.seed,
+        subject=subject_label(item.seed),
         seed=item.seed,
         cuff_m=cuff_positions(robot),
     )
     return WorkspaceResult(
         paths=paths,
-        forces={"subject": item.seed, "pose_used": used, **(forces or {})},
+        forces={"subject": subject_label(item.seed), "pose_used": used, **(forces or {})},
         simulated_s=simulated_seconds(calib),
     )

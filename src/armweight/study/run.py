@@ -314,6 +314,13 @@ def _simulated_seconds(v: VOutcome, j: JOutcome) -> float:
     return float(sum(r.simulated_s for group in groups for r in group))
 
 
+def _participants_line(config) -> str:
+    """``3 virtual participants per session, 17 in all`` (V's three sessions, J's efficacy
+    session, its sensitivity cohort and its stroke-like participants: disjoint seeds)."""
+    total = sum(len(config.seeds(session)) for session in (1, 2, 3, 4, 5, 6))
+    return f"{config.participants} virtual participants per session, {total} in all"
+
+
 def _write(out, config, tables, own, headline, summary) -> None:
     from armweight.report.html import render_report
 
@@ -327,7 +334,7 @@ def _write(out, config, tables, own, headline, summary) -> None:
         tables,
         headline=headline,
         summary=summary,
-        title=f"armweight study: {config.participants} virtual participants",
+        title=f"armweight study: {_participants_line(config)}",
     )
     write_text_atomic(out / "index.html", page)
 
@@ -372,7 +379,10 @@ def run_study(out, config: StudyConfig, executor, *, log=print) -> dict:
         "notes": notes,
         "study": config.to_dict(),
         "simulated_s": simulated,
-        "estimation_poses": {m: list(j.chosen[m]) for m in ("equilibrium", "full")},
+        # J's pose numbers (1 to 27), as estimation_poses.csv and the figures.
+        "estimation_poses_1based": {
+            m: [int(p) + 1 for p in j.chosen[m]] for m in ("equilibrium", "full")
+        },
     }
     _write(out, config, tables, own, headline, summary)
     return {

@@ -16,7 +16,7 @@ from armweight.io.atomic import atomic_path, write_text_atomic
 __all__ = ["STAGE_VERSION", "Stages", "digest"]
 
 #: Bumped whenever a stage's code changes what it computes, so that old results are not reused.
-STAGE_VERSION = 3
+STAGE_VERSION = 4
 
 
 def digest(obj) -> str:
