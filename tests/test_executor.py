@@ -43,3 +43,67 @@ def test_bad_executor_options_are_clear_errors():
         make_executor(-2)
     with pytest.raises(ArmweightError, match="cannot reach the Dask scheduler"):
         DaskExecutor("tcp://127.0.0.1:9", timeout_s=1.0)
+
+
+class _Simulated:
+    """A result that says how long it simulated, as the study's results do."""
+
+    def __init__(self, index, simulated_s):
+        self.index, self.simulated_s = index, simulated_s
+
+    def __eq__(self, other):
+        return (self.index, self.simulated_s) == (other.index, other.simulated_s)
+
+
+def _two_part_task(index):
+    """Simulates 1 s, reports it, then 2 s more: the bar moves within the task."""
+    import time
+
+    from armweight.executor import report_progress
+
+    report_progress(1.0)
+    time.sleep(1.2)  # longer than the parent's polling interval (0.5 s)
+    report_progress(2.0)
+    return _Simulated(index, 3.0)
+
+
+@pytest.fixture
+def bars(monkeypatch):
+    """Every progress bar's reports and its final count and total."""
+    import armweight.executor as module
+
+    seen = {"reports": [], "final": []}
+    report, leave = module._Progress.report, module._Progress.__exit__
+
+    def spy_report(self, k, s):
+        seen["reports"].append((k, s, len(self.finished)))
+        report(self, k, s)
+
+    def spy_exit(self, *exc):
+        seen["final"].append((self.count, self.total, self.unit))
+        return leave(self, *exc)
+
+    monkeypatch.setattr(module._Progress, "report", spy_report)
+    monkeypatch.setattr(module._Progress, "__exit__", spy_exit)
+    return seen
+
+
+@pytest.mark.parametrize("kind", ["serial", "local"])
+def test_progress_counts_simulated_seconds_within_a_task(bars, kind):
+    executor = SerialExecutor(progress=False) if kind == "serial" else LocalExecutor(2)
+    executor.progress = False
+    try:
+        out = executor.map(_two_part_task, [0, 1], seconds=lambda r: r.simulated_s)
+    finally:
+        executor.close()
+    # The results do not depend on the progress side channel.
+    assert out == [_Simulated(0, 3.0), _Simulated(1, 3.0)]
+    # A report of 1 s arrived before any task finished: the bar moved within the tasks.
+    assert any(s == 1.0 and finished == 0 for _, s, finished in bars["reports"])
+    # The bar ends at the tasks' simulated time, its unit seconds, its total re-estimated.
+    assert bars["final"] == [(6.0, 6.0, "s")]
+
+
+def test_without_seconds_the_bar_counts_tasks(bars):
+    assert SerialExecutor(progress=False).map(abs, [-1, 2]) == [1, 2]
+    assert bars["final"] == [(2, 2, "task")]

@@ -11,22 +11,112 @@ with one method, ``map(fn, items, *, desc)``, that returns the results in the or
 
 Results never depend on which executor ran them: every task gets everything it needs (its
 seed included) in its item, and nothing is shared between tasks.
+
+Progress in simulated seconds: given ``seconds`` (the simulated time of a task's result), the bar
+counts simulated seconds instead of tasks, its total the mean of the finished tasks times their
+number (updated as tasks finish). A task may also call :func:`report_progress` after each part it
+simulated (a block, a calibration): the bar then moves within a task, on this process and on local
+processes (through a queue, a side channel that never touches the results); on Dask it moves as
+tasks finish.
 """
 
 import os
+import queue
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from itertools import count
 
 from armweight.errors import ArmweightError
 
-__all__ = ["DaskExecutor", "LocalExecutor", "SerialExecutor", "make_executor"]
+__all__ = ["DaskExecutor", "LocalExecutor", "SerialExecutor", "make_executor", "report_progress"]
+
+# Where report_progress sends (call, task, seconds): set by the executor, per process.
+_SINK = None
+_TASK = None
+_CALLS = count()
 
 
-def _progress(total, desc, enabled):
-    from tqdm import tqdm
+def report_progress(seconds) -> None:
+    """Tell the progress bar that the running task has simulated ``seconds`` more.
 
-    return tqdm(total=total, desc=desc, unit="task", file=sys.stderr, disable=not enabled,
-                leave=True, dynamic_ncols=True)  # fmt: skip
+    A no-op outside an executor's task (and on Dask workers); it never changes a result.
+
+    Parameters
+    ----------
+    seconds : float
+        Simulated time of the part of the task just done [s].
+
+    Examples
+    --------
+    >>> report_progress(12.5)  # outside a task: nothing happens
+    """
+    if _SINK is not None and _TASK is not None:
+        _SINK((*_TASK, float(seconds)))
+
+
+def _install_sink(channel):
+    """Pool initializer: this worker's reports go to ``channel`` (a multiprocessing queue)."""
+    global _SINK
+    _SINK = channel.put
+
+
+def _tracked(fn, task, item):
+    """``fn(item)`` with :func:`report_progress` labelled ``task`` (call id, item index)."""
+    global _TASK
+    _TASK = task
+    try:
+        return fn(item)
+    finally:
+        _TASK = None
+
+
+class _Progress:
+    """A tqdm bar over tasks or, with ``seconds``, over simulated seconds.
+
+    ``report(k, s)`` adds ``s`` simulated seconds of the running task ``k``; ``done(k, result)``
+    completes it (its ``seconds(result)`` less what it reported) and re-estimates the total.
+    """
+
+    def __init__(self, n, desc, enabled, seconds):
+        from tqdm import tqdm
+
+        self.n, self.seconds, self.finished = n, seconds, []
+        self.reported = [0.0] * n
+        # The bar's own count and total (a disabled tqdm keeps neither).
+        self.count, self.total = 0.0, (n if seconds is None else None)
+        self.unit = "task" if seconds is None else "s"
+        self.bar = tqdm(total=self.total, desc=desc, unit=self.unit,
+                        file=sys.stderr, disable=not enabled, leave=True,
+                        dynamic_ncols=True)  # fmt: skip
+        if seconds is not None:
+            self.bar.set_postfix_str(f"simulated, 0/{n} tasks", refresh=False)
+
+    def report(self, k, s):
+        if self.seconds is not None and self.reported[k] is not None and s > 0:
+            self.reported[k] += s
+            self._add(s)
+
+    def done(self, k, result):
+        if self.seconds is None:
+            self._add(1)
+            return
+        actual = float(self.seconds(result))
+        self._add(max(0.0, actual - self.reported[k]))
+        self.reported[k] = None  # later reports of this task are stale
+        self.finished.append(actual)
+        self.total = max(sum(self.finished) / len(self.finished) * self.n, self.count)
+        self.bar.total = round(self.total)
+        self.bar.set_postfix_str(f"simulated, {len(self.finished)}/{self.n} tasks")
+
+    def _add(self, amount):
+        self.count += amount
+        self.bar.update(round(self.count) - self.bar.n)  # whole seconds on the bar
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.bar.close()
 
 
 class SerialExecutor:
@@ -43,14 +133,36 @@ class SerialExecutor:
     def __init__(self, *, progress=True):
         self.progress = progress
 
-    def map(self, fn, items, *, desc="tasks"):
-        """``[fn(item) for item in items]``, with a progress bar."""
+    def map(self, fn, items, *, desc="tasks", seconds=None):
+        """``[fn(item) for item in items]``, with a progress bar.
+
+        Parameters
+        ----------
+        fn : callable
+            The task: ``fn(item)``; it may call :func:`report_progress`.
+        items : iterable
+        desc : str, optional
+            The bar's label.
+        seconds : callable, optional
+            ``seconds(result)``: a task's simulated time [s]; the bar then counts simulated
+            seconds.
+
+        Returns
+        -------
+        list
+            The results, in the order of ``items``.
+        """
+        global _SINK
         items = list(items)
-        out = []
-        with _progress(len(items), desc, self.progress) as bar:
-            for item in items:
-                out.append(fn(item))
-                bar.update()
+        out, call = [], next(_CALLS)
+        with _Progress(len(items), desc, self.progress, seconds) as bar:
+            previous, _SINK = _SINK, lambda report: bar.report(report[1], report[2])
+            try:
+                for k, item in enumerate(items):
+                    out.append(_tracked(fn, (call, k), item))
+                    bar.done(k, out[-1])
+            finally:
+                _SINK = previous
         return out
 
     def close(self):
@@ -73,26 +185,67 @@ class LocalExecutor:
         available = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
         self.workers = int(workers or available or os.cpu_count() or 1)
         self.progress = progress
-        self._pool = None
+        self._pool = self._reports = None
 
-    def map(self, fn, items, *, desc="tasks"):
-        """``[fn(item) for item in items]`` on the pool, in the order of ``items``."""
+    def map(self, fn, items, *, desc="tasks", seconds=None):
+        """``[fn(item) for item in items]`` on the pool, in the order of ``items``.
+
+        Parameters
+        ----------
+        fn : callable
+            The task (picklable): ``fn(item)``; it may call :func:`report_progress`.
+        items : iterable
+        desc : str, optional
+            The bar's label.
+        seconds : callable, optional
+            ``seconds(result)``: a task's simulated time [s]; the bar then counts simulated
+            seconds, and moves within a task as it reports them.
+
+        Returns
+        -------
+        list
+            The results, in the order of ``items``.
+        """
+        import multiprocessing
+
         items = list(items)
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers)
-        futures = {self._pool.submit(fn, item): k for k, item in enumerate(items)}
+            context = multiprocessing.get_context()
+            self._reports = context.Queue()
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
+                                             initializer=_install_sink,
+                                             initargs=(self._reports,))  # fmt: skip
+        call = next(_CALLS)
+        futures = {
+            self._pool.submit(_tracked, fn, (call, k), item): k for k, item in enumerate(items)
+        }
         out = [None] * len(items)
-        with _progress(len(items), desc, self.progress) as bar:
-            for future in as_completed(futures):
-                out[futures[future]] = future.result()
-                bar.update()
+        with _Progress(len(items), desc, self.progress, seconds) as bar:
+            pending = set(futures)
+            while pending:
+                done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                self._drain(call, bar)
+                for future in done:
+                    out[futures[future]] = future.result()
+                    bar.done(futures[future], out[futures[future]])
         return out
+
+    def _drain(self, call, bar):
+        """Pass the workers' reports of this call to the bar (others' are stale)."""
+        while True:
+            try:
+                report_call, k, s = self._reports.get_nowait()
+            except queue.Empty:
+                return
+            if report_call == call:
+                bar.report(k, s)
 
     def close(self):
         """Shut the pool down."""
         if self._pool is not None:
             self._pool.shutdown()
-            self._pool = None
+            self._reports.close()
+            self._pool = self._reports = None
 
 
 class DaskExecutor:
@@ -125,18 +278,35 @@ class DaskExecutor:
         self.workers = max(1, sum(self.client.nthreads().values()))
         self.progress = progress
 
-    def map(self, fn, items, *, desc="tasks"):
-        """``[fn(item) for item in items]`` on the cluster, in the order of ``items``."""
+    def map(self, fn, items, *, desc="tasks", seconds=None):
+        """``[fn(item) for item in items]`` on the cluster, in the order of ``items``.
+
+        Parameters
+        ----------
+        fn : callable
+            The task (picklable); its :func:`report_progress` calls are no-ops on the workers.
+        items : iterable
+        desc : str, optional
+            The bar's label.
+        seconds : callable, optional
+            ``seconds(result)``: a task's simulated time [s]; the bar then counts simulated
+            seconds, as tasks finish.
+
+        Returns
+        -------
+        list
+            The results, in the order of ``items``.
+        """
         from distributed import as_completed as dask_completed
 
         items = list(items)
         futures = self.client.map(fn, items, pure=False)
         index = {f.key: k for k, f in enumerate(futures)}
         out = [None] * len(items)
-        with _progress(len(items), desc, self.progress) as bar:
+        with _Progress(len(items), desc, self.progress, seconds) as bar:
             for future in dask_completed(futures):
                 out[index[future.key]] = future.result()
-                bar.update()
+                bar.done(index[future.key], out[index[future.key]])
         return out
 
     def close(self):

@@ -87,6 +87,11 @@ class JOutcome:
     workspace: list
 
 
+def _simulated_s(result) -> float:
+    """A task's simulated time [s], the unit of the stages' progress bars."""
+    return result.simulated_s
+
+
 def _identify_robot(config):
     from armweight.identify.robot import identify_robot
     from armweight.sim.protocols import simulate_robot_excitation
@@ -128,7 +133,10 @@ def run_v(config: StudyConfig, executor, stages: Stages) -> VOutcome:
             f"v_identify_s{session}",
             {"study": base, "seeds": config.seeds(session)},
             lambda items=items, n=session: executor.map(
-                identification_task, items, desc=f"V session {n}: calibrate and identify"
+                identification_task,
+                items,
+                desc=f"V session {n}: calibrate and identify",
+                seconds=_simulated_s,
             ),
         )
     params = {n: {r.seed: r.params for r in results} for n, results in identification.items()}
@@ -146,7 +154,7 @@ def run_v(config: StudyConfig, executor, stages: Stages) -> VOutcome:
             BlockItem(seed=s, session=session, law=law, params=params[session][s], ff=ff, **shared)
             for s in config.seeds(session)
         ]
-        return executor.map(block_task, items, desc=f"V {law.upper()} blocks")
+        return executor.map(block_task, items, desc=f"V {law.upper()} blocks", seconds=_simulated_s)
 
     bc = stages.run("v_bc_blocks", {"study": base}, lambda: blocks(1, "bc", None))
     fftf = learn_feedforward([b.recording for b in bc], stage="fftf")
@@ -167,7 +175,9 @@ def run_v(config: StudyConfig, executor, stages: Stages) -> VOutcome:
             )
             for seed in config.seeds(3)
         ]
-        return executor.map(validation_task, items, desc="V validation session")
+        return executor.map(
+            validation_task, items, desc="V validation session", seconds=_simulated_s
+        )
 
     return VOutcome(
         robot=robot,
@@ -210,6 +220,7 @@ def run_j(config: StudyConfig, executor, stages: Stages) -> JOutcome:
                 for k in config.seeds(4)
             ],
             desc="J sensitivity (27 poses)",
+            seconds=_simulated_s,
         ),
     )
     # No pose may meet J's δ_f on a small cohort: then the most often non-singular one.
@@ -227,6 +238,7 @@ def run_j(config: StudyConfig, executor, stages: Stages) -> JOutcome:
                 for k in config.seeds(5)
             ],
             desc="J efficacy (5 poses)",
+            seconds=_simulated_s,
         ),
     )
     work = stages.run(
@@ -239,6 +251,7 @@ def run_j(config: StudyConfig, executor, stages: Stages) -> JOutcome:
                 for k in config.seeds(6)
             ],
             desc="J workspace (stroke-like)",
+            seconds=_simulated_s,
         ),
     )
     return JOutcome(sensitivity=sens, chosen=chosen, efficacy=eff, workspace=work)
