@@ -69,6 +69,7 @@ def plot_mei(mei, *, ax=None):
         ax.plot([], [], "s", color=color, alpha=0.6, label=label_of(method))
     ax.set_xticks(range(len(poses)), poses)
     ax.set_xlim(-0.6, len(poses) - 0.4)
+    ax.margins(y=0.12)  # room for the n under the lowest boxes
     ax.set_xlabel("pose")
     ax.set_ylabel("MEI [–]")
     ax.grid(True, axis="y", linewidth=0.4, alpha=0.5)
