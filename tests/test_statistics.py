@@ -4,7 +4,9 @@ Oracles: statsmodels ``AnovaRM`` (F, dofs, p), Box's (1954) ε formula on the co
 a basis-free projector form of ε, pingouin (``rm_anova``, ``pairwise_tests``), scipy
 ``ttest_rel``, statsmodels ``MixedLM.from_formula`` ML fits, a refit with the reference level
 changed, Dunnett's and Tukey's exact critical values (scipy ``studentized_range``) and simulated
-nulls. Every data set is synthetic and seeded here.
+nulls; and published analyses of two public R data sets (``warpbreaks`` against R
+``TukeyHSD``, ``ergoStool`` against nlme in Pinheiro & Bates 2000), each value with its source on
+the line above. The other data sets are synthetic and seeded here.
 """
 
 import itertools
@@ -16,7 +18,7 @@ import pandas as pd
 import pingouin as pg
 import pytest
 from pandas.errors import Pandas4Warning
-from scipy import stats
+from scipy import integrate, stats
 from statsmodels.regression.mixed_linear_model import MixedLM
 from statsmodels.stats.anova import AnovaRM
 from statsmodels.tools.sm_exceptions import ConvergenceWarning
@@ -341,7 +343,7 @@ def test_dunnett_with_two_levels_is_the_unadjusted_test():
     assert c.t_crit == pytest.approx(stats.t.ppf(0.975, r.dof), abs=1e-4)
     # the integration itself, before any bounds are applied, in one dimension
     for x in (0.5, 1.7, 2.5):
-        one = S._max_abs_cdf(x, np.eye(1), r.dof, 10_000)
+        one = S._max_abs_cdf(x, np.eye(1), r.dof)
         assert one == pytest.approx(1 - 2 * stats.t.sf(x, r.dof), abs=2e-5)
 
 
@@ -364,6 +366,165 @@ def test_boundary_fit_is_reported_not_warned():
     assert r.var_group == pytest.approx(0.0, abs=1e-8)
     assert any("boundary" in m for m in r.messages)
     assert np.isfinite(r.coefficients.SE).all()
+
+
+# ---------------------------------------------------------------------------------------------
+# published reference values (R) on public data sets
+# ---------------------------------------------------------------------------------------------
+
+# R datasets::warpbreaks (Tippett 1950, via the R "datasets" package; also
+# github.com/vincentarelbundock/Rdatasets csv/datasets/warpbreaks.csv): 54 rows, breaks per loom,
+# wool A/B, tension L/M/H; rows in R's order (wool A L, M, H; then wool B L, M, H, 9 each).
+WARPBREAKS = [26, 30, 54, 25, 70, 52, 51, 26, 67, 18, 21, 29, 17, 12, 18, 35, 30, 36,
+              36, 21, 24, 18, 10, 43, 28, 15, 26, 27, 14, 29, 19, 29, 31, 41, 20, 44,
+              42, 26, 19, 16, 39, 28, 21, 39, 29, 20, 21, 24, 17, 13, 15, 15, 16, 28]  # fmt: skip
+
+# R nlme::ergoStool (Pinheiro & Bates 2000, section 1.2; also Rdatasets csv/nlme/ergoStool.csv):
+# effort (Borg scale) of 9 subjects standing up from 4 stool types, T1..T4 for subject 1, 2, ...
+ERGOSTOOL = [12, 15, 12, 10, 10, 14, 13, 12, 7, 14, 13, 9, 7, 11, 10, 9, 8, 11,
+             8, 7, 9, 11, 11, 10, 8, 12, 12, 11, 7, 11, 8, 7, 9, 13, 10, 8]  # fmt: skip
+
+
+def _warpbreaks():
+    return pd.DataFrame(
+        {
+            "breaks": WARPBREAKS,
+            "wool": np.repeat(["A", "B"], 27),
+            "tension": pd.Categorical(np.tile(np.repeat(["L", "M", "H"], 9), 2), ["L", "M", "H"]),
+        }
+    )
+
+
+def _ergostool():
+    return pd.DataFrame(
+        {
+            "effort": ERGOSTOOL,
+            "Type": ["T1", "T2", "T3", "T4"] * 9,
+            "Subject": np.repeat(np.arange(1, 10), 4),
+        }
+    )
+
+
+def _tukey_correlation(k):
+    e = np.eye(k)
+    K = np.array([e[a] - e[b] for a, b in itertools.combinations(range(k), 2)])
+    return K @ K.T / 2
+
+
+def test_warpbreaks_all_pairs_equal_r_tukeyhsd():
+    # A random intercept per wool with tension fixed: its balanced within-wool contrasts are
+    # those of aov(breaks ~ wool + tension) (REML σ² = the residual mean square, 50 dof).
+    r = S.mixed_model(_warpbreaks(), dv="breaks", fixed=("tension",), group="wool")
+    c = S.dunnett_contrasts(r, factor="tension", comparisons="pairwise").set_index(["A", "B"])
+    assert r.dof == 50
+    # R 4.x, example(TukeyHSD): fm1 <- aov(breaks ~ wool + tension, data = warpbreaks);
+    # TukeyHSD(fm1, "tension", ordered = TRUE) prints
+    #   M-H 4.722222 -4.6311985 14.07564 0.4474210
+    #   L-H 14.722222 5.3688015 24.07564 0.0011218
+    #   L-M 10.000000 0.6465793 19.35342 0.0336262
+    # (diff, lwr, upr, p adj). Before the exact studentized range, H − L gave 0.00127 (ridge).
+    published = {
+        ("M", "H"): (4.722222, -4.6311985, 14.07564, 0.4474210),
+        ("L", "H"): (14.722222, 5.3688015, 24.07564, 0.0011218),
+        ("L", "M"): (10.000000, 0.6465793, 19.35342, 0.0336262),
+    }
+    for pair, (diff, lwr, upr, p_adj) in published.items():
+        row = c.loc[pair]
+        assert row.estimate == pytest.approx(diff, rel=1e-6)
+        assert row.CI95_low == pytest.approx(lwr, rel=1e-5, abs=1e-5)
+        assert row.CI95_high == pytest.approx(upr, rel=1e-5)
+        assert row.p_adj == pytest.approx(p_adj, rel=1e-5)
+
+
+@pytest.mark.parametrize("k", [3, 4, 5])
+def test_singular_all_pairs_integral_equals_the_studentized_range(k):
+    # the general integrator (used for unbalanced all-pairs contrasts) on the rank k − 1
+    # correlation of all pairs; with the former 1e-6 ridge its error was 3.6e-4 (k = 3),
+    # 9.6e-4 (k = 4), 4.3e-4 (k = 5) at dof 20
+    R = _tukey_correlation(k)
+    for x in (1.5, 2.5, 3.5, 4.5):
+        for dof in (20.0, math.inf):
+            p, _ = S._max_abs_sf(x, R, dof)
+            exact = stats.studentized_range.sf(x * math.sqrt(2), k, dof)
+            assert p == pytest.approx(exact, rel=0.01, abs=2e-5)
+
+
+def _dunnett_exact(x, m, dof):
+    """P(max|T_i| > x), m contrasts with correlation 1/2 (Dunnett 1955, balanced): a 2-D integral
+    over the χ scale and the control's mean, complement taken per point (−expm1)."""
+
+    def normal(c):
+        def integrand(z):
+            inside = stats.norm.cdf(z + c) - stats.norm.cdf(z - c)
+            return stats.norm.pdf(z) * -math.expm1(m * math.log(max(inside, 1e-300)))
+
+        pts = [-c, 0.0, c]
+        return integrate.quad(integrand, -10, 10, epsabs=0, epsrel=1e-10, points=pts)[0]
+
+    def over_scale(s):
+        return (
+            normal(math.sqrt(2) * x * s) * stats.chi.pdf(s * math.sqrt(dof), dof) * math.sqrt(dof)
+        )
+
+    pts = [0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0, 1.5]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", integrate.IntegrationWarning)  # oracle: rounding at 1e-10
+        return integrate.quad(over_scale, 0, 4, epsabs=0, epsrel=1e-8, limit=400, points=pts)[0]
+
+
+def test_ergostool_matches_nlme_and_the_exact_dunnett_integral():
+    r = S.mixed_model(_ergostool(), dv="effort", fixed=("Type",), group="Subject")
+    coef = r.coefficients.set_index("term")
+    # Pinheiro & Bates (2000), Mixed-Effects Models in S and S-PLUS, section 1.2 (fm1Stool,
+    # treatment contrasts), summary(lme(effort ~ Type, data = ergoStool, random = ~ 1 | Subject)):
+    #   (Intercept) 8.5556 0.57601 24 14.853 <.0001; TypeT2 3.8889 0.51868 24 7.498 <.0001
+    #   TypeT3 2.2222 0.51868 24 4.284 0.0003;       TypeT4 0.6667 0.51868 24 1.285 0.2110
+    #   StdDev: Subject 1.332465, Residual 1.100295
+    published = {
+        "Intercept": (8.5556, 0.57601, 14.853),
+        "Type[T2]": (3.8889, 0.51868, 7.498),
+        "Type[T3]": (2.2222, 0.51868, 4.284),
+        "Type[T4]": (0.6667, 0.51868, 1.285),
+    }
+    assert r.dof == 24
+    for term, (value, se, t) in published.items():
+        assert coef.loc[term, "estimate"] == pytest.approx(value, abs=5e-5)
+        assert coef.loc[term, "SE"] == pytest.approx(se, abs=5e-6)
+        assert coef.loc[term, "T"] == pytest.approx(t, abs=5e-4)
+    assert coef.loc["Type[T3]", "p_val"] == pytest.approx(0.0003, abs=5e-5)
+    assert coef.loc["Type[T4]", "p_val"] == pytest.approx(0.2110, abs=5e-5)
+    assert math.sqrt(r.var_group) == pytest.approx(1.332465, rel=1e-5)
+    assert math.sqrt(r.var_resid) == pytest.approx(1.100295, rel=1e-5)
+    # Dunnett against T1 (ν = 24, correlation 1/2): 1 % relative accuracy down to p ≈ 3e-7;
+    # before the adaptive integration T2 − T1 gave 1.61e-7 against the exact 2.87e-7
+    c = S.dunnett_contrasts(r, factor="Type")
+    for t, p_adj in zip(c["T"], c.p_adj, strict=True):
+        assert p_adj == pytest.approx(_dunnett_exact(abs(t), 3, 24.0), rel=0.01)
+    assert (c.p_val <= c.p_adj).all() and (c.p_adj <= 3 * c.p_val).all()
+
+
+@pytest.mark.parametrize("x", [3.0, 5.0, 6.5, 7.8])
+def test_dunnett_relative_accuracy_for_small_p(x):
+    # p from about 1e-2 down to 1e-8 (ν = 24, three contrasts with correlation 1/2)
+    R = np.full((3, 3), 0.5) + 0.5 * np.eye(3)
+    p, se = S._max_abs_sf(x, R, 24.0)
+    assert p == pytest.approx(_dunnett_exact(x, 3, 24.0), rel=0.01)
+    assert se < 0.005 * p
+
+
+def test_dunnett_integral_against_scipy_dunnett():
+    # scipy.stats.dunnett (one-way layout, independent groups of unequal size, pooled SD):
+    # its contrasts have the correlation λ_i λ_j, λ_i = √(n_i/(n_0 + n_i)) (Dunnett 1955)
+    rng = np.random.default_rng(21)
+    sizes = (8, 12, 6, 10)  # control first
+    groups = [rng.normal(mu, 1.0, n) for mu, n in zip((0, 0.6, 0.9, -0.3), sizes, strict=True)]
+    ref = stats.dunnett(*groups[1:], control=groups[0])
+    lam = np.sqrt((1 / sizes[0]) / (1 / sizes[0] + 1 / np.array(sizes[1:])))
+    R = np.outer(lam, lam) + np.diag(1 - lam**2)
+    dof = sum(sizes) - len(sizes)
+    for t, p_ref in zip(ref.statistic, ref.pvalue, strict=True):
+        p, _ = S._max_abs_sf(abs(t), R, float(dof))
+        assert p == pytest.approx(p_ref, rel=0.01, abs=1e-4)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -62,6 +62,7 @@ The input checks shared by these tests are in :mod:`~armweight.evaluate.statisti
 from armweight.evaluate.statistics._anova import rm_anova
 from armweight.evaluate.statistics._dunnett import (
     _max_abs_cdf,  # noqa: F401  (tested directly)
+    _max_abs_sf,  # noqa: F401  (tested directly)
     dunnett_contrasts,
 )
 from armweight.evaluate.statistics._mixed import MixedModelResult, mixed_model

@@ -9,7 +9,8 @@ import math
 
 import numpy as np
 import pandas as pd
-from scipy import optimize, stats
+from scipy import linalg, optimize, special, stats
+from scipy.stats import qmc
 
 from armweight.errors import ArmweightError
 from armweight.evaluate.statistics._common import _holm
@@ -18,26 +19,115 @@ from armweight.evaluate.statistics._mixed import MixedModelResult
 __all__ = ["dunnett_contrasts"]
 
 
-def _max_abs_cdf(x, R, dof, maxpts_per_dim):
-    """P(max_i |T_i| ≤ x) for T ~ multivariate t (correlation R, dof; ∞ = normal)."""
-    m = R.shape[0]
-    if np.linalg.eigvalsh(R)[0] < 1e-9:
-        # All-pairs contrasts are linearly dependent and scipy's integration is wrong for a
-        # singular R (0.888 instead of 0.954 for 3 levels); a ridge of 1e-6 keeps the
-        # probability and brings the error to about 2e-4.
-        R = (R + 1e-6 * np.eye(m)) / (1 + 1e-6)
-    upper = np.full(m, float(x))
-    # A fixed seed for the quasi-Monte-Carlo integration makes the result a deterministic
-    # function of x (needed to solve for the critical value); the integration error at
-    # 10 000 points per dimension is about 1e-5.
-    seed = np.random.default_rng(20200211)
-    if math.isinf(dof):  # scipy's multivariate_t(df=inf) is the normal, with its own options
-        dist = stats.multivariate_normal(cov=R, maxpts=maxpts_per_dim * m)
-        value = dist.cdf(upper, lower_limit=-upper, rng=seed)
-    else:
-        dist = stats.multivariate_t(shape=R, df=dof)
-        value = dist.cdf(upper, lower_limit=-upper, maxpts=maxpts_per_dim * m, random_state=seed)
-    return float(np.clip(value, 0.0, 1.0))
+def _staircase(R):
+    """A factor ``G`` (m × r, ``R = G Gᵀ``, r = rank R) whose row i ends in column ``last[i]``.
+
+    From the eigendecomposition of ``R`` (so a singular ``R`` — all pairs of k levels have
+    rank k − 1 — is exact, no ridge) and a pivoted QR that makes ``G`` lower trapezoidal: the
+    first r rows are triangular, the others are linear combinations whose constraints all fall
+    on the variable of their last non-zero column.
+    """
+    w, U = np.linalg.eigh(R)
+    keep = w > 1e-10 * w.max()
+    _, upper, _ = linalg.qr((U[:, keep] * np.sqrt(w[keep])).T, pivoting=True, mode="economic")
+    G = upper.T
+    nonzero = np.abs(G) > 1e-12 * np.abs(G).max(axis=1, keepdims=True)
+    last = G.shape[1] - 1 - np.argmax(nonzero[:, ::-1], axis=1)
+    return G, last
+
+
+def _outside(c, G, last, U):
+    """P(max_i |(G y)_i| > c | the sample) for the Genz (1992) sequential conditioning.
+
+    ``c`` has shape (K,), ``U`` (N, r) points of the unit cube; returns (K, N). Variable j of
+    ``y ~ N(0, I)`` is drawn within the intersection of the intervals that the rows ending in
+    column j allow given ``y_<j``; the product of their probabilities is the estimate, and its
+    complement is accumulated as ``−expm1(Σ log1p(−e_j))`` so that small p keep their digits.
+    """
+    K, (N, r) = c.size, U.shape
+    y = np.zeros((K, N, r))
+    log_inside = np.zeros((K, N))
+    bound = c[:, None, None]
+    for j in range(r):
+        rows = np.flatnonzero(last == j)
+        shift = y[..., :j] @ G[rows, :j].T
+        g = G[rows, j]
+        a, b = (-bound - shift) / g, (bound - shift) / g
+        lo = np.where(g > 0, a, b).max(axis=-1)
+        hi = np.where(g > 0, b, a).min(axis=-1)
+        p_lo = special.ndtr(lo)
+        e = np.where(hi > lo, np.minimum(p_lo + special.ndtr(-hi), 1.0), 1.0)
+        log_inside += np.log1p(-e)
+        y[..., j] = special.ndtri(np.clip(p_lo + U[:, j] * (1.0 - e), 1e-300, 1.0 - 1e-16))
+    return -np.expm1(log_inside)
+
+
+def _scale_nodes(x, m, dof, n_nodes=64):
+    """Nodes and weights in s = √(χ²_ν/ν) for E_s[P(max|Z| > x s)] (one node for the normal).
+
+    Gauss–Legendre in log s over the range where the Bonferroni proxy ``min(1, 2m Φ(−xs))``
+    times the density of s exceeds 1e-14 of its maximum; the true integrand lies between 1/m
+    and 1 times the proxy, so the range holds its mass.
+    """
+    if math.isinf(dof):
+        return np.ones(1), np.ones(1)
+    log_s = np.linspace(math.log(1e-4), math.log(20.0), 4001)
+    s = np.exp(log_s)
+    density = stats.chi.logpdf(s * math.sqrt(dof), dof) + 0.5 * math.log(dof) + log_s
+    proxy = np.minimum(0.0, math.log(2 * m) + special.log_ndtr(-x * s)) + density
+    inside = np.flatnonzero(proxy > proxy.max() + math.log(1e-14))
+    lo, hi = log_s[max(inside[0] - 1, 0)], log_s[min(inside[-1] + 1, s.size - 1)]
+    t, w = np.polynomial.legendre.leggauss(n_nodes)
+    u = 0.5 * (hi - lo) * t + 0.5 * (hi + lo)
+    weights = (
+        0.5
+        * (hi - lo)
+        * w
+        * np.exp(stats.chi.logpdf(np.exp(u) * math.sqrt(dof), dof) + 0.5 * math.log(dof) + u)
+    )
+    return np.exp(u), weights
+
+
+def _max_abs_sf(x, R, dof, *, rtol=0.01, n_points=None):
+    """P(max_i |T_i| > x), T ~ multivariate t (correlation R, possibly singular; ∞ = normal).
+
+    Randomised quasi-Monte Carlo (8 scrambled Sobol sequences, seeded) on :func:`_outside`,
+    Gauss–Legendre over the χ scale. Points double (from 8 × 2048 to 8 × 16 384) until three
+    standard errors of the 8 replicates are below half of ``rtol`` of the estimate, or
+    ``n_points`` per replicate fixed (then a deterministic function of x). Returns
+    (estimate, standard error).
+    """
+    G, last = _staircase(np.asarray(R, float))
+    nodes, weights = _scale_nodes(float(x), R.shape[0], dof)
+    sizes = [n_points] if n_points else [2048 * 2**i for i in range(4)]
+    for size in sizes:
+        reps = []
+        for rep in range(8):
+            U = qmc.Sobol(G.shape[1], scramble=True, seed=20200211 + rep).random(size)
+            reps.append(weights @ _outside(float(x) * nodes, G, last, U).mean(axis=1))
+        est, se = float(np.mean(reps)), float(np.std(reps, ddof=1) / math.sqrt(8))
+        if 6 * se <= rtol * est:  # three standard errors within half of rtol
+            break
+    return min(max(est, 0.0), 1.0), se
+
+
+def _max_abs_cdf(x, R, dof, n_points=None):
+    """P(max_i |T_i| ≤ x) (see :func:`_max_abs_sf`); ``n_points`` (rounded up to a power of
+    two) fixes the points per replicate."""
+    if n_points is not None:
+        n_points = 1 << (int(n_points) - 1).bit_length()
+    return 1.0 - _max_abs_sf(x, R, dof, n_points=n_points)[0]
+
+
+def _tukey_levels(R, pairs):
+    """k if ``R`` is the correlation of all pairs of k independent equal-variance means."""
+    levels = list(dict.fromkeys(itertools.chain(*pairs)))
+    if len(pairs) != len(levels) * (len(levels) - 1) // 2:
+        return None
+    index = {level: i for i, level in enumerate(levels)}
+    E = np.eye(len(levels))
+    K = np.array([E[index[a]] - E[index[b]] for a, b in pairs])
+    return len(levels) if np.allclose(R, K @ K.T / 2, rtol=0, atol=1e-9) else None
 
 
 def dunnett_contrasts(
@@ -47,7 +137,7 @@ def dunnett_contrasts(
     reference=None,
     comparisons="reference",
     dof=None,
-    maxpts_per_dim=10_000,
+    rtol=0.01,
 ) -> pd.DataFrame:
     """Dunnett (all vs a reference) or all-pairs contrasts inside a mixed model, J's post-hoc.
 
@@ -66,8 +156,9 @@ def dunnett_contrasts(
         Degrees of freedom of the multivariate t; default ``result.dof`` (see
         :func:`mixed_model`); ``math.inf`` uses the multivariate normal, which is what multcomp
         does for lme4 fits and so what J computed.
-    maxpts_per_dim : int
-        Quasi-Monte-Carlo points per dimension for the multivariate-t integral.
+    rtol : float
+        Relative accuracy aimed at for ``p_adj`` (three standard errors of the quasi-Monte-Carlo
+        estimate, see Notes); not used where the studentized range is exact.
 
     Returns
     -------
@@ -85,12 +176,22 @@ def dunnett_contrasts(
     matrix of the ``m`` contrasts, ``T = Kβ / SE`` is approximately multivariate t with the
     correlation ``R`` of ``KVKᵀ``. The adjusted p-value of contrast ``j`` is
     ``1 − P(max_i |T_i| ≤ |t_j|)`` and ``t_crit`` solves ``P(max_i |T_i| ≤ t_crit) = 0.95``.
-    The probabilities are integrated by ``scipy.stats.multivariate_t`` (Genz–Bretz
-    quasi-Monte Carlo, error about 1e-5, seeded so that results are reproducible; about 2e-4
-    for ``"pairwise"``, whose correlation matrix is singular and is regularised); ``p_adj``
-    is then kept within its exact bounds ``[p_val, min(1, m · p_val)]``, so that it is exact for
-    a single contrast and does not lose its digits for tiny p-values. The marginal p-values
-    ``p_val`` use the same t.
+    Where ``R`` is the correlation of all pairs of k independent equal-variance means
+    (``"pairwise"`` in a balanced design), ``max|T|·√2`` is Tukey's studentized range and
+    ``p_adj``, ``t_crit`` come exactly from ``scipy.stats.studentized_range``. Otherwise the
+    probability is integrated in the r = rank(R) dimensional space of the contrasts (k − 1 for
+    all pairs of k levels: no ridge on the singular matrix): Genz's (1992) sequential
+    conditioning on a lower-trapezoidal factor of ``R``, rows that are combinations of earlier
+    ones tightening the interval of the last variable they involve, by randomised quasi-Monte
+    Carlo (8 scrambled Sobol replicates, seeded: reproducible), and Gauss–Legendre quadrature
+    over the χ scale of the t. The complement is accumulated per sample (``−expm1``), so that
+    small ``p_adj`` keep their relative digits; points double until three standard errors are
+    below half of ``rtol`` of ``p_adj`` (up to 8 × 16 384). Measured against the exact Dunnett
+    integral (ν = 24, three contrasts): relative error below 1 % for p ≥ 1e-8. For unbalanced
+    all-pairs contrasts with ``p_adj`` < 1e-6 the sample cap can leave a larger relative error
+    (the standard error is reported by the integrator, not in the table). ``p_adj`` is then
+    kept within its exact bounds ``[p_val, min(1, m · p_val)]``, so that it is exact for a
+    single contrast. The marginal p-values ``p_val`` use the same t.
 
     References
     ----------
@@ -98,7 +199,9 @@ def dunnett_contrasts(
        with a control, *J. Am. Stat. Assoc.* 50(272), 1096–1121, doi:10.2307/2281208.
     .. [2] Hothorn T., Bretz F., Westfall P., 2008, Simultaneous inference in general
        parametric models, *Biom. J.* 50(3), 346–363, doi:10.1002/bimj.200810425.
-    .. [3] Genz A., Bretz F., 2009, *Computation of Multivariate Normal and t Probabilities*,
+    .. [3] Genz A., 1992, Numerical computation of multivariate normal probabilities,
+       *J. Comput. Graph. Stat.* 1(2), 141–149, doi:10.1080/10618600.1992.10477010.
+    .. [4] Genz A., Bretz F., 2009, *Computation of Multivariate Normal and t Probabilities*,
        doi:10.1007/978-3-642-01689-9.
 
     Examples
@@ -139,8 +242,8 @@ def dunnett_contrasts(
     dof = result.dof if dof is None else float(dof)
     if not dof > 0:
         raise ArmweightError(f"dof must be > 0, got {dof!r}")
-    if not isinstance(maxpts_per_dim, int | np.integer) or maxpts_per_dim < 100:
-        raise ArmweightError(f"maxpts_per_dim is an integer ≥ 100, got {maxpts_per_dim!r}")
+    if not 1e-4 <= rtol <= 0.5:
+        raise ArmweightError(f"rtol is between 1e-4 and 0.5, got {rtol!r}")
 
     names = list(result.beta.index)
     beta = result.beta.to_numpy()
@@ -160,23 +263,30 @@ def dunnett_contrasts(
     T = estimate / se
     p_val = 2 * stats.t.sf(np.abs(T), dof)
     m = len(pairs)
-    p_adj = np.array([1.0 - _max_abs_cdf(abs(t), R, dof, maxpts_per_dim) for t in T])
-    # The exact value lies between the single-test and the Bonferroni p-values (P(max|T| > t)
-    # is at least P(|T_j| > t) and at most the sum); clipping removes integration noise where
-    # 1 − cdf loses its digits (tiny p) and makes m = 1 exact.
-    p_adj = np.clip(p_adj, p_val, np.minimum(m * p_val, 1.0))
     single = stats.t.ppf(0.975, dof)
     bonferroni = stats.t.ppf(1 - 0.025 / m, dof)
-    if m == 1:
-        t_crit = float(single)
+    k = _tukey_levels(R, pairs) if m > 1 else None
+    if k is not None:  # exact: Tukey's studentized range (balanced all pairs)
+        p_adj = stats.studentized_range.sf(np.sqrt(2) * np.abs(T), k, dof)
+        t_crit = float(stats.studentized_range.ppf(0.95, k, dof) / math.sqrt(2))
     else:
-        t_crit = optimize.brentq(
-            lambda x: _max_abs_cdf(x, R, dof, maxpts_per_dim) - 0.95,
-            0.99 * single,
-            1.01 * bonferroni,
-            xtol=1e-4,
+        p_adj = np.array([_max_abs_sf(abs(t), R, dof, rtol=rtol)[0] for t in T])
+        # fixed points: a deterministic function of x for the root finder
+        t_crit = (
+            single
+            if m == 1
+            else optimize.brentq(
+                lambda x: _max_abs_sf(x, R, dof, n_points=2048)[0] - 0.05,
+                0.99 * single,
+                1.01 * bonferroni,
+                xtol=1e-4,
+            )
         )
-        t_crit = float(np.clip(t_crit, single, bonferroni))
+    # The exact value lies between the single-test and the Bonferroni p-values (P(max|T| > t)
+    # is at least P(|T_j| > t) and at most the sum); clipping removes integration noise and
+    # makes m = 1 exact.
+    p_adj = np.clip(p_adj, p_val, np.minimum(m * p_val, 1.0))
+    t_crit = float(np.clip(t_crit, single, bonferroni))
     return pd.DataFrame(
         {
             "Contrast": factor,
