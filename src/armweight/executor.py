@@ -15,25 +15,27 @@ seed included) in its item, and nothing is shared between tasks.
 Progress in simulated seconds: given ``seconds`` (the simulated time of a task's result), the bar
 counts simulated seconds instead of tasks, its total the mean of the finished tasks times their
 number (updated as tasks finish). A task may also call :func:`report_progress` after each part it
-simulated (a block, a calibration): the bar then moves within a task, on this process and on local
-processes (through a queue, a side channel that never touches the results); on Dask it moves as
-tasks finish.
+simulated (the simulator's loops do, after every stretch they run): the bar then moves within a
+task, on this process and on local processes (through a queue, a side channel that never touches
+the results); on Dask it moves as tasks finish.
 """
 
 import os
 import queue
 import sys
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextvars import ContextVar
 from itertools import count
 
 from armweight.errors import ArmweightError
 
 __all__ = ["DaskExecutor", "LocalExecutor", "SerialExecutor", "make_executor", "report_progress"]
 
-# Where report_progress sends (call, task, seconds): set by the executor, per process.
-_SINK = None
-_TASK = None
-_CALLS = count()
+# Where report_progress sends (call, task, seconds), and the task running now. Context
+# variables set by the executor for the length of a map or a task (a pool worker's for its
+# life), not module state: nothing outlives the call that set it.
+_SINK = ContextVar("armweight_progress_sink", default=None)
+_TASK = ContextVar("armweight_progress_task", default=None)
 
 
 def report_progress(seconds) -> None:
@@ -50,24 +52,23 @@ def report_progress(seconds) -> None:
     --------
     >>> report_progress(12.5)  # outside a task: nothing happens
     """
-    if _SINK is not None and _TASK is not None:
-        _SINK((*_TASK, float(seconds)))
+    sink, task = _SINK.get(), _TASK.get()
+    if sink is not None and task is not None:
+        sink((*task, float(seconds)))
 
 
 def _install_sink(channel):
     """Pool initializer: this worker's reports go to ``channel`` (a multiprocessing queue)."""
-    global _SINK
-    _SINK = channel.put
+    _SINK.set(channel.put)
 
 
 def _tracked(fn, task, item):
     """``fn(item)`` with :func:`report_progress` labelled ``task`` (call id, item index)."""
-    global _TASK
-    _TASK = task
+    token = _TASK.set(task)
     try:
         return fn(item)
     finally:
-        _TASK = None
+        _TASK.reset(token)
 
 
 class _Progress:
@@ -132,6 +133,7 @@ class SerialExecutor:
 
     def __init__(self, *, progress=True):
         self.progress = progress
+        self._calls = count()  # labels each map's progress reports
 
     def map(self, fn, items, *, desc="tasks", seconds=None):
         """``[fn(item) for item in items]``, with a progress bar.
@@ -152,17 +154,16 @@ class SerialExecutor:
         list
             The results, in the order of ``items``.
         """
-        global _SINK
         items = list(items)
-        out, call = [], next(_CALLS)
+        out, call = [], next(self._calls)
         with _Progress(len(items), desc, self.progress, seconds) as bar:
-            previous, _SINK = _SINK, lambda report: bar.report(report[1], report[2])
+            token = _SINK.set(lambda report: bar.report(report[1], report[2]))
             try:
                 for k, item in enumerate(items):
                     out.append(_tracked(fn, (call, k), item))
                     bar.done(k, out[-1])
             finally:
-                _SINK = previous
+                _SINK.reset(token)
         return out
 
     def close(self):
@@ -186,6 +187,7 @@ class LocalExecutor:
         self.workers = int(workers or available or os.cpu_count() or 1)
         self.progress = progress
         self._pool = self._reports = None
+        self._calls = count()  # labels each map's progress reports (a pool serves several maps)
 
     def map(self, fn, items, *, desc="tasks", seconds=None):
         """``[fn(item) for item in items]`` on the pool, in the order of ``items``.
@@ -215,7 +217,7 @@ class LocalExecutor:
             self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
                                              initializer=_install_sink,
                                              initargs=(self._reports,))  # fmt: skip
-        call = next(_CALLS)
+        call = next(self._calls)
         futures = {
             self._pool.submit(_tracked, fn, (call, k), item): k for k, item in enumerate(items)
         }

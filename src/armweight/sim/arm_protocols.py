@@ -31,6 +31,7 @@ import pandas as pd
 
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError
+from armweight.executor import report_progress
 from armweight.io.protocol import Protocol
 from armweight.io.recording import Recording, RecordingMeta, validate_recording
 from armweight.sim.armin import ArmPlant, WrenchSensor
@@ -258,6 +259,8 @@ class _Session:
             plant.advance(tau, human, self.steps)
             if log:
                 self._log(tau, human, labels)
+        # The study's progress bar counts simulated seconds (a no-op outside an executor).
+        report_progress(n * self.dt)
 
     def _log(self, tau, human, labels):
         plant = self.plant

@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from armweight.errors import ArmweightError, check_seed
+from armweight.executor import report_progress
 
 __all__ = ["ClosedLoop", "SensorChain", "SimulationLog"]
 
@@ -242,6 +243,8 @@ class ClosedLoop:
             if have < done:  # a label first seen now: fill the earlier rows
                 self._label_values[name].append(np.full(done - have, default, dtype=object))
             self._label_values[name].append(np.full(n, value, dtype=object))
+        # The study's progress bar counts simulated seconds (a no-op outside an executor).
+        report_progress(n / self.rate_hz)
 
     def result(self) -> SimulationLog:
         """The whole log so far, concatenated."""

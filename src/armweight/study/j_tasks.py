@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from armweight.executor import report_progress
 from armweight.study._common import simulated_seconds, subject_label
 
 __all__ = [
@@ -241,7 +240,6 @@ def efficacy_task(item: EfficacyItem) -> EfficacyResult:
     calib = simulate_arm_calibration(
         participant, robot, seed=item.seed, poses=[J_SENSITIVITY_POSES_DEG[k] for k in labels]
     )
-    report_progress(simulated_seconds(calib))
     attempts = {
         "average": [None],
         "full": [[index[k] for k in chosen["full"]]],
@@ -257,7 +255,6 @@ def efficacy_task(item: EfficacyItem) -> EfficacyResult:
         rest_s=item.move_s / 2,
         seed=item.seed,
     )
-    report_progress(simulated_seconds(rec))
     emg = efficacy_emg(rec, participant, seed=item.seed)
     tables = analyze_efficacy(rec, emg, subject=subject_label(item.seed))
     tables["arm_parameters"] = pd.DataFrame(parameters, columns=ARM_PARAMETER_COLUMNS)

@@ -17,7 +17,6 @@ Every law, transparent included, is built by :func:`armweight.control.make_law` 
 
 from dataclasses import dataclass, field
 
-from armweight.executor import report_progress
 from armweight.sim.able import AbleRobot
 from armweight.study._common import simulated_seconds
 
@@ -279,7 +278,6 @@ def validation_task(item: ValidationItem) -> ValidationResult:
     for order, name in enumerate(item.laws):
         law = _law(name, item, item.feedforward.get(name))
         rec, emg = _block(participant, law, name, item, order)
-        report_progress(simulated_seconds(rec))
         blocks.append(rec)
         emgs.append(emg)
     tables = analyze_blocks(blocks, emg=emgs)
