@@ -159,7 +159,7 @@ def _make_out(out: Path) -> list:
     try:
         out.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=out):
-            pass
+            pass  # creating the file is the check: a read-only disk refuses it here
     except OSError as error:
         _remove_if_empty(missing)
         reason = error.strerror or type(error).__name__
