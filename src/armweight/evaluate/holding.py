@@ -11,22 +11,9 @@ import numpy as np
 import pandas as pd
 
 from armweight.errors import ArmweightError
+from armweight.io.protocol import HUMAN_TORQUE_COLUMNS, SHOULDER_TORQUE_COLUMNS
 
 __all__ = ["HUMAN_TORQUE_COLUMNS", "SHOULDER_TORQUE_COLUMNS", "holding_torques"]
-
-#: Human active joint torques of an efficacy recording [N·m], in anatomical components:
-#: shoulder horizontal adduction, elevation, internal rotation; elbow flexion; pronation.
-HUMAN_TORQUE_COLUMNS = (
-    "tau_h_adduction",
-    "tau_h_elevation",
-    "tau_h_internal_rotation",
-    "tau_h_elbow_flexion",
-    "tau_h_pronation",
-)
-
-#: The human shoulder torque of an efficacy recording in the base frame [N·m] (its magnitude
-#: does not depend on the frame).
-SHOULDER_TORQUE_COLUMNS = ("tau_h_shoulder_x", "tau_h_shoulder_y", "tau_h_shoulder_z")
 
 
 def _conditions(recording):

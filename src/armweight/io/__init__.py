@@ -29,7 +29,12 @@ Every reader validates and raises :class:`armweight.RecordingError` or
 
 from armweight.io.atomic import atomic_path, file_sha256, write_json_atomic, write_text_atomic
 from armweight.io.params import SCHEMA_VERSION, provenance, read_params, write_params
-from armweight.io.protocol import PROTOCOL_NAMES, Protocol
+from armweight.io.protocol import (
+    HUMAN_TORQUE_COLUMNS,
+    PROTOCOL_NAMES,
+    SHOULDER_TORQUE_COLUMNS,
+    Protocol,
+)
 from armweight.io.recording import (
     SAGITTAL_COLUMNS,
     Recording,
@@ -43,9 +48,11 @@ from armweight.io.recording import (
 from armweight.io.sagittal_params import sagittal_weight_params
 
 __all__ = [
+    "HUMAN_TORQUE_COLUMNS",
     "PROTOCOL_NAMES",
     "SAGITTAL_COLUMNS",
     "SCHEMA_VERSION",
+    "SHOULDER_TORQUE_COLUMNS",
     "Protocol",
     "Recording",
     "RecordingMeta",

@@ -10,7 +10,7 @@ from dataclasses import dataclass, fields
 
 from armweight.errors import ArmweightError
 
-__all__ = ["PROTOCOL_NAMES", "Protocol"]
+__all__ = ["HUMAN_TORQUE_COLUMNS", "PROTOCOL_NAMES", "SHOULDER_TORQUE_COLUMNS", "Protocol"]
 
 #: The protocols a recording can follow (a sidecar's ``protocol.name``).
 PROTOCOL_NAMES = (
@@ -21,6 +21,21 @@ PROTOCOL_NAMES = (
     "efficacy",
     "workspace",
 )
+
+#: Human active joint torques of an efficacy recording [N·m], in anatomical components:
+#: shoulder horizontal adduction, elevation, internal rotation; elbow flexion; pronation. The
+#: format's names, shared by the simulator that writes them and the evaluation that reads them.
+HUMAN_TORQUE_COLUMNS = (
+    "tau_h_adduction",
+    "tau_h_elevation",
+    "tau_h_internal_rotation",
+    "tau_h_elbow_flexion",
+    "tau_h_pronation",
+)
+
+#: The human shoulder torque of an efficacy recording in the base frame [N·m] (its magnitude
+#: does not depend on the frame).
+SHOULDER_TORQUE_COLUMNS = ("tau_h_shoulder_x", "tau_h_shoulder_y", "tau_h_shoulder_z")
 
 _TEXT = ("law", "height", "condition", "emg_file")
 _NAMES = ("poses", "conditions")

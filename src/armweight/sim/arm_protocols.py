@@ -32,7 +32,7 @@ import pandas as pd
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError
 from armweight.executor import report_progress
-from armweight.io.protocol import Protocol
+from armweight.io.protocol import HUMAN_TORQUE_COLUMNS, SHOULDER_TORQUE_COLUMNS, Protocol
 from armweight.io.recording import Recording, RecordingMeta, validate_recording
 from armweight.sim.armin import ArmPlant, WrenchSensor
 from armweight.sim.synthetic import minimum_jerk
@@ -75,18 +75,6 @@ def _sensitivity_poses():
 #: The 27 calibration poses (anatomical degrees); poses 14 and 20 (1-based) are J's P1, P2.
 J_SENSITIVITY_POSES_DEG = _sensitivity_poses()
 
-#: Human active torque columns of the efficacy recordings [N·m]: shoulder horizontal
-#: adduction, elevation, internal rotation; elbow flexion; pronation.
-HUMAN_TORQUE_COLUMNS = (
-    "tau_h_adduction",
-    "tau_h_elevation",
-    "tau_h_internal_rotation",
-    "tau_h_elbow_flexion",
-    "tau_h_pronation",
-)
-
-#: The human shoulder torque in the base frame [N·m] (its magnitude is frame-invariant).
-SHOULDER_TORQUE_COLUMNS = ("tau_h_shoulder_x", "tau_h_shoulder_y", "tau_h_shoulder_z")
 
 _OFFSET_DEG = np.array([0.0, 90.0, 90.0, 0.0, 0.0])
 
