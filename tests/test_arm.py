@@ -533,6 +533,24 @@ def test_recovery_over_many_seeds():
     assert np.percentile(force, 95) < 0.01
 
 
+def test_identify_arm_chooses_holds_by_their_label_not_their_position():
+    # issue 14: the study and the simulator number J's poses 1 to 27 in the ``pose`` column; a
+    # hold is named by that label everywhere (``--poses``, ``poses_used``, the sensitivity table).
+    poses = [*PAIR, np.array([0.0, -0.8, 0.0, 0.8, 0.0])]
+    rec = _multidof_calibration(TRUE, poses)
+    relabelled = Recording(data=rec.data.assign(pose=rec.data["pose"].map({0: 14, 1: 20, 2: 3})),
+                           meta=rec.meta)  # fmt: skip
+    by_label = identify_arm(relabelled, ROBOT, method="equilibrium", poses=[3])
+    by_position = identify_arm(rec, ROBOT, method="equilibrium", poses=[2])
+    assert by_label.support_N == by_position.support_N and by_label.poses_used == (3,)
+    # The default is the first labels in label order: 3 (the third hold) and 14.
+    full = identify_arm(relabelled, ROBOT, method="full")
+    assert full.poses_used == (3, 14)
+    assert full.mass_kg == identify_arm(rec, ROBOT, method="full", poses=[2, 0]).mass_kg
+    with pytest.raises(ArmweightError, match="labelled 3, 14, 20; choose --poses among them"):
+        identify_arm(relabelled, ROBOT, method="equilibrium", poses=[0])
+
+
 def test_identify_arm_names_what_is_wrong_with_poses_and_robots(tmp_path, capfd):
     # issue 14: --poses 99 said "uses one hold (found 3; chose [99])"; a URDF that is not XML
     # also printed the C++ parser's line; a URDF without the frames blamed armin5.toml.
@@ -549,7 +567,7 @@ def test_identify_arm_names_what_is_wrong_with_poses_and_robots(tmp_path, capfd)
         assert captured.err.count("\n") == 1, captured.err
         return captured.err
 
-    assert "hold 99 does not exist: the recording has 3 holds, numbered 0–2" in error(
+    assert "hold 99 does not exist: the recording's 3 holds are labelled 0–2" in error(
         [*base, "--poses", "99"]
     )
     assert "hold -1 does not exist" in error([*base, "--poses", "-1"])

@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from armweight import ArmweightError
 from armweight.arm import (
     SEGMENTS,
     ArmRobot,
@@ -21,6 +22,7 @@ from armweight.sim.arm_participant import sample_arm_participant
 from armweight.sim.arm_protocols import (
     HUMAN_TORQUE_COLUMNS,
     J_EFFICACY_POSES_DEG,
+    J_P1_SENSITIVITY_POSE,
     J_SENSITIVITY_POSES_DEG,
     anatomical_to_joints,
     anatomical_torques,
@@ -162,6 +164,20 @@ def _segment_gravity_torque(participant, q, strap_pose):
     return tau
 
 
+def test_calibration_labels_its_holds_with_the_pose_numbers_given():
+    # issue 14: the study calibrates some of J's 27 poses; its holds carry J's numbers (P1 is 14).
+    participant = sample_arm_participant(1)
+    poses = [J_SENSITIVITY_POSES_DEG[k - 1] for k in (J_P1_SENSITIVITY_POSE, 3)]
+    np.testing.assert_array_equal(poses[0], J_EFFICACY_POSES_DEG["P1"])
+    calib = simulate_arm_calibration(participant, poses=poses, labels=[14, 3], hold_s=1.0,
+                                     move_s=0.5)  # fmt: skip
+    first = calib.data["pose"][calib.data["pose"] >= 0].iloc[0]
+    assert first == 14 and sorted(set(calib.data["pose"])) == [-1, 3, 14]
+    for labels in ([1], [2, 2], [-1, 4]):
+        with pytest.raises(ArmweightError, match="labels must be 2 distinct integers"):
+            simulate_arm_calibration(participant, poses=poses, labels=labels, hold_s=1.0)
+
+
 def test_calibration_recording_feeds_every_method():
     participant = sample_arm_participant(1)
     poses = [J_EFFICACY_POSES_DEG["P1"], J_EFFICACY_POSES_DEG["P2"]]
@@ -169,7 +185,8 @@ def test_calibration_recording_feeds_every_method():
     d = calib.data
     for cuff in ("ua_cuff", "fa_cuff"):
         assert {f"{cuff}_{a}" for a in ("fx", "fy", "fz", "tx", "ty", "tz")} <= set(d)
-    assert sorted(set(d["pose"])) == [-1, 0, 1]
+    # The holds are numbered from 1, as J numbers its poses, unless labels are given.
+    assert sorted(set(d["pose"])) == [-1, 1, 2]
     # The second hold (P2: upper arm 20° below the horizontal, forearm across the front).
     held, wrenches = hold_means(calib, ROBOT)[1]
     np.testing.assert_allclose(held, anatomical_to_joints(poses[1]), atol=1e-4)

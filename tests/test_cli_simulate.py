@@ -65,7 +65,8 @@ def test_simulated_arm_calibration_feeds_identify_arm(tmp_path, capsys):
     assert main(argv) == 0
     assert "2 poses" in capsys.readouterr().out
     recording = read_recording(out, required=("t",))
-    assert sorted(set(recording.data["pose"])) == [-1, 0, 1]
+    # J's numbers of P1 and P2 among its 27 poses.
+    assert sorted(set(recording.data["pose"])) == [-1, 14, 20]
     arm = tmp_path / "arm.json"
     argv = ["identify-arm", str(out), "--method", "full", "--out", str(arm)]
     assert main(argv) == 0

@@ -162,7 +162,7 @@ def _sensitivity_rows(best):
         {
             "subject": "virtual-4000",
             "method": "equilibrium",
-            "poses": ["0", "12", "26"],
+            "poses": ["1", "13", "27"],
             "singular": False,
             "f_upper_arm_N": [10.0, 12.0, 14.0],
             "f_forearm_N": [5.0, 6.0, 7.0],
@@ -176,12 +176,10 @@ def _sensitivity_rows(best):
     return SimpleNamespace(estimates=rows)
 
 
-def test_sensitivity_figures_number_poses_from_one_and_list_only_a_drawn_best():
+def test_sensitivity_figures_name_the_best_pose_by_its_label_and_list_only_a_drawn_best():
     from armweight.report._common import new_axes
-    from armweight.report.sensitivity import plot_sensitivity, pose_numbers
+    from armweight.report.sensitivity import plot_sensitivity
 
-    # J and estimation_poses.csv number the 27 poses 1 to 27; the table indexes them from 0.
-    assert pose_numbers("0") == "1" and pose_numbers("3,21") == "4,22"
     ax = plot_sensitivity(_sensitivity_rows(True), method="equilibrium", ax=new_axes())
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "best (pose 1)" in labels

@@ -139,16 +139,22 @@ def hold_means(recording, robot: ArmRobot, *, trim_start_s=0.5, trim_end_s=0.2):
     list of (numpy.ndarray, dict)
         Per hold, in label order: ``q`` (nq,) and segment → wrench (6,).
     """
+    return [(q, wrenches) for _, q, wrenches in _labelled_means(
+        recording, robot, trim_start_s=trim_start_s, trim_end_s=trim_end_s)]  # fmt: skip
+
+
+def _labelled_means(recording, robot, *, trim_start_s=0.5, trim_end_s=0.2):
+    """Per hold, in label order: its label, mean ``q`` (nq,) and segment → mean wrench (6,)."""
     d = recording.data
     q_cols = [f"q_{j}" for j in robot.joint_names]
     out = []
-    for _, index in trimmed_holds(recording, robot, trim_start_s=trim_start_s,
-                                  trim_end_s=trim_end_s):  # fmt: skip
+    for label, index in trimmed_holds(recording, robot, trim_start_s=trim_start_s,
+                                      trim_end_s=trim_end_s):  # fmt: skip
         q = d[q_cols].to_numpy()[index].mean(0)
         wrenches = {
             s: d[wrench_columns(robot.cuffs[s])].to_numpy()[index].mean(0) for s in SEGMENTS
         }
-        out.append((q, wrenches))
+        out.append((label, q, wrenches))
     return out
 
 
@@ -180,7 +186,8 @@ class ArmIdentification:
     weights : numpy.ndarray or None
         Equilibrium: the weight of each joint's equation in J(7), shape (nq,).
     poses_used : tuple of int or None
-        Full (two) and Equilibrium (one): the holds fitted, as indices in label order.
+        Full (two) and Equilibrium (one): the labels of the holds fitted (the recording's
+        ``pose`` values; J's pose numbers in a simulated calibration).
     rank : dict or None
         Full: segment → rank of its stacked system (4 when the pair determines it).
     condition_number : dict or float or None
@@ -196,7 +203,7 @@ class ArmIdentification:
     >>> poses = [J_EFFICACY_POSES_DEG["P1"], J_EFFICACY_POSES_DEG["P2"]]
     >>> calib = simulate_arm_calibration(sample_arm_participant(0), robot, poses=poses,
     ...                                  hold_s=2.0, move_s=1.0, seed=0)
-    >>> fit = identify_arm(calib, robot, method="equilibrium", poses=[0])
+    >>> fit = identify_arm(calib, robot, method="equilibrium", poses=[1])
     >>> fit.to_params()["support_N"] == fit.support_N
     True
     """
@@ -263,8 +270,8 @@ def identify_arm(recording, robot: ArmRobot, *, method, height_m=None, mass_kg=N
     table : {"de_leva", "winter"}, optional
         Anthropometric table of Average.
     poses : sequence of int, optional
-        Hold indices to use: two for Full (default the first two), one for Equilibrium
-        (default the first).
+        Labels of the holds to use (their ``pose`` value): two for Full (default the first two
+        labels), one for Equilibrium (default the first).
 
     Returns
     -------
@@ -281,17 +288,20 @@ def identify_arm(recording, robot: ArmRobot, *, method, height_m=None, mass_kg=N
         Holds that do not determine the parameters (see :func:`fit_full`,
         :func:`fit_equilibrium`).
     """
-    holds = hold_means(recording, robot)
+    labelled = _labelled_means(recording, robot)
+    labels = [label for label, _, _ in labelled]
+    holds = {label: (q, wrenches) for label, q, wrenches in labelled}
     if method == "average":
         fitted, torque = _average(robot, height_m=height_m, mass_kg=mass_kg, sex=sex, table=table)
     elif method == "full":
-        fitted, torque = _full(robot, holds, poses=poses)
+        fitted, torque = _full(robot, holds, _chosen_holds(poses, labels, n=2, method="Full"))
     elif method == "equilibrium":
-        fitted, torque = _equilibrium(robot, holds, poses=poses)
+        chosen = _chosen_holds(poses, labels, n=1, method="Equilibrium")
+        fitted, torque = _equilibrium(robot, holds, chosen)
     else:
         raise ArmweightError(f"method must be average, full or equilibrium, got {method!r}")
     return ArmIdentification(method=method, joints=tuple(robot.joint_names),
-                             residual_rms_Nm=_residual_rms(robot, holds, torque),
+                             residual_rms_Nm=_residual_rms(robot, list(holds.values()), torque),
                              **fitted)  # fmt: skip
 
 
@@ -312,27 +322,34 @@ def _average(robot, *, height_m, mass_kg, sex, table):
     return fitted, model.torque
 
 
-def _chosen_holds(poses, holds, *, default, method) -> list:
-    """The hold indices a method uses: ``poses`` or ``default``, each an existing hold."""
-    chosen = list(poses) if poses is not None else list(default)
-    need = "two holds" if len(default) == 2 else "one hold"
-    if len(holds) < len(default):
-        raise ArmweightError(f"{method} needs {need}; the recording has {len(holds)}")
-    valid = f"0–{len(holds) - 1}"
-    absent = [k for k in chosen if not 0 <= k < len(holds)]
+def _chosen_holds(poses, labels, *, n, method) -> list:
+    """The labels of the holds a method uses: ``poses``, or the first ``n`` labels."""
+    need = "two holds" if n == 2 else "one hold"
+    if len(labels) < n:
+        raise ArmweightError(f"{method} needs {need}; the recording has {len(labels)}")
+    chosen = [int(k) for k in poses] if poses is not None else list(labels[:n])
+    valid = _label_range(labels)
+    absent = [k for k in chosen if k not in labels]
     if absent:
         raise ArmweightError(
-            f"hold {absent[0]} does not exist: the recording has {len(holds)} holds, "
-            f"numbered {valid}; choose --poses in that range"
+            f"hold {absent[0]} does not exist: the recording's {len(labels)} holds are "
+            f"labelled {valid}; choose --poses among them"
         )
-    if len(chosen) != len(default):
+    if len(chosen) != n:
         raise ArmweightError(f"{method} uses {need} (chose {chosen}); give --poses in {valid}")
     return chosen
 
 
-def _full(robot, holds, *, poses):
+def _label_range(labels) -> str:
+    """``1–27`` for consecutive labels, else the first few: ``0, 4, 9, …``."""
+    if list(labels) == list(range(labels[0], labels[0] + len(labels))):
+        return f"{labels[0]}–{labels[-1]}" if len(labels) > 1 else str(labels[0])
+    shown = ", ".join(str(k) for k in labels[:6])
+    return shown + (", …" if len(labels) > 6 else "")
+
+
+def _full(robot, holds, chosen):
     """Full's fields of :class:`ArmIdentification` and its torque ``q → τ`` [N·m]."""
-    chosen = _chosen_holds(poses, holds, default=[0, 1], method="Full")
     fit = fit_full(robot, [holds[k][0] for k in chosen], [holds[k][1] for k in chosen])
     fitted = {
         "mass_kg": dict(fit.mass_kg),
@@ -344,9 +361,8 @@ def _full(robot, holds, *, poses):
     return fitted, fit.model(robot).torque
 
 
-def _equilibrium(robot, holds, *, poses):
+def _equilibrium(robot, holds, chosen):
     """Equilibrium's fields of :class:`ArmIdentification` and its torque ``q → τ`` [N·m]."""
-    chosen = _chosen_holds(poses, holds, default=[0], method="Equilibrium")
     q, wrenches = holds[chosen[0]]
     fit = fit_equilibrium(robot, q, wrenches)
     fitted = {

@@ -48,7 +48,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--sex", choices=("male", "female"), help="(average)")
     parser.add_argument("--table", choices=("de_leva", "winter"), default="de_leva")
     parser.add_argument("--poses", type=int, nargs="+", metavar="K",
-                        help="holds to use (full: two, equilibrium: one)")  # fmt: skip
+                        help="the holds to use, by their pose label (full: two, equilibrium: "
+                             "one)")  # fmt: skip
     parser.add_argument("--support-upper-arm", type=float, default=1.0, metavar="ALPHA",
                         help="support level of the upper arm in [0, 1] (default 1)")  # fmt: skip
     parser.add_argument("--support-forearm", type=float, default=1.0, metavar="ALPHA",

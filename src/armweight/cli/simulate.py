@@ -11,8 +11,9 @@ Protocols (V sections 2.1 and 2.3.1):
   arm-calibration    J's calibration on the ARMin-like robot with a human arm (MuJoCo): the relaxed
                      arm held in J's 27 sensitivity poses (--poses sensitivity) or J's estimation
                      poses P1 and P2 (--poses estimation), 6 s each; columns t, q_<joint>,
-                     <cuff>_fx..tz, tau_motor_<joint>, pose — the input of identify-arm and
-                     sensitivity. The participant is drawn like J's healthy subjects.
+                     <cuff>_fx..tz, tau_motor_<joint>, pose (J's pose numbers 1-27; P1 and P2
+                     are 14 and 20) — the input of identify-arm and sensitivity. The
+                     participant is drawn like J's healthy subjects.
 
 The participant is drawn from V Table 1 with --participant SEED; the sidecar's "truth" entry
 holds the ground truth, which no identification command reads.
@@ -87,17 +88,20 @@ def _arm_calibration(args, out, seed):
     from armweight.io import write_recording
     from armweight.sim.arm_participant import sample_arm_participant
     from armweight.sim.arm_protocols import (
-        J_EFFICACY_POSES_DEG,
+        J_P1_SENSITIVITY_POSE,
+        J_P2_SENSITIVITY_POSE,
         J_SENSITIVITY_POSES_DEG,
         simulate_arm_calibration,
     )
 
     participant = sample_arm_participant(args.participant)
-    poses = J_SENSITIVITY_POSES_DEG
-    if args.poses == "estimation":
-        poses = [J_EFFICACY_POSES_DEG["P1"], J_EFFICACY_POSES_DEG["P2"]]
+    labels = range(1, len(J_SENSITIVITY_POSES_DEG) + 1)
+    if args.poses == "estimation":  # labelled with J's numbers of P1 and P2
+        labels = [J_P1_SENSITIVITY_POSE, J_P2_SENSITIVITY_POSE]
+    poses = [J_SENSITIVITY_POSES_DEG[k - 1] for k in labels]
     recording = simulate_arm_calibration(participant, poses=poses, hold_s=args.hold,
-                                         rate_hz=args.rate, seed=seed)  # fmt: skip
+                                         rate_hz=args.rate, labels=labels,
+                                         seed=seed)  # fmt: skip
     write_recording(recording, out)
     p = participant
     print(

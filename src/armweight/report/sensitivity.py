@@ -1,30 +1,6 @@
 """Figure of the sensitivity analysis: the support-force estimates of every pose or pose pair."""
 
-__all__ = ["plot_sensitivity", "pose_numbers"]
-
-
-def pose_numbers(poses) -> str:
-    """J's pose numbers (1 to 27) of a ``poses`` cell of the ``sensitivity`` table.
-
-    The table indexes the poses from 0 (``"0"``, ``"3,21"``); J, ``estimation_poses.csv`` and
-    the figures number them from 1.
-
-    Parameters
-    ----------
-    poses : str or int
-        A pose index or comma-separated pose indices, from 0.
-
-    Returns
-    -------
-    str
-        The same poses numbered from 1, comma-separated.
-
-    Examples
-    --------
-    >>> pose_numbers("3,21")
-    '4,22'
-    """
-    return ",".join(str(int(p) + 1) for p in str(poses).split(","))
+__all__ = ["plot_sensitivity"]
 
 
 def plot_sensitivity(result, *, method="full", ax=None):
@@ -32,7 +8,8 @@ def plot_sensitivity(result, *, method="full", ax=None):
 
     Each point is one pose (Equilibrium) or pose pair (Full), with its temporal standard
     deviation as error bars; estimates within J's δ_f are filled, the best one is starred and
-    labelled with J's pose numbers (from 1), the cross is the mean. Singular pairs are not drawn
+    labelled with its poses (the recording's hold labels: J's pose numbers, 1 to 27, in a
+    simulated calibration), the cross is the mean. Singular pairs are not drawn
     (they have no estimate); without a best pose, the legend has no entry for it.
 
     Parameters
@@ -60,7 +37,7 @@ def plot_sensitivity(result, *, method="full", ax=None):
                label="outside δ_f")  # fmt: skip
     best = rows[rows["best"]]
     if len(best):
-        poses = pose_numbers(best["poses"].iloc[0])
+        poses = best["poses"].iloc[0]
         ax.scatter(best["f_upper_arm_N"], best["f_forearm_N"], marker="*", s=180,
                    color="tab:red", label=f"best (pose {poses})")  # fmt: skip
     ax.scatter([x.mean()], [y.mean()], marker="x", s=60, color="k", label="mean")

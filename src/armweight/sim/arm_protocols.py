@@ -40,6 +40,8 @@ from armweight.sim.synthetic import minimum_jerk
 __all__ = [
     "HUMAN_TORQUE_COLUMNS",
     "J_EFFICACY_POSES_DEG",
+    "J_P1_SENSITIVITY_POSE",
+    "J_P2_SENSITIVITY_POSE",
     "J_SENSITIVITY_POSES_DEG",
     "anatomical_to_joints",
     "anatomical_torques",
@@ -68,11 +70,16 @@ def _sensitivity_poses():
         for a3, a4 in ((30.0, 40.0), (60.0, 70.0), (90.0, 100.0))
     ]
     # J: "P1 and P2 are the chosen estimation poses (14, 20) of the sensitivity analysis".
-    grid[13], grid[19] = J_EFFICACY_POSES_DEG["P1"], J_EFFICACY_POSES_DEG["P2"]
+    grid[J_P1_SENSITIVITY_POSE - 1] = J_EFFICACY_POSES_DEG["P1"]
+    grid[J_P2_SENSITIVITY_POSE - 1] = J_EFFICACY_POSES_DEG["P2"]
     return tuple(grid)
 
 
-#: The 27 calibration poses (anatomical degrees); poses 14 and 20 (1-based) are J's P1, P2.
+#: J's numbers (from 1) of its estimation poses P1 and P2 among the 27 sensitivity poses.
+J_P1_SENSITIVITY_POSE, J_P2_SENSITIVITY_POSE = 14, 20
+
+#: The 27 calibration poses (anatomical degrees), in J's order: J numbers them from 1, so pose
+#: ``k`` is ``J_SENSITIVITY_POSES_DEG[k - 1]``; poses 14 and 20 are J's P1 and P2.
 J_SENSITIVITY_POSES_DEG = _sensitivity_poses()
 
 
@@ -300,7 +307,8 @@ def _truth(participant) -> dict:
 
 def simulate_arm_calibration(participant, robot=None, *, poses=J_SENSITIVITY_POSES_DEG,
                              hold_s=6.0, move_s=4.0, settle_s=1.0, rate_hz=1000.0,
-                             sensor=None, cuff=None, drive=None, seed=0) -> Recording:  # fmt: skip
+                             sensor=None, cuff=None, drive=None, labels=None,
+                             seed=0) -> Recording:  # fmt: skip
     """J's calibration on the plant: the relaxed arm held by the position-controlled robot.
 
     Parameters
@@ -321,6 +329,9 @@ def simulate_arm_calibration(participant, robot=None, *, poses=J_SENSITIVITY_POS
     cuff, drive : optional
         :class:`~armweight.sim.armin.CuffCompliance` and
         :class:`~armweight.sim.armin.ExoskeletonDrive` of the plant.
+    labels : sequence of int, optional
+        The ``pose`` label of each hold, distinct and ≥ 0: default 1, 2, … n, J's numbers when
+        ``poses`` are J's 27 (pass J's numbers when simulating some of them).
     seed : int, optional
         Seed of the user's tone and the sensor noise.
 
@@ -328,10 +339,12 @@ def simulate_arm_calibration(participant, robot=None, *, poses=J_SENSITIVITY_POS
     -------
     Recording
         ``t``, ``q_<joint>``, ``<cuff>_fx..tz`` (by the user on the robot, cuff frame),
-        ``tau_motor_<joint>``, the human torques, and ``pose`` (−1 between holds).
+        ``tau_motor_<joint>``, the human torques, and ``pose`` (the hold's label, −1 between
+        holds).
     """
     robot = _robot(robot)
     targets = _pose_array(poses, robot)
+    labels = _hold_labels(labels, len(targets))
     session = _Session(robot, participant, strap_pose=targets[0], rate_hz=rate_hz, seed=seed,
                        cuff=cuff, drive=drive)  # fmt: skip
     session.human.relax()
@@ -341,7 +354,7 @@ def simulate_arm_calibration(participant, robot=None, *, poses=J_SENSITIVITY_POS
             session.move(targets[k - 1], target, move_s, labels=(-1,))
         session.target = target
         session.run(settle_s, labels=(-1,))
-        session.run(hold_s, labels=(k,))
+        session.run(hold_s, labels=(labels[k],))
     frame = session.frame(("pose",), sensor or WrenchSensor(), np.random.default_rng([seed, 5]))
     meta = RecordingMeta(
         sample_rate_hz=rate_hz,
@@ -353,6 +366,16 @@ def simulate_arm_calibration(participant, robot=None, *, poses=J_SENSITIVITY_POS
     )
     data = validate_recording(frame, name="simulation", required=("t",))
     return Recording(data=data, meta=meta)
+
+
+def _hold_labels(labels, n) -> list:
+    """The holds' ``pose`` labels: 1 to n (J numbers poses from 1) unless given."""
+    if labels is None:
+        return list(range(1, n + 1))
+    labels = [int(k) for k in labels]
+    if len(labels) != n or len(set(labels)) != n or min(labels) < 0:
+        raise ArmweightError(f"labels must be {n} distinct integers ≥ 0, one per pose")
+    return labels
 
 
 def _pose_array(poses, robot):

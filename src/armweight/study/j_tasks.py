@@ -236,14 +236,17 @@ def efficacy_task(item: EfficacyItem) -> EfficacyResult:
     ranked = chosen.get("equilibrium_ranked", (chosen["equilibrium"],))
     backups = [c[0] for c in ranked[:EQUILIBRIUM_ATTEMPTS]]
     labels = sorted(set(backups) | set(chosen["full"]))
-    index = {label: k for k, label in enumerate(labels)}
     calib = simulate_arm_calibration(
-        participant, robot, seed=item.seed, poses=[J_SENSITIVITY_POSES_DEG[k] for k in labels]
+        participant,
+        robot,
+        seed=item.seed,
+        poses=[J_SENSITIVITY_POSES_DEG[k - 1] for k in labels],
+        labels=labels,
     )
     attempts = {
         "average": [None],
-        "full": [[index[k] for k in chosen["full"]]],
-        "equilibrium": [[index[k]] for k in backups],
+        "full": [list(chosen["full"])],
+        "equilibrium": [[k] for k in backups],
     }
     models, refused, parameters = _identify_methods(calib, robot, participant, attempts, item.seed)
     rec = simulate_efficacy(
@@ -273,7 +276,7 @@ class WorkspaceItem:
     ----------
     seed : int
     equilibrium_pose : int
-        The cohort's Equilibrium pose (index into J's 27 sensitivity poses).
+        The cohort's Equilibrium pose, J's number of one of the 27 sensitivity poses (1–27).
     urdf, device : str or None
     """
 
@@ -292,8 +295,9 @@ class WorkspaceResult:
     paths : pandas.DataFrame
         ``subject, height, condition, x, y`` [m].
     forces : dict
-        ``subject``, ``pose_used`` (0: the cohort's pose, 1: J's P1, None: both refused) and
-        the support forces [N].
+        ``subject``, ``pose_used`` (J's number of the sensitivity pose calibrated: the cohort's
+        Equilibrium pose, or 14, J's P1, when that one was refused; None: both refused) and the
+        support forces [N].
     simulated_s : float
     """
 
@@ -317,7 +321,7 @@ def workspace_task(item: WorkspaceItem) -> WorkspaceResult:
     from armweight.arm import identify_arm
     from armweight.errors import IdentificationError
     from armweight.sim.arm_protocols import (
-        J_EFFICACY_POSES_DEG,
+        J_P1_SENSITIVITY_POSE,
         J_SENSITIVITY_POSES_DEG,
         simulate_arm_calibration,
     )
@@ -327,10 +331,16 @@ def workspace_task(item: WorkspaceItem) -> WorkspaceResult:
     participant = sample_stroke_participant(item.seed)
     # The cohort's Equilibrium pose first; J's P1 when the calibration there is refused, as a
     # therapist would repeat it.
-    poses = [J_SENSITIVITY_POSES_DEG[item.equilibrium_pose], J_EFFICACY_POSES_DEG["P1"]]
-    calib = simulate_arm_calibration(participant.arm, robot, poses=poses, seed=item.seed)
+    labels = list(dict.fromkeys([item.equilibrium_pose, J_P1_SENSITIVITY_POSE]))
+    calib = simulate_arm_calibration(
+        participant.arm,
+        robot,
+        poses=[J_SENSITIVITY_POSES_DEG[k - 1] for k in labels],
+        labels=labels,
+        seed=item.seed,
+    )
     forces, used = None, None
-    for k in range(len(poses)):
+    for k in labels:
         try:
             fit = identify_arm(calib, robot, method="equilibrium", poses=[k])
         except IdentificationError:

@@ -312,7 +312,7 @@ def _study_tables(v: VOutcome, j: JOutcome, analysis: dict) -> dict:
             [
                 {
                     "method": m,
-                    "poses_1based": ",".join(str(p + 1) for p in chosen[m]),
+                    "poses": ",".join(str(p) for p in chosen[m]),
                     "n_qualified": chosen[f"n_qualified_{m}"],
                 }
                 for m in ("equilibrium", "full")
@@ -392,10 +392,8 @@ def run_study(out, config: StudyConfig, executor, *, log=print) -> dict:
         "notes": notes,
         "study": config.to_dict(),
         "simulated_s": simulated,
-        # J's pose numbers (1 to 27), as estimation_poses.csv and the figures.
-        "estimation_poses_1based": {
-            m: [int(p) + 1 for p in j.chosen[m]] for m in ("equilibrium", "full")
-        },
+        # J's pose numbers (1 to 27), as the sensitivity table, estimation_poses.csv, figures.
+        "estimation_poses": {m: [int(p) for p in j.chosen[m]] for m in ("equilibrium", "full")},
     }
     _write(out, config, tables, own, headline, summary)
     return {

@@ -1,0 +1,125 @@
+"""Write the closed-loop test vectors of the ABLE-like plant from the Python loop (issue 13).
+
+The vectors freeze what ``armweight.sim`` simulated at the commit named in ``README.md``, when
+the loop (``sim/loop.py``), the user models (``sim/human.py``) and the position mode
+(``sim/protocols.py``) were Python: seeded blocks, a calibration and a robot excitation, every
+``STRIDE``-th control period of each recorded column. The native loop that replaces them is
+right when it reproduces these to 1e-9 (``tests/test_loop_vectors.py``).
+
+Usage: ``python tests/data/loop_vectors/generate.py [--commit SHA]``.
+"""
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+STRIDE = 4
+
+
+def cases():
+    """Name → (function, keyword arguments) of each vector; the same list the test replays."""
+    return {
+        "block_bc": ("block", {"law": "bc", "participant": 3, "seed": 11}),
+        "block_ffcm_delay3": (
+            "block",
+            {"law": "ffcm", "participant": 8, "seed": 5, "delay_samples": 3, "load_belief": 0.4},
+        ),
+        "block_transparent": ("block", {"law": "transparent", "participant": 1, "seed": 2}),
+        "calibration": ("calibration", {"participant": 4, "seed": 9}),
+        "excitation": ("excitation", {"seed": 6}),
+    }
+
+
+def run_case(kind, options):
+    """Run one case with the ``armweight`` importable now; its recorded columns as arrays."""
+    from armweight.control import make_law
+    from armweight.sim.able import AbleRobot
+    from armweight.sim.participant import sample_participant
+    from armweight.sim.protocols import (
+        nominal_compensation,
+        simulate_block,
+        simulate_calibration,
+        simulate_robot_excitation,
+    )
+
+    robot = AbleRobot()
+    extra = {}
+    if kind == "block":
+        participant = sample_participant(options["participant"])
+        compensation = {"kind": "robot_dynamics", **nominal_compensation(robot).to_dict()}
+        # The parameter files of the law vectors (m_eq 1.93 kg, phi_h 0.21 rad, l 0.18 m).
+        fixture = json.loads((HERE.parent / "law_vectors" / "ffcm.json").read_text("utf-8"))
+        params, ff = fixture["params"], fixture["ff"]
+        law = make_law(
+            options["law"],
+            params=None if options["law"] == "transparent" else params,
+            robot=compensation,
+            ff=ff if options["law"] == "ffcm" else None,
+            torque_limit=robot.torque_limit_Nm,
+        )
+        recording, _ = simulate_block(
+            participant,
+            law,
+            robot,
+            law_name=options["law"],
+            n_movements=4,
+            trial_s=2.0,
+            static_hold_s=1.0,
+            delay_samples=options.get("delay_samples", 1),
+            load_belief=options.get("load_belief", 1.0),
+            seed=options["seed"],
+        )
+        extra["load_belief_per_movement"] = recording.meta.extra["truth"][
+            "load_belief_per_movement"
+        ]
+    elif kind == "calibration":
+        participant = sample_participant(options["participant"])
+        recording = simulate_calibration(
+            participant, robot, n_poses=4, hold_s=1.0, move_s=0.5, seed=options["seed"]
+        )
+    else:
+        recording = simulate_robot_excitation(robot, duration_s=10.0, seed=options["seed"])
+    data = recording.data
+    columns = {c: data[c].to_numpy()[::STRIDE] for c in data if data[c].dtype.kind in "fiub"}
+    return columns, extra
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--commit", help="the commit whose src/armweight is imported")
+    args = parser.parse_args(argv)
+    import armweight
+
+    commit = (
+        args.commit
+        or subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=HERE, capture_output=True, text=True, check=True
+        ).stdout.strip()
+    )
+    manifest = {
+        "commit": commit,
+        "stride": STRIDE,
+        "armweight": str(Path(armweight.__file__)),
+        "cases": {},
+    }
+    for name, (kind, options) in cases().items():
+        columns, extra = run_case(kind, options)
+        np.savez_compressed(HERE / f"{name}.npz", **columns)
+        manifest["cases"][name] = {
+            "kind": kind,
+            "options": options,
+            "rows": len(columns["t"]),
+            **extra,
+        }
+        print(f"{name}: {len(columns['t'])} rows, columns {sorted(columns)}", file=sys.stderr)
+    (HERE / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
