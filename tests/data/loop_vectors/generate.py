@@ -62,7 +62,7 @@ def run_case(kind, options):
             ff=ff if options["law"] == "ffcm" else None,
             torque_limit=robot.torque_limit_Nm,
         )
-        recording, _ = simulate_block(
+        recording, emg = simulate_block(
             participant,
             law,
             robot,
@@ -74,6 +74,8 @@ def run_case(kind, options):
             load_belief=options.get("load_belief", 1.0),
             seed=options["seed"],
         )
+        # The EMG is synthesised from the user's neural drives: it checks them too.
+        extra["emg"] = {c: emg.data[c].to_numpy()[:: 2 * STRIDE] for c in emg.data}
         extra["load_belief_per_movement"] = recording.meta.extra["truth"][
             "load_belief_per_movement"
         ]
@@ -109,7 +111,8 @@ def main(argv=None) -> int:
     }
     for name, (kind, options) in cases().items():
         columns, extra = run_case(kind, options)
-        np.savez_compressed(HERE / f"{name}.npz", **columns)
+        emg = {f"emg:{c}": v for c, v in extra.pop("emg", {}).items()}
+        np.savez_compressed(HERE / f"{name}.npz", **columns, **emg)
         manifest["cases"][name] = {
             "kind": kind,
             "options": options,
