@@ -32,6 +32,8 @@ def cases():
         "block_transparent": ("block", {"law": "transparent", "participant": 1, "seed": 2}),
         "calibration": ("calibration", {"participant": 4, "seed": 9}),
         "excitation": ("excitation", {"seed": 6}),
+        "arm_calibration": ("arm-calibration", {"participant": 2, "seed": 3}),
+        "arm_efficacy": ("efficacy", {"participant": 5, "seed": 4}),
     }
 
 
@@ -84,11 +86,65 @@ def run_case(kind, options):
         recording = simulate_calibration(
             participant, robot, n_poses=4, hold_s=1.0, move_s=0.5, seed=options["seed"]
         )
-    else:
+    elif kind == "excitation":
         recording = simulate_robot_excitation(robot, duration_s=10.0, seed=options["seed"])
+    else:
+        recording = _arm_case(kind, options)
     data = recording.data
     columns = {c: data[c].to_numpy()[::STRIDE] for c in data if data[c].dtype.kind in "fiub"}
     return columns, extra
+
+
+def _arm_case(kind, options):
+    """J's protocols on the ARMin-like plant: a short calibration, or a 2-pose efficacy run
+    with Average, Full and Equilibrium models (fixed parameters, not identified)."""
+    from armweight.arm import ArmRobot, load_arm_model
+    from armweight.sim.arm_participant import sample_arm_participant
+    from armweight.sim.arm_protocols import (
+        J_EFFICACY_POSES_DEG,
+        simulate_arm_calibration,
+        simulate_efficacy,
+    )
+
+    robot = ArmRobot()
+    participant = sample_arm_participant(options["participant"])
+    poses = {k: J_EFFICACY_POSES_DEG[k] for k in ("P1", "P2")}
+    if kind == "arm-calibration":
+        return simulate_arm_calibration(
+            participant,
+            robot,
+            poses=list(poses.values()),
+            hold_s=1.5,
+            move_s=1.0,
+            seed=options["seed"],
+        )
+    arms = {
+        "average": {
+            "kind": "arm_weight",
+            "method": "average",
+            "segments": {
+                "upper_arm": {"mass_kg": 2.0, "com_cuff_m": [-0.05, 0.0, 0.04]},
+                "forearm": {"mass_kg": 1.6, "com_cuff_m": [0.02, 0.0, 0.03]},
+            },
+        },
+        "equilibrium": {
+            "kind": "arm_weight",
+            "method": "equilibrium",
+            "support_N": {"upper_arm": 18.0, "forearm": 12.0},
+        },
+    }
+    methods = {name: load_arm_model(params, robot=robot).torque for name, params in arms.items()}
+    return simulate_efficacy(
+        participant,
+        methods,
+        robot,
+        poses=poses,
+        hold_s=2.0,
+        move_s=1.0,
+        rest_s=0.5,
+        blend_s=0.5,
+        seed=options["seed"],
+    )
 
 
 def main(argv=None) -> int:
