@@ -151,7 +151,6 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--commit", help="the commit whose src/armweight is imported")
     args = parser.parse_args(argv)
-    import armweight
 
     commit = (
         args.commit
@@ -159,12 +158,7 @@ def main(argv=None) -> int:
             ["git", "rev-parse", "HEAD"], cwd=HERE, capture_output=True, text=True, check=True
         ).stdout.strip()
     )
-    manifest = {
-        "commit": commit,
-        "stride": STRIDE,
-        "armweight": str(Path(armweight.__file__)),
-        "cases": {},
-    }
+    manifest = {"commit": commit, "stride": STRIDE, "cases": {}}
     for name, (kind, options) in cases().items():
         columns, extra = run_case(kind, options)
         emg = {f"emg:{c}": v for c, v in extra.pop("emg", {}).items()}
