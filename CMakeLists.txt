@@ -39,6 +39,27 @@ execute_process(
 list(APPEND CMAKE_PREFIX_PATH "${ARMWEIGHT_CMEEL_PREFIX}")
 find_package(pinocchio REQUIRED)
 
+# MuJoCo's C API from the `mujoco-core` wheel (a build requirement of the same version as at run
+# time): its headers and libmujoco.so.<version> sit in the `mujoco` package folder, with no CMake
+# config; link the library by its path and find it beside the package at run time.
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+          "import importlib.util, pathlib; print(pathlib.Path(importlib.util.find_spec('mujoco').origin).parent)"
+  OUTPUT_VARIABLE ARMWEIGHT_MUJOCO_DIR OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE found)
+if(NOT found EQUAL 0)
+  message(FATAL_ERROR "mujoco is missing: pip install mujoco-core (a build requirement)")
+endif()
+file(GLOB ARMWEIGHT_MUJOCO_LIBRARY "${ARMWEIGHT_MUJOCO_DIR}/libmujoco.so.*")
+if(NOT ARMWEIGHT_MUJOCO_LIBRARY OR NOT EXISTS "${ARMWEIGHT_MUJOCO_DIR}/include/mujoco/mujoco.h")
+  message(FATAL_ERROR "no libmujoco.so.* and include/mujoco in ${ARMWEIGHT_MUJOCO_DIR}")
+endif()
+list(GET ARMWEIGHT_MUJOCO_LIBRARY 0 ARMWEIGHT_MUJOCO_LIBRARY)
+add_library(mujoco::mujoco SHARED IMPORTED)
+set_target_properties(mujoco::mujoco PROPERTIES
+  IMPORTED_LOCATION "${ARMWEIGHT_MUJOCO_LIBRARY}"
+  IMPORTED_NO_SONAME FALSE
+  INTERFACE_INCLUDE_DIRECTORIES "${ARMWEIGHT_MUJOCO_DIR}/include")
+
 set(ARMWEIGHT_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
 set(ARMWEIGHT_SANITIZERS)
 if(ARMWEIGHT_SANITIZE)
@@ -57,6 +78,11 @@ target_compile_definitions(armweight_core PRIVATE ARMWEIGHT_VERSION="${PROJECT_V
 target_compile_options(armweight_core PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
 target_link_options(armweight_core PUBLIC ${ARMWEIGHT_SANITIZERS})
 
+# The simulator's closed loop (armweight.sim) over MuJoCo's C API.
+add_library(armweight_sim STATIC cpp/src/sim.cpp)
+target_link_libraries(armweight_sim PUBLIC armweight_core mujoco::mujoco)
+target_compile_options(armweight_sim PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
+
 # The C ABI of armweight.h, for any host.
 add_library(armweight SHARED cpp/src/c_api.cpp)
 target_link_libraries(armweight PRIVATE armweight_core)
@@ -69,12 +95,13 @@ if(ARMWEIGHT_PYTHON)
     COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
     OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
   find_package(nanobind CONFIG REQUIRED)
-  nanobind_add_module(_core NB_STATIC cpp/python/bindings.cpp)
-  target_link_libraries(_core PRIVATE armweight_core)
+  nanobind_add_module(_core NB_STATIC cpp/python/bindings.cpp cpp/python/sim_bindings.cpp)
+  target_link_libraries(_core PRIVATE armweight_core armweight_sim)
   # nanobind's own headers are not -Wshadow/-Wconversion clean: the strict set is for our code.
   target_compile_options(_core PRIVATE -Wall -Wextra -Werror)
-  # At run time Pinocchio's libraries are those of the installed `pin` wheel.
-  set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
+  # At run time Pinocchio's and MuJoCo's libraries are those of the installed `pin` and `mujoco`
+  # wheels (the same file Python's mujoco module loads: one MuJoCo in the process).
+  set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib;$ORIGIN/../mujoco")
   set_target_properties(armweight PROPERTIES INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib")
   install(TARGETS _core LIBRARY DESTINATION armweight)
   install(TARGETS armweight LIBRARY DESTINATION armweight/lib)
@@ -89,6 +116,9 @@ if(ARMWEIGHT_TESTS)
   target_compile_options(test_law PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
   add_test(NAME test_law COMMAND test_law "${CMAKE_SOURCE_DIR}/tests/data/law_vectors"
                                  "${CMAKE_SOURCE_DIR}/src/armweight/data/armin5.urdf" ua_cuff fa_cuff)
+  add_executable(test_sim cpp/tests/test_sim.cpp)
+  target_link_libraries(test_sim PRIVATE armweight_sim)
+  target_compile_options(test_sim PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
   add_executable(law_example examples/law_example.c)
   target_link_libraries(law_example PRIVATE armweight m)
   target_compile_options(law_example PRIVATE -Wall -Wextra -Wpedantic -Werror ${ARMWEIGHT_SANITIZERS})

@@ -1,14 +1,17 @@
-"""The simulator: closed-loop cost against bare MuJoCo, and a block's real-time factor.
+"""The simulator's native loops against bare MuJoCo: V's block on the ABLE-like plant.
 
-- ``closed loop, trivial law``: 10 s of the robot with its user, relaxed, under a law that
-  returns a constant, through :class:`armweight.sim.loop.ClosedLoop` (sensor chain, delay,
-  encoder, logging) against the same 10 s as bare ``mujoco.mj_step`` calls on the same model;
-  the issue's aim is a ratio of at most 1.5.
-- ``30-movement block``: V's pointing block under the transparent law, in simulated seconds per
-  wall second (reported as the ratio wall / simulated).
+- ``able_block_loop``: a whole 30-movement block of V's pointing task under BC
+  (``simulate_block``: the native closed loop with the pointing user, the sensor chain, the
+  delay, logging, then the recording and the EMG) against ``mujoco.mj_step`` alone on the same
+  model for the same simulated time, in one call (``nstep``: no Python between the steps).
+  Aim (issue 13): at most 1.3.
+- ``able_python_law_loop``: the same loop for 10 s under a law written in Python (called back
+  once per period, the slow path for a user's own law), against the same bare stepping.
 """
 
+import json
 import time
+from pathlib import Path
 
 import mujoco
 
@@ -19,50 +22,59 @@ from armweight.sim.loop import ClosedLoop
 from armweight.sim.participant import sample_participant
 from armweight.sim.protocols import nominal_compensation, simulate_block
 
+ROOT = Path(__file__).resolve().parent.parent
+
 
 class _Constant:
     def step(self, *, q, dq, F, dt):
         return 1.0
 
 
+def _bare(robot, participant, seconds) -> float:
+    """Wall time of ``seconds`` of bare MuJoCo stepping of the plant with its user [s]."""
+    plant = AblePlant(robot, participant)
+    plant.reset(0.0)
+    steps = round(seconds / plant.timestep)
+    start = time.perf_counter()
+    mujoco.mj_step(plant.model, plant.data, nstep=steps)
+    return time.perf_counter() - start
+
+
 def run():
     participant = sample_participant(0)
     robot = AbleRobot()
-    seconds = 10.0
+    design = {"kind": "robot_dynamics", **nominal_compensation(robot).to_dict()}
+    fixture = json.loads((ROOT / "tests/data/law_vectors/bc.json").read_text(encoding="utf-8"))
+    law = make_law("bc", params=fixture["params"], robot=design,
+                   torque_limit=robot.torque_limit_Nm)  # fmt: skip
+    simulate_block(participant, law, law_name="bc", n_movements=2, seed=0)  # warm-up
+    start = time.perf_counter()
+    recording, _ = simulate_block(participant, law, law_name="bc", seed=0)
+    block = time.perf_counter() - start
+    simulated = float(recording.data["t"].iloc[-1]) + 1e-3
+    bare_block = _bare(robot, participant, simulated)
 
-    plant = AblePlant(robot, participant)
-    loop = ClosedLoop(plant, _Constant(), RelaxedUser(sway_Nm=0.0))
+    seconds = 10.0
+    loop = ClosedLoop(AblePlant(robot, participant), _Constant(), RelaxedUser(sway_Nm=0.0))
     loop.start(0.0)
     start = time.perf_counter()
     loop.run(seconds)
-    closed = time.perf_counter() - start
-
-    bare_plant = AblePlant(robot, participant)
-    bare_plant.reset(0.0)
-    model, data = bare_plant.model, bare_plant.data
-    steps = round(seconds / bare_plant.timestep)
-    start = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step(model, data)
-    bare = time.perf_counter() - start
-
-    start = time.perf_counter()
-    design = {"kind": "robot_dynamics", **nominal_compensation(robot).to_dict()}
-    law = make_law("transparent", robot=design, torque_limit=robot.torque_limit_Nm)
-    recording, _ = simulate_block(participant, law, law_name="transparent", seed=0)
-    block_wall = time.perf_counter() - start
-    simulated = float(recording.data["t"].iloc[-1])
+    python_law = time.perf_counter() - start
+    bare = _bare(robot, participant, seconds)
+    ratio = block / bare_block
     return [
         {
-            "case": "closed loop, trivial law, 10 s",
-            "seconds": closed,
-            "baseline": "bare mj_step, same 10 s",
-            "baseline_seconds": bare,
+            "case": f"able_block_loop (BC block, {simulated:.0f} s simulated)",
+            "seconds": block,
+            "baseline": "bare mj_step, same model and simulated time",
+            "baseline_seconds": bare_block,
+            "aim": "ratio <= 1.3",
+            "meets_aim": ratio <= 1.3,
         },
         {
-            "case": f"30-movement block ({simulated:.0f} s simulated)",
-            "seconds": block_wall,
-            "baseline": "simulated time",
-            "baseline_seconds": simulated,
+            "case": "able_python_law_loop (a Python law called back, 10 s)",
+            "seconds": python_law,
+            "baseline": "bare mj_step, same model, 10 s",
+            "baseline_seconds": bare,
         },
     ]

@@ -260,6 +260,32 @@ def test_each_pose_of_the_efficacy_protocol_is_held_where_it_is_labelled():
         np.testing.assert_allclose(held, anatomical_to_joints(poses[name]), atol=3e-3)
 
 
+def test_a_python_support_gives_the_native_models_trajectory():
+    # The native loop runs a model's native core when it has one, and calls a plain Python
+    # callable back each period otherwise: both command the same torques.
+    from armweight import _core
+    from armweight.sim.arm_protocols import _native_support
+
+    participant = sample_arm_participant(4)
+    poses = {"P2": J_EFFICACY_POSES_DEG["P2"]}
+    model = _true_model(participant)
+    assert isinstance(_native_support(model.torque), _core.ArmModel)
+    runs = [
+        simulate_efficacy(participant, {"model": support}, poses=poses, hold_s=1.0, move_s=0.5,
+                          rest_s=0.3, seed=1).data
+        for support in (model.torque, lambda q: model.torque(q))
+    ]  # fmt: skip
+    for column in runs[0]:
+        np.testing.assert_array_equal(runs[1][column], runs[0][column], err_msg=column)
+
+    def broken(q):
+        raise RuntimeError("no torque today")
+
+    with pytest.raises(RuntimeError, match="no torque today"):
+        simulate_efficacy(participant, {"broken": broken}, poses=poses, hold_s=1.0, move_s=0.5,
+                          rest_s=0.3, seed=1)  # fmt: skip
+
+
 def test_static_optimisation_produces_the_torque():
     R = np.array(list(ARM_MUSCLES.values())).T
     for torque in ([0.5, 8.0, 0.3, 3.0], [-1.0, -3.0, 0.5, -2.0], [2.0, 12.0, -1.0, 6.0]):

@@ -62,6 +62,42 @@ def test_the_core_replays_the_reference_under_the_sanitizers(sanitized):
     assert "runtime error" not in result.stderr  # UBSan reports without stopping otherwise
 
 
+def test_the_simulator_loops_run_without_allocating_under_the_sanitizers(sanitized, tmp_path):
+    # The MuJoCo models the simulator writes: the ABLE-like plant and the ARMin-like one, each
+    # with a virtual user.
+    from armweight.arm import ArmRobot
+    from armweight.sim.able import AbleRobot, able_mjcf
+    from armweight.sim.arm_participant import sample_arm_participant
+    from armweight.sim.arm_protocols import J_EFFICACY_POSES_DEG, anatomical_to_joints
+    from armweight.sim.armin import arm_mjcf
+    from armweight.sim.participant import sample_participant
+
+    from armweight.sim.able import AblePlant
+    from armweight.sim.armin import ArmPlant
+
+    def with_start(xml, plant):
+        """The MJCF with the plant's reset state as its first keyframe."""
+        qpos = " ".join(repr(float(v)) for v in plant.data.qpos)
+        return xml.replace("</mujoco>", f'  <keyframe><key qpos="{qpos}"/></keyframe>\n</mujoco>')
+
+    participant = sample_participant(1)
+    plant = AblePlant(AbleRobot(), participant)
+    plant.reset(0.0)
+    able = tmp_path / "able.xml"
+    able.write_text(with_start(able_mjcf(AbleRobot(), participant), plant), encoding="utf-8")
+    robot = ArmRobot()
+    pose = anatomical_to_joints(J_EFFICACY_POSES_DEG["P2"])
+    arm_participant = sample_arm_participant(1)
+    plant = ArmPlant(robot, arm_participant, strap_pose=pose)
+    arm = tmp_path / "arm.xml"
+    arm.write_text(with_start(arm_mjcf(robot, arm_participant, strap_pose=pose), plant),
+                   encoding="utf-8")  # fmt: skip
+    result = _run([str(sanitized / "test_sim"), str(able), str(arm), str(robot.urdf)])
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "0 failures" in result.stdout
+    assert "runtime error" not in result.stderr
+
+
 @pytest.fixture(scope="module")
 def example(tmp_path_factory):
     """examples/law_example.c compiled as a user would, against the installed library."""

@@ -94,14 +94,14 @@ def test_replay_reproduces_the_torques_of_a_simulated_block(tmp_path, files, cap
 def test_replay_reproduces_a_block_with_faults(tmp_path, files, monkeypatch, capsys):
     # The force sensor reads 500 N (beyond its range) for 3 periods, then for 100: the law
     # holds its last safe torque, recovers, then falls back to zero torque for good.
-    measure = loop.SensorChain.measure
-    calls = iter(range(10**9))
+    start = loop.ClosedLoop.start
 
-    def faulty(self, force, noise):
-        k, value = next(calls), measure(self, force, noise)
-        return 500.0 if 4000 <= k < 4003 or 8000 <= k < 8100 else value
+    def faulty_start(self, q0):
+        start(self, q0)
+        self.inject_force_reading(4000, 3, 500.0)
+        self.inject_force_reading(8000, 100, 500.0)
 
-    monkeypatch.setattr(loop.SensorChain, "measure", faulty)
+    monkeypatch.setattr(loop.ClosedLoop, "start", faulty_start)
     law = make_law("bc", params=files["params"], robot=files["robot"])
     recording, _ = simulate_block(sample_participant(PARTICIPANT), law, law_name="bc",
                                   n_movements=2, seed=PARTICIPANT)  # fmt: skip

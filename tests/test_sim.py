@@ -210,6 +210,68 @@ def test_the_motor_saturates_and_a_nan_command_gives_no_torque():
     np.testing.assert_array_equal(loop.result().columns["tau_motor"], [20.0, 0.0, -20.0])
 
 
+def test_a_law_written_in_python_drives_the_native_loop_as_the_native_law_does():
+    # The callback path: a Python object that forwards to the native law commands the same
+    # torques, so the trajectories are the same to the last bit.
+    design = nominal_compensation(ROBOT)
+
+    class Forward:
+        def __init__(self):
+            self.law = TransparentLaw(design)
+            self.mode_code, self.saturated, self.last_target = 0, False, 0.0
+
+        def reset(self):
+            self.law.reset()
+
+        def step(self, *, q, dq, F, dt):
+            tau = self.law.step(q=q, dq=dq, F=F, dt=dt)
+            self.mode_code, self.saturated = self.law.mode_code, self.law.saturated
+            self.last_target = self.law.last_target
+            return tau
+
+    logs = []
+    participant = sample_participant(2)
+    for law in (TransparentLaw(design), Forward()):
+        loop = ClosedLoop(AblePlant(ROBOT, participant), law, RelaxedUser(seed=3), seed=4)
+        loop.start(0.1)
+        loop.run(0.5)
+        logs.append(loop.result().columns)
+    for column, values in logs[0].items():
+        np.testing.assert_array_equal(logs[1][column], values, err_msg=column)
+
+
+def test_an_exception_in_a_python_law_reaches_the_caller():
+    class Broken:
+        def __init__(self):
+            self.calls = 0
+
+        def step(self, **_):
+            self.calls += 1
+            if self.calls == 7:
+                raise ZeroDivisionError("the law divided by zero")
+            return 0.0
+
+    law = Broken()
+    loop = ClosedLoop(AblePlant(ROBOT, None), law, RelaxedUser(sway_Nm=0.0))
+    loop.start(0.0)
+    with pytest.raises(ZeroDivisionError, match="divided by zero"):
+        loop.run(0.05)
+    assert law.calls == 7  # the loop stopped at the failing period
+
+
+def test_an_injected_force_reading_replaces_the_sensor_for_its_periods():
+    loop = ClosedLoop(AblePlant(ROBOT, sample_participant(1)), _StepLaw(),
+                      RelaxedUser(sway_Nm=0.0), seed=2)  # fmt: skip
+    loop.start(0.0)
+    loop.inject_force_reading(30, 5, 500.0)
+    loop.run(0.02)
+    loop.run(0.03)  # the fault spans two stretches
+    F = loop.result().columns["F"]
+    assert np.flatnonzero(F == 500.0).tolist() == list(range(30, 35))
+    with pytest.raises(ArmweightError, match="NaN"):
+        loop.inject_force_reading(0, 1, np.nan)
+
+
 def test_the_control_period_must_be_a_multiple_of_the_time_step():
     with pytest.raises(ArmweightError, match="multiple"):
         ClosedLoop(AblePlant(ROBOT, None), _StepLaw(), RelaxedUser(), rate_hz=1300.0)

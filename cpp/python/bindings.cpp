@@ -12,6 +12,7 @@
 #include <tuple>
 #include <vector>
 
+#include "arm_binding.hpp"
 #include "armweight/arm.hpp"
 #include "armweight/law.hpp"
 
@@ -71,13 +72,8 @@ armweight::Fallback fallback_of(const std::string &name) {
 
 }  // namespace
 
-// A model with its own scratch memory, for Python (one per thread, as in C).
-struct Arm {
-  Arm(const std::string &urdf, const std::array<std::string, 2> &cuffs, const std::string &arm)
-      : model(urdf, cuffs, arm), data(model) {}
-  armweight::ArmModel model;
-  armweight::ArmData data;
-};
+
+void bind_sim(nb::module_ &m);  // sim_bindings.cpp
 
 NB_MODULE(_core, m) {
   m.doc() = "The native core of armweight: weight models, V(14) and the laws of V section 2.2.";
@@ -206,4 +202,5 @@ NB_MODULE(_core, m) {
             return l.settings().fallback == armweight::Fallback::zero ? "zero" : "transparent";
           },
           "Mode after a sustained fault: 'zero' or 'transparent'.");
+  bind_sim(m);
 }

@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 #include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/multibody/data.hpp>
@@ -108,6 +109,20 @@ std::string strip(const std::string &text) {
   return text.substr(begin, end - begin + 1);
 }
 
+// The robot of a URDF file, with a one-line error for a file Pinocchio cannot read.
+void load_urdf(const std::string &urdf_path, pinocchio::Model &model) {
+  try {
+    pinocchio::urdf::buildModel(urdf_path, model);
+  } catch (const std::exception &e) {
+    std::string first = e.what();
+    first = first.substr(0, first.find('\n'));
+    throw std::invalid_argument(urdf_path + ": not a readable URDF (" + first + ")");
+  }
+  if (model.nq != model.nv) {
+    throw std::invalid_argument(urdf_path + ": only revolute and prismatic joints are supported");
+  }
+}
+
 }  // namespace
 
 ArmModel::ArmModel(const std::string &urdf_path, const std::array<std::string, 2> &cuff_frames,
@@ -124,16 +139,7 @@ ArmModel::ArmModel(const std::string &urdf_path, const std::array<std::string, 2
   }
   impl_->method = read_method(p);
   impl_->loads = read_loads(p, impl_->method);
-  try {
-    pinocchio::urdf::buildModel(urdf_path, impl_->model);
-  } catch (const std::exception &e) {
-    std::string first = e.what();
-    first = first.substr(0, first.find('\n'));
-    throw std::invalid_argument(urdf_path + ": not a readable URDF (" + first + ")");
-  }
-  if (impl_->model.nq != impl_->model.nv) {
-    throw std::invalid_argument(urdf_path + ": only revolute and prismatic joints are supported");
-  }
+  load_urdf(urdf_path, impl_->model);
   for (std::size_t s = 0; s < 2; ++s) {
     if (!impl_->model.existFrame(cuff_frames[s])) {
       throw std::invalid_argument("the cuff frame '" + cuff_frames[s] + "' is not a frame of " +
@@ -227,6 +233,34 @@ std::array<std::string, 2> read_device_cuffs(const std::string &toml_text) {
     }
   }
   return cuffs;
+}
+
+struct RobotGravityImpl {
+  pinocchio::Model model;
+  std::unique_ptr<pinocchio::Data> data;
+  Eigen::VectorXd q;
+};
+
+RobotGravity::RobotGravity(const std::string &urdf_path, const std::array<double, 3> &gravity)
+    : impl_(std::make_unique<RobotGravityImpl>()) {
+  load_urdf(urdf_path, impl_->model);
+  impl_->model.gravity.linear(Eigen::Vector3d(gravity[0], gravity[1], gravity[2]));
+  impl_->data = std::make_unique<pinocchio::Data>(impl_->model);
+  impl_->q = Eigen::VectorXd::Zero(impl_->model.nq);
+}
+
+RobotGravity::~RobotGravity() = default;
+RobotGravity::RobotGravity(RobotGravity &&) noexcept = default;
+RobotGravity &RobotGravity::operator=(RobotGravity &&) noexcept = default;
+
+int RobotGravity::nq() const noexcept { return impl_->model.nq; }
+
+void RobotGravity::torque(const double *q, double *tau) noexcept {
+  const int n = impl_->model.nq;
+  for (int j = 0; j < n; ++j) impl_->q[j] = q[j];
+  const Eigen::VectorXd &g = pinocchio::computeGeneralizedGravity(impl_->model, *impl_->data,
+                                                                  impl_->q);
+  for (int j = 0; j < n; ++j) tau[j] = g[j];
 }
 
 }  // namespace armweight

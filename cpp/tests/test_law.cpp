@@ -23,16 +23,7 @@
 #include "armweight/arm.hpp"
 #include "armweight/law.hpp"
 
-// Every allocation while `counting` is set is counted: the real-time path must make none.
-static bool counting = false;
-static long allocations = 0;
-void *operator new(std::size_t size) {
-  if (counting) ++allocations;
-  if (void *p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void *p) noexcept { std::free(p); }
-void operator delete(void *p, std::size_t) noexcept { std::free(p); }
+#include "counting_new.hpp"
 
 namespace {
 

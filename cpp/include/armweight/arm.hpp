@@ -68,6 +68,26 @@ class ArmData {
 //! Equilibrium: tau = sum_c s_c F_c (e_z^T R_c J_c,lin). A non-finite q gives zero torques.
 void arm_torque(const ArmModel &model, ArmData &data, const double *q, double *tau) noexcept;
 
+struct RobotGravityImpl;
+
+//! The gravity torque of the robot's own links, tau = g(q) (Pinocchio's
+//! computeGeneralizedGravity on the URDF): what a device's gravity compensation adds.
+class RobotGravity {
+ public:
+  //! Throws std::invalid_argument (one line) for a URDF that cannot be read.
+  RobotGravity(const std::string &urdf_path, const std::array<double, 3> &gravity);
+  ~RobotGravity();
+  RobotGravity(RobotGravity &&) noexcept;
+  RobotGravity &operator=(RobotGravity &&) noexcept;
+  int nq() const noexcept;
+  //! nq joint torques [N m] at q [rad]; allocates nothing (its scratch memory is its own: one
+  //! object per loop).
+  void torque(const double *q, double *tau) noexcept;
+
+ private:
+  std::unique_ptr<RobotGravityImpl> impl_;
+};
+
 //! The cuff frames of a device file (the TOML subset armweight's device files use: a [cuffs]
 //! table of segment = "frame" lines). Throws std::invalid_argument (one line).
 std::array<std::string, 2> read_device_cuffs(const std::string &toml_text);

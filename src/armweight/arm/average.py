@@ -184,6 +184,12 @@ class SegmentWeightModel:
         -------
         numpy.ndarray, shape (nq,)
         """
+        return np.asarray(self.native.torque(self.robot._q(q)))
+
+    @property
+    def native(self):
+        """The native core's model (``armweight._core.ArmModel``, cached by the robot), which
+        the simulator's native loop runs without returning to Python."""
         params = {
             "method": "full",
             "segments": {s: {"mass_kg": float(self.mass_kg[s]),
@@ -191,7 +197,7 @@ class SegmentWeightModel:
                          for s in SEGMENTS},
             "support": {s: float(self.support[s]) for s in SEGMENTS},
         }  # fmt: skip
-        return np.asarray(self.robot.native_arm(params).torque(self.robot._q(q)))
+        return self.robot.native_arm(params)
 
     def potential_energy(self, q) -> float:
         """Gravitational potential of the modelled point masses [J] (for checks)."""

@@ -415,6 +415,12 @@ class ArmWeightModel:
         # The native core's model, built once: torque(q) is the code a device's loop runs.
         self._native = robot.native_arm({"method": self.method, "support": support, **native})
 
+    @property
+    def native(self):
+        """The native core's model (``armweight._core.ArmModel``), which the simulator's
+        native loop runs without returning to Python."""
+        return self._native
+
     def torque(self, q):
         """Joint torques [N·m], in the URDF's actuated-joint order, that carry the arm.
 

@@ -300,6 +300,21 @@ class AblePlant:
         sensor = self.model.sensor("cuff_force")
         self._force_adr = int(sensor.adr[0])
 
+    def native_addresses(self) -> tuple:
+        """Where the native loop reads and writes in MuJoCo's arrays.
+
+        Returns
+        -------
+        tuple
+            ``(q qpos, q dof, elbow qpos, elbow dof, force sensor address, motor actuator,
+            muscle actuator, torque limit [N·m])``, −1 for the elbow and the muscle without a
+            user.
+        """
+        user = self._has_user
+        return (int(self._qadr), int(self._vadr), int(self._hadr) if user else -1,
+                int(self._hvadr) if user else -1, self._force_adr, 0, 1 if user else -1,
+                float(self.robot.torque_limit_Nm))  # fmt: skip
+
     @property
     def time(self) -> float:
         """Simulated time [s]."""

@@ -23,12 +23,12 @@ user holds the pose with a PI posture controller on its own joints; the residual
 holding torque is the mean of its output once settled.
 """
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from armweight import _core
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError
 from armweight.executor import report_progress
@@ -154,113 +154,125 @@ def anatomical_torques(R_upper_arm, shoulder_local, elbow, pronation) -> np.ndar
     return out[0] if single else out
 
 
-@dataclass
+#: The user's posture control per human joint (shoulder x, y, z, elbow, pronation): PID gains.
+_HUMAN_KP = (40.0, 40.0, 40.0, 20.0, 4.0)
+_HUMAN_KD = (2.0, 2.0, 2.0, 0.8, 0.15)
+_HUMAN_KI = (120.0, 120.0, 120.0, 60.0, 10.0)
+#: The relaxed arm's involuntary tone per human joint, relative to the participant's tone_Nm.
+_TONE_SHARE = (1.0, 1.0, 1.0, 0.5, 0.2)
+
+
 class _Human:
-    """The user's posture controller: relaxed (tone only) or holding a target posture."""
+    """The user's posture controller: relaxed (tone only) or holding a target posture.
 
-    participant: object
-    rng: np.random.Generator
-    kp: tuple = (40.0, 40.0, 40.0, 20.0, 4.0)
-    kd: tuple = (2.0, 2.0, 2.0, 0.8, 0.15)
-    ki: tuple = (120.0, 120.0, 120.0, 60.0, 10.0)
+    The controller steps in the native loop (``cpp/src/sim.cpp``, ``ArmLoop``): an
+    Ornstein–Uhlenbeck tone (0.5 s time constant) and, when holding, a PID on the posture. This
+    is its face: the tone's draws come from ``rng``, five per period.
+    """
 
-    def __post_init__(self):
-        self.kp, self.kd, self.ki = (np.asarray(g, dtype=float) for g in (self.kp, self.kd,
-                                                                          self.ki))  # fmt: skip
-        self.tone_scale = self.participant.tone_Nm * np.array([1.0, 1.0, 1.0, 0.5, 0.2])
+    def __init__(self, loop, rng):
+        self._loop, self.rng = loop, rng
         self.holding = False
-        self.integral = np.zeros(5)
-        self.target = None
-        self.tone = np.zeros(5)
 
     def relax(self):
-        self.holding, self.integral[:] = False, 0.0
+        self.holding = False
+        self._loop.relax()
 
     def hold(self, quat, hinges):
         self.holding = True
-        self.target = (quat.copy(), hinges.copy())
-        self.integral[:] = 0.0
-
-    def torque(self, plant: ArmPlant, dt):
-        import mujoco
-
-        # Involuntary tone: Ornstein–Uhlenbeck with a 0.5 s time constant.
-        tau_c = 0.5
-        self.tone += -self.tone * dt / tau_c + self.tone_scale * np.sqrt(2 * dt / tau_c) * (
-            self.rng.standard_normal(5)
-        )
-        if not self.holding:
-            return self.tone.copy()
-        quat, hinges, velocity = plant.human_state()
-        error = np.empty(5)
-        mujoco.mju_subQuat(error[:3], self.target[0], quat)
-        error[3:] = self.target[1] - hinges
-        self.integral += error * dt
-        return self.kp * error - self.kd * velocity + self.ki * self.integral + self.tone
+        self._loop.hold(np.ascontiguousarray(quat, dtype=float),
+                        np.ascontiguousarray(hinges, dtype=float))  # fmt: skip
 
 
 class _Session:
-    """Robot controller, user and logging around one :class:`ArmPlant`."""
+    """Robot controller, user and logging around one :class:`ArmPlant`, in the native loop."""
 
     def __init__(self, robot, participant, *, strap_pose, rate_hz, seed, kp=None, cuff=None,
                  drive=None):  # fmt: skip
-        import pinocchio
-
-        self._pin = pinocchio
         self.robot = robot
         self.plant = ArmPlant(robot, participant, strap_pose=strap_pose, cuff=cuff, drive=drive)
         steps = round(1.0 / (rate_hz * self.plant.timestep))
         if steps < 1 or abs(steps * self.plant.timestep * rate_hz - 1) > 1e-9:
             raise ArmweightError(f"rate {rate_hz} Hz is not a divisor of the simulation rate")
         self.steps, self.dt = steps, 1.0 / rate_hz
-        self.model = pinocchio.Model(robot.model)
-        self.model.gravity.linear = robot.gravity
-        self.data = self.model.createData()
-        limits = robot.model.effortLimit
-        self.kp = np.asarray(kp) if kp is not None else 10.0 * limits
+        limits = np.asarray(robot.model.effortLimit, dtype=float)
+        self.kp = np.asarray(kp, dtype=float) if kp is not None else 10.0 * limits
         self.kd, self.ki = 0.05 * self.kp, 4.0 * self.kp
         self.limits = limits
-        self.human = _Human(participant, np.random.default_rng([seed, 77]))
+        plant = self.plant
+        try:
+            self._loop = _core.ArmLoop(
+                plant.model._address,
+                plant.data._address,
+                *(np.asarray(a, dtype=np.int64) for a in plant.native_addresses()[:3]),
+                plant.native_addresses()[3],
+                *(np.asarray(a, dtype=np.int64) for a in plant.native_addresses()[4:7]),
+                plant.native_addresses()[7],
+                str(robot.urdf),
+                tuple(float(g) for g in robot.gravity),
+                self.kp, self.kd, self.ki, limits,
+                np.array(_HUMAN_KP), np.array(_HUMAN_KD), np.array(_HUMAN_KI),
+                participant.tone_Nm * np.array(_TONE_SHARE),
+                self.dt,
+                steps,
+            )  # fmt: skip
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
+        self.human = _Human(self._loop, np.random.default_rng([seed, 77]))
         self.target = np.asarray(strap_pose, dtype=float)
-        self.integral = np.zeros(robot.nq)
-        self.support = None  # None: position control; else a callable q -> torque
-        self.blend = 1.0
-        self.rows = []
+        self._support = None
+        self.chunks = []  # (log array, labels) per logged stretch
 
-    def gravity(self, q):
-        return self._pin.computeGeneralizedGravity(self.model, self.data, q)
+    @property
+    def target(self) -> np.ndarray:
+        """The position mode's target [rad] (a copy)."""
+        return np.array(self._loop.target)
+
+    @target.setter
+    def target(self, q) -> None:
+        self._loop.target = np.ascontiguousarray(q, dtype=float)
+
+    @property
+    def support(self):
+        """None (position mode) or the condition's torque: a native arm model's ``torque``
+        (run in the native loop), ``"zero"`` (transparent) or any callable ``q -> τ``."""
+        return self._support
+
+    @support.setter
+    def support(self, support) -> None:
+        self._support = support
+        self._loop.set_support(_native_support(support))
+
+    @property
+    def blend(self) -> float:
+        """How far the hand-over from position control to the support has gone, in [0, 1]."""
+        return self._loop.blend
+
+    @blend.setter
+    def blend(self, value) -> None:
+        self._loop.blend = float(value)
+
+    def clear_integral(self) -> None:
+        """Reset the position mode's integral."""
+        self._loop.clear_integral()
 
     def run(self, duration, *, path=None, blend_s=0.0, log=True, labels=()):
         n = max(1, round(duration / self.dt))
-        for k in range(n):
-            plant = self.plant
-            q, dq = plant.q, plant.dq
-            if path is not None:
-                self.target = path(min(1.0, (k + 1) / n))
-            tau = self.gravity(q)
-            position = np.zeros_like(tau)
-            if self.support is None or self.blend < 1.0:
-                error = self.target - q
-                self.integral += error * self.dt
-                position = self.kp * error - self.kd * dq + self.ki * self.integral
-            if self.support is not None:
-                self.blend = min(1.0, (k + 1) * self.dt / blend_s) if blend_s > 0 else 1.0
-                support = self.support(q)
-                tau = tau + self.blend * support + (1.0 - self.blend) * position
-            else:
-                tau = tau + position
-            tau = np.clip(tau, -self.limits, self.limits)
-            human = self.human.torque(plant, self.dt)
-            plant.advance(tau, human, self.steps)
-            if log:
-                self._log(tau, human, labels)
+        targets = None
+        if path is not None:
+            s = np.minimum(1.0, np.arange(1, n + 1) / n)
+            targets = np.ascontiguousarray([path(float(v)) for v in s], dtype=float)
+        draws = self.human.rng.standard_normal((n, 5))
+        table = np.empty((n, self._loop.columns)) if log else None
+        self._loop.run(n, targets, float(blend_s), draws, table)
+        if log:
+            self.chunks.append((table, tuple(labels)))
         # The study's progress bar counts simulated seconds (a no-op outside an executor).
         report_progress(n * self.dt)
 
-    def _log(self, tau, human, labels):
-        plant = self.plant
-        self.rows.append((plant.time, plant.q, tau, plant.wrench_vector(),
-                          plant.upper_arm_rotation(), human, *labels))  # fmt: skip
+    def rows(self) -> int:
+        """Rows logged so far."""
+        return sum(len(table) for table, _ in self.chunks)
 
     def move(self, start, end, duration, **kwargs):
         start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
@@ -268,24 +280,24 @@ class _Session:
         self.run(duration, path=lambda s: start + (end - start) * minimum_jerk(s), **kwargs)
 
     def frame(self, label_names, sensor, rng) -> pd.DataFrame:
-        robot = self.robot
-        t = np.array([r[0] for r in self.rows])
+        robot, nq = self.robot, self.robot.nq
+        table = np.concatenate([table for table, _ in self.chunks])
+        t = table[:, 0]
         columns = {"t": t - t[0] + self.dt}
-        q = np.array([r[1] for r in self.rows])
-        tau = np.array([r[2] for r in self.rows])
+        q, tau = table[:, 1 : 1 + nq], table[:, 1 + nq : 1 + 2 * nq]
+        wrenches = table[:, 1 + 2 * nq : 13 + 2 * nq]
+        rotations = table[:, 13 + 2 * nq : 22 + 2 * nq].reshape(-1, 3, 3)
+        human = table[:, 22 + 2 * nq :]
         for j, name in enumerate(robot.joint_names):
             columns[f"q_{name}"] = q[:, j]
         for j, name in enumerate(robot.joint_names):
             columns[f"tau_motor_{name}"] = tau[:, j]
-        wrenches = np.array([r[3] for r in self.rows])
         for index, segment in enumerate(SEGMENTS):
             measured = sensor.measure(wrenches[:, 6 * index : 6 * index + 6], rng)
             frame = robot.cuffs[segment]
             for axis, values in zip(("fx", "fy", "fz", "tx", "ty", "tz"), measured.T,
                                     strict=True):  # fmt: skip
                 columns[f"{frame}_{axis}"] = values
-        human = np.array([r[5] for r in self.rows])
-        rotations = np.array([r[4] for r in self.rows])
         anatomical = anatomical_torques(rotations, human[:, :3], human[:, 3], human[:, 4])
         for j, name in enumerate(HUMAN_TORQUE_COLUMNS):
             columns[name] = anatomical[:, j]
@@ -293,8 +305,28 @@ class _Session:
         for j, name in enumerate(SHOULDER_TORQUE_COLUMNS):
             columns[name] = shoulder[:, j]
         for j, name in enumerate(label_names):
-            columns[name] = [r[6 + j] for r in self.rows]
+            columns[name] = np.concatenate(
+                [_label(labels[j], len(chunk)) for chunk, labels in self.chunks]
+            ).tolist()
         return pd.DataFrame(columns)
+
+
+def _label(value, n):
+    """A stretch's label as ``n`` values: a constant, or one value per row already."""
+    if np.ndim(value) == 1:
+        return np.asarray(value, dtype=object)
+    return np.full(n, value, dtype=object)
+
+
+def _native_support(support):
+    """What the native loop runs for a support: its native arm model when it has one."""
+    if support is None or isinstance(support, str):
+        return support
+    owner = getattr(support, "__self__", None)
+    native = getattr(owner, "native", None)
+    if isinstance(native, _core.ArmModel):
+        return native
+    return support
 
 
 def _robot(robot):
@@ -455,15 +487,14 @@ def simulate_efficacy(participant, methods, robot=None, *, poses=None, hold_s=15
             else:
                 session.human.hold(quat, hinges)
                 law = methods[conditions[code]] if code >= 2 else None
-                session.support = law or (lambda q: np.zeros(robot.nq))
+                session.support = law or "zero"  # active: the robot transparent
                 session.blend = 0.0
-            start = len(session.rows)
             session.run(hold_s, blend_s=blend_s, labels=(int(index), code, 0.0))
-            for i in range(start, len(session.rows)):
-                row = session.rows[i]
-                session.rows[i] = (*row[:-1], (i - start + 1) * session.dt)
+            table, _ = session.chunks[-1]  # t_condition counts from the condition's start
+            t_condition = np.arange(1, len(table) + 1) * session.dt
+            session.chunks[-1] = (table, (int(index), code, t_condition))
             session.support = None
-            session.integral[:] = 0.0
+            session.clear_integral()
     frame = session.frame(("pose", "condition", "t_condition"), sensor or WrenchSensor(),
                           np.random.default_rng([seed, 5]))  # fmt: skip
     meta = RecordingMeta(

@@ -429,6 +429,21 @@ class ArmPlant:
         """MuJoCo time step [s]."""
         return float(self.model.opt.timestep)
 
+    def native_addresses(self) -> tuple:
+        """Where the native loop reads and writes in MuJoCo's arrays.
+
+        Returns
+        -------
+        tuple
+            Robot joints' qpos, dof and actuator indices (URDF order), the shoulder's qpos
+            (its quaternion), the human dofs (shoulder 3, elbow, pronation), the elbow's and
+            pronation's qpos, the 12 cuff sensor values (force, torque per segment), the human
+            upper arm's body index.
+        """
+        return (self._robot_qpos, self._robot_dof, self._actuators, self._ball_qpos,
+                self._human_dof, self._human_qpos_hinges, self._sensor_index,
+                int(self.model.body("h_upper_arm").id))  # fmt: skip
+
     @property
     def time(self) -> float:
         """Simulated time [s]."""

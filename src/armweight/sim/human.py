@@ -24,19 +24,25 @@ postures and makes point-to-point movements between targets:
   by the same co-contraction torque (a baseline that grows with effort, so that it cancels in
   the net torque); each passes a first-order activation dynamic (``activation_s``). The drives
   are these commands over each group's maximum torque.
+
+The models step in the native core (``armweight._core``, ``cpp/src/sim.cpp``), inside the
+native closed loop of :mod:`armweight.sim.loop`; what is random (the sway, the aimed end point,
+the reaction time, the movement's duration) is drawn here from the seeded generators, in the
+order the loop consumes it.
 """
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
+from armweight import _core
+from armweight.errors import ArmweightError
 from armweight.models.sagittal import STANDARD_GRAVITY
 
 __all__ = ["MotorParameters", "PointingUser", "RelaxedUser"]
 
 
-class RelaxedUser:
+class RelaxedUser(_core.RelaxedUser):
     """A relaxed user (the calibration's assumption, V section 2.1), who is never quite still.
 
     A relaxed arm still carries a little involuntary activity (postural sway, breathing,
@@ -55,33 +61,23 @@ class RelaxedUser:
     """
 
     def __init__(self, *, sway_Nm=0.08, sway_bandwidth_hz=1.5, seed=0):
+        try:
+            super().__init__(float(sway_Nm), float(sway_bandwidth_hz))
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
         self.sway_Nm = float(sway_Nm)
         self.sway_bandwidth_hz = float(sway_bandwidth_hz)
         self._seed = seed
-        self.reset()
+        self._rng = np.random.default_rng([seed, 5])
 
     def reset(self) -> None:
-        """Restart the sway process at zero."""
+        """Restart the sway process at zero, with its seeded noise."""
+        super().reset()
         self._rng = np.random.default_rng([self._seed, 5])
-        self._sway = 0.0
-        self._noise = np.empty(0)
-        self._index = 0
-        self._gain = None
 
-    def step(self, *, t, theta, dtheta, dt):
-        """The involuntary torque; no voluntary drive."""
-        if self.sway_Nm == 0.0:
-            return 0.0, 0.0, 0.0
-        if self._gain is None:
-            a = np.exp(-2.0 * np.pi * self.sway_bandwidth_hz * dt)
-            self._gain = (a, self.sway_Nm * np.sqrt(1.0 - a * a))
-        if self._index >= self._noise.size:
-            self._noise = self._rng.standard_normal(4096)
-            self._index = 0
-        a, b = self._gain
-        self._sway = a * self._sway + b * self._noise[self._index]
-        self._index += 1
-        return self._sway, 0.0, 0.0
+    def draws(self, n: int):
+        """The standard normal draws of the next ``n`` periods (None when there is no sway)."""
+        return self._rng.standard_normal(n) if self.sway_Nm != 0.0 else None
 
 
 @dataclass(frozen=True)
@@ -150,7 +146,17 @@ class MotorParameters:
     activation_s: float = 0.035
 
 
-class PointingUser:
+def _native_motor(motor) -> "_core.MotorParameters":
+    native = _core.MotorParameters()
+    for name in ("feedback_delay_s", "stiffness_Nm_rad", "damping_Nms_rad", "integral_Nm_rad_s",
+                 "intrinsic_stiffness_Nm_rad", "intrinsic_damping_Nms_rad", "adaptation_rate",
+                 "initial_load_belief", "max_flexor_Nm", "max_extensor_Nm", "cocontraction",
+                 "cocontraction_gain", "activation_s"):  # fmt: skip
+        setattr(native, name, float(getattr(motor, name)))
+    return native
+
+
+class PointingUser(_core.PointingUser):
     """A user who holds postures and points at targets when told to.
 
     Parameters
@@ -171,112 +177,37 @@ class PointingUser:
     """
 
     def __init__(self, participant, theta_start, *, motor=MotorParameters(), seed=0):
+        gravity = participant.mass_kg * STANDARD_GRAVITY * participant.com_m
+        inertia = motor.inertia_belief * (
+            participant.inertia_com_kgm2 + participant.mass_kg * participant.com_m**2
+        )
+        try:
+            super().__init__(_native_motor(motor), gravity, inertia, float(theta_start))
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
         self.participant = participant
         self.motor = motor
         self._rng = np.random.default_rng([seed, 2])
-        self._theta_start = float(theta_start)
-        self._gravity = participant.mass_kg * STANDARD_GRAVITY * participant.com_m
-        self._inertia = motor.inertia_belief * (
-            participant.inertia_com_kgm2 + participant.mass_kg * participant.com_m**2
-        )
-        self.reset()
-
-    def reset(self) -> None:
-        """Back to rest at the initial posture, with the initial load belief."""
-        self.load_belief = self.motor.initial_load_belief
-        self._from = self._to = self._theta_start
-        self._move_start = -np.inf
-        self._duration = 1.0
-        self._pending_target = None
-        self._pending_time = np.inf
-        self._integral = 0.0
-        # At rest in the initial posture, holding the weight the user believes they carry.
-        hold = self.load_belief * self._gravity * np.cos(self._theta_start)
-        co = self.motor.cocontraction * self.motor.max_extensor_Nm
-        self._flexor, self._extensor = max(hold, 0.0) + co, max(-hold, 0.0) + co
-        self._activation_gain = None
-        self._hold_effort = []
-        self._delay = deque()
-        self.history = []
 
     def set_target(self, t: float, target: float) -> None:
-        """The LED of ``target`` [rad] turns on at time ``t``."""
-        m = self.motor
-        self._pending_target = float(target) + m.endpoint_sd_rad * self._rng.standard_normal()
-        self._pending_time = t + max(0.08, self._rng.normal(*m.reaction_s))
+        """The LED of ``target`` [rad] turns on at time ``t`` [s].
 
-    def _plan(self, t):
-        if t < self._move_start:
-            return self._from, 0.0, 0.0
-        tau = (t - self._move_start) / self._duration
-        if tau >= 1.0:
-            return self._to, 0.0, 0.0
-        amp, d = self._to - self._from, self._duration
-        pos = self._from + amp * tau**3 * (10 - 15 * tau + 6 * tau**2)
-        vel = amp / d * 30 * tau**2 * (1 - tau) ** 2
-        acc = amp / d**2 * 60 * tau * (1 - 3 * tau + 2 * tau**2)
-        return pos, vel, acc
-
-    def _start_movement(self, t, theta):
+        Draws the aimed end point, the reaction time and the movement's planned duration (in
+        this order, from the user's seeded generator).
+        """
         m = self.motor
-        # Adapt the load belief to what the feedback added during the hold just ended.
-        if self._hold_effort:
-            mean_effort = float(np.mean(self._hold_effort))
-            expected = self._gravity * np.cos(self._to)
-            if abs(expected) > 0.2 * self._gravity:
-                observed = self.load_belief + mean_effort / expected
-                old = self.load_belief
-                self.load_belief += m.adaptation_rate * (observed - self.load_belief)
-                self.load_belief = float(np.clip(self.load_belief, -0.5, 1.5))
-                # What the internal model now predicts, the integral no longer has to hold.
-                self._integral -= (self.load_belief - old) * expected / m.integral_Nm_rad_s
-        self._hold_effort = []
-        self._from, self._to = theta, self._pending_target
-        self._move_start = t
-        self._duration = max(0.3, self._rng.normal(*m.duration_s))
-        self.history.append(
-            {"t": t, "target": self._to, "duration": self._duration, "load": self.load_belief}
-        )
-        self._pending_target, self._pending_time = None, np.inf
+        aimed = float(target) + m.endpoint_sd_rad * self._rng.standard_normal()
+        start = t + max(0.08, self._rng.normal(*m.reaction_s))
+        duration = max(0.3, self._rng.normal(*m.duration_s))
+        super().set_target(aimed, float(start), float(duration))
 
-    def step(self, *, t, theta, dtheta, dt):
-        """Muscle torque and neural drives for this control period."""
-        m = self.motor
-        if self._pending_target is not None and t >= self._pending_time:
-            self._start_movement(t, theta)
-        if self._activation_gain is None:
-            self._activation_gain = 1.0 - np.exp(-dt / m.activation_s)
-        pos, vel, acc = self._plan(t)
-        self._delay.append((theta, dtheta, pos, vel))
-        lag = round(m.feedback_delay_s / dt)
-        if len(self._delay) > lag + 1:
-            self._delay.popleft()
-        seen_theta, seen_dtheta, seen_pos, seen_vel = self._delay[0]
-        error = seen_pos - seen_theta
-        holding = t >= self._move_start + self._duration
-        if holding:
-            self._integral += error * dt
-        feedback = (
-            m.stiffness_Nm_rad * error
-            + m.damping_Nms_rad * (seen_vel - seen_dtheta)
-            + m.integral_Nm_rad_s * self._integral
-        )
-        feedforward = self._inertia * acc + self.load_belief * self._gravity * np.cos(pos)
-        if holding:
-            self._hold_effort.append(feedback)
-        desired = feedforward + feedback
-        # Both groups add the same co-contraction torque, so it cancels in the net torque.
-        co = (m.cocontraction + m.cocontraction_gain * abs(desired) / m.max_flexor_Nm) * (
-            m.max_extensor_Nm
-        )
-        flexor_cmd = min(max(desired, 0.0) + co, m.max_flexor_Nm)
-        extensor_cmd = min(max(-desired, 0.0) + co, m.max_extensor_Nm)
-        gain = self._activation_gain
-        self._flexor += gain * (flexor_cmd - self._flexor)
-        self._extensor += gain * (extensor_cmd - self._extensor)
-        # The muscles' own viscoelasticity acts without the reflex delay.
-        intrinsic = m.intrinsic_stiffness_Nm_rad * (pos - theta) + m.intrinsic_damping_Nms_rad * (
-            vel - dtheta
-        )
-        torque = self._flexor - self._extensor + intrinsic
-        return torque, flexor_cmd / m.max_flexor_Nm, extensor_cmd / m.max_extensor_Nm
+    @property
+    def history(self) -> list:
+        """One dict per movement started: ``t`` [s], ``target`` [rad], ``duration`` [s] and
+        ``load`` (``ĝ`` at its start)."""
+        return [{"t": t, "target": target, "duration": duration, "load": load}
+                for t, target, duration, load in self.movements]  # fmt: skip
+
+    def draws(self, n: int):
+        """None: the user draws nothing per period (its draws are made at each target)."""
+        return None

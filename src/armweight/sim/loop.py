@@ -14,20 +14,26 @@ What the law receives, per control period:
 - ``F``: the sensor's normal force (:class:`~armweight.sim.able.ForceSensor`: its low-pass,
   noise, drifting bias and tare residual), V(7) sign.
 
-The user's muscle torque comes from a human model with ``step(t=, theta=, dtheta=, dt=)``
-returning ``(torque, flexor_drive, extensor_drive)``, stepped at the same rate.
+The user's muscle torque comes from a model of :mod:`armweight.sim.human`, stepped at the same
+rate.
+
+The loop runs in the native core (``armweight._core.Loop``, ``cpp/src/sim.cpp``), stepping
+MuJoCo through its C API with no return to Python per period: a law built by
+:func:`armweight.control.make_law` and the device's position mode are native too. Any other
+object with ``step(q=, dq=, F=, dt=)`` also works, called back once per period (slower). The
+sensor's noise, drift and tare residual are drawn here from the seeded generator, per stretch.
 """
 
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
+from armweight import _core
 from armweight.errors import ArmweightError, check_seed
 from armweight.executor import report_progress
 
-__all__ = ["ClosedLoop", "SensorChain", "SimulationLog"]
+__all__ = ["ClosedLoop", "SimulationLog"]
 
 _COLUMNS = (
     "t",
@@ -45,46 +51,6 @@ _COLUMNS = (
     "saturated",
     "F_target",
 )
-
-
-class SensorChain:
-    """The measurement chain of the normal force, evaluated once per control period.
-
-    Parameters
-    ----------
-    sensor : ForceSensor
-        Its characteristics.
-    rate_hz : float
-        Sampling rate [Hz].
-    rng : numpy.random.Generator
-        Source of the noise, drift and tare residual.
-    """
-
-    def __init__(self, sensor, rate_hz, rng):
-        self.sensor = sensor
-        dt = 1.0 / rate_hz
-        self._alpha = 1.0 - np.exp(-2.0 * np.pi * sensor.cutoff_hz * dt)
-        self._drift_step = sensor.bias_drift_N_sqrt_s * np.sqrt(dt)
-        self._rng = rng
-        self._filtered = 0.0
-        self._bias = 0.0
-
-    def reset(self, force: float) -> None:
-        """Start at rest on ``force`` with a fresh tare residual."""
-        self._filtered = force
-        self._bias = self.sensor.tare_error_N * self._rng.standard_normal()
-
-    def draw(self, n: int) -> np.ndarray:
-        """Random numbers for ``n`` readings (drawn in one call: the loop is hot)."""
-        return self._rng.standard_normal((n, 2))
-
-    def measure(self, force: float, noise) -> float:
-        """One reading of the true normal force ``force`` [N], with a row of :meth:`draw`."""
-        self._filtered += self._alpha * (force - self._filtered)
-        self._bias += self._drift_step * noise[0]
-        value = self._filtered + self._bias + self.sensor.noise_N * noise[1]
-        limit = self.sensor.range_N
-        return min(max(value, -limit), limit)
 
 
 @dataclass
@@ -121,9 +87,12 @@ class ClosedLoop:
     ----------
     plant : AblePlant
     law : object
-        Has ``step(q=, dq=, F=, dt=) -> tau``.
-    human : object
-        Has ``step(t=, theta=, dtheta=, dt=) -> (torque, flexor_drive, extensor_drive)``.
+        A native law (:func:`armweight.control.make_law`, the position mode of
+        :mod:`armweight.sim.protocols`), or any object with ``step(q=, dq=, F=, dt=) -> tau``
+        (and optionally ``reset()``, ``mode_code``, ``saturated``, ``last_target``), called
+        back from the native loop once per period.
+    human : RelaxedUser or PointingUser
+        The user's motor control (:mod:`armweight.sim.human`).
     rate_hz : float, optional
         Control rate [Hz] (V: 1 kHz).
     delay_samples : int, optional
@@ -166,27 +135,70 @@ class ClosedLoop:
         self.substeps = substeps
         self.delay_samples = int(delay_samples)
         self.encoder_resolution_rad = float(encoder_resolution_rad)
-        self._velocity_alpha = 1.0 - np.exp(-2.0 * np.pi * velocity_cutoff_hz * self.dt)
-        self.sensor = SensorChain(plant.robot.sensor, rate_hz, np.random.default_rng([seed, 1]))
+        sensor = plant.robot.sensor
+        try:
+            self._native = _core.Loop(
+                plant.model._address,
+                plant.data._address,
+                plant.native_addresses(),
+                (sensor.cutoff_hz, sensor.noise_N, sensor.bias_drift_N_sqrt_s,
+                 sensor.tare_error_N, sensor.range_N),
+                self.dt,
+                substeps,
+                self.delay_samples,
+                self.encoder_resolution_rad,
+                float(velocity_cutoff_hz),
+            )  # fmt: skip
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
+        self._sensor_rng = np.random.default_rng([seed, 1])
         self.log = SimulationLog(columns={c: [] for c in _COLUMNS})
         self._label_values: dict = {}
+        self._faults: list = []
+        self._period = 0
         self._started = False
 
-    def _encoder(self, q):
-        step = self.encoder_resolution_rad
-        return round(q / step) * step if step > 0 else q
+    def inject_force_reading(self, first_period: int, n_periods: int, force_N: float) -> None:
+        """Make the force sensor read ``force_N`` for ``n_periods`` from ``first_period``.
+
+        A sensor fault (a spike, a stuck or disconnected channel) to test a law's safety; the
+        periods count from :meth:`start`. The sensor's own state goes on underneath.
+
+        Parameters
+        ----------
+        first_period, n_periods : int
+        force_N : float
+            The reading [N]; NaN is refused (it means "no fault" to the loop).
+        """
+        if np.isnan(force_N):
+            raise ArmweightError("an injected force reading must not be NaN")
+        if int(first_period) != first_period or first_period < 0 or n_periods < 0:
+            raise ArmweightError("inject_force_reading needs whole periods ≥ 0")
+        self._faults.append((int(first_period), int(first_period) + int(n_periods),
+                             float(force_N)))  # fmt: skip
 
     def start(self, q0: float) -> None:
         """Reset the plant at rest at ``q0``, the sensor, the law and the user."""
         self.plant.reset(q0)
-        self.sensor.reset(self.plant.normal_force)
-        for obj in (self.law, self.human):
-            if hasattr(obj, "reset"):
-                obj.reset()
-        self._q_prev = self._encoder(self.plant.q)
-        self._dq = 0.0
-        self._pending = deque([0.0] * self.delay_samples)
+        tare = float(self._sensor_rng.standard_normal())
+        self.human.reset()
+        try:
+            self._native.start(self.law, self.human, tare)
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
+        self._period = 0
         self._started = True
+
+    def _override(self, n):
+        """The injected readings of the next ``n`` periods (NaN elsewhere), or None."""
+        if not self._faults:
+            return None
+        values = np.full(n, np.nan)
+        for first, stop, force in self._faults:
+            lo, hi = max(first - self._period, 0), min(stop - self._period, n)
+            if lo < hi:
+                values[lo:hi] = force
+        return values
 
     def run(self, duration_s: float, **labels) -> None:
         """Advance by ``duration_s`` seconds, annotating the rows with ``labels``.
@@ -202,36 +214,12 @@ class ClosedLoop:
         if not self._started:
             raise ArmweightError("call start(q0) before run()")
         n = round(duration_s * self.rate_hz)
-        plant, law, human, sensor = self.plant, self.law, self.human, self.sensor
-        dt, substeps, alpha = self.dt, self.substeps, self._velocity_alpha
-        limit = plant.robot.torque_limit_Nm
-        pending = self._pending
-        rows = []
-        append = rows.append
-        noise = sensor.draw(n).tolist()
-        has_mode = hasattr(law, "mode_code")
-        has_saturated = hasattr(law, "saturated")
-        has_target = hasattr(law, "last_target")
-        for k in range(n):
-            t = plant.time
-            q = self._encoder(plant.q)
-            self._dq += alpha * ((q - self._q_prev) / dt - self._dq)
-            self._q_prev = q
-            F_true = plant.normal_force
-            F = sensor.measure(F_true, noise[k])
-            tau_cmd = float(law.step(q=q, dq=self._dq, F=F, dt=dt))
-            pending.append(tau_cmd)
-            tau = pending.popleft()
-            tau_motor = min(max(tau, -limit), limit) if tau == tau else 0.0
-            mode = law.mode_code if has_mode else 0
-            saturated = tau_motor != tau or (has_saturated and law.saturated)
-            target = law.last_target if has_target else np.nan
-            theta = plant.theta_h
-            muscle, flexor, extensor = human.step(t=t, theta=theta, dtheta=plant.dtheta_h, dt=dt)
-            append((t, q, self._dq, F, tau_cmd, tau_motor, theta, F_true, muscle, flexor,
-                    extensor, mode, saturated, target))  # fmt: skip
-            plant.advance(tau_motor, muscle, substeps)
-        table = np.array(rows, dtype=float).reshape(n, len(_COLUMNS))
+        table = np.empty((n, len(_COLUMNS)))
+        sensor_draws = self._sensor_rng.standard_normal((n, 2))
+        human_draws = self.human.draws(n)
+        self._native.run(self.law, self.human, sensor_draws, human_draws, self._override(n),
+                         table)  # fmt: skip
+        self._period += n
         for j, column in enumerate(_COLUMNS):
             self.log.columns[column].append(table[:, j])
         for name in set(self._label_values) | set(labels):

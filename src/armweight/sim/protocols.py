@@ -20,6 +20,7 @@ from dataclasses import asdict
 import numpy as np
 import pandas as pd
 
+from armweight import _core
 from armweight.errors import ArmweightError, check_seed
 from armweight.io.protocol import Protocol
 from armweight.io.recording import Recording, RecordingMeta, validate_recording
@@ -70,11 +71,13 @@ def nominal_compensation(robot: AbleRobot) -> RobotCompensation:
     )  # fmt: skip
 
 
-class PositionLaw:
+class PositionLaw(_core.PositionLaw):
     """The device's position mode: PID on the angle over the robot-dynamics compensation.
 
-    :meth:`hold` sets a fixed target; :meth:`follow` a reference trajectory, one sample per
-    control period, after which the last sample is held.
+    ``τ = τ_comp(q, q̇) + k_p (q_ref − q) + k_d (q̇_ref − q̇) + k_i ∫ (q_ref − q) dt``, V(14) for
+    ``τ_comp``. :meth:`hold` sets a fixed target; :meth:`follow` a reference trajectory, one
+    sample per control period, after which the last sample is held. It steps in the native
+    core (``cpp/src/sim.cpp``), inside the native loop.
 
     Parameters
     ----------
@@ -89,41 +92,21 @@ class PositionLaw:
     """
 
     def __init__(self, compensation: RobotCompensation, *, kp=300.0, kd=6.0, ki=600.0):
+        try:
+            super().__init__(compensation.native(), float(kp), float(kd), float(ki))
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
         self.compensation = compensation
         self.kp, self.kd, self.ki = kp, kd, ki
-        self.hold(0.0)
-        self.reset()
-
-    def reset(self) -> None:
-        """Clear the integral."""
-        self._integral = 0.0
-
-    def hold(self, target: float) -> None:
-        """Hold ``target`` [rad]."""
-        self.follow([target], [0.0])
 
     def follow(self, q_ref, dq_ref) -> None:
         """Track ``q_ref`` [rad] and ``dq_ref`` [rad/s], one sample per period."""
-        self._q_ref = [float(v) for v in q_ref]
-        self._dq_ref = [float(v) for v in dq_ref]
-        self._index = 0
-
-    def step(self, *, q, dq, F, dt) -> float:
-        """PID torque [N·m] towards the reference."""
-        k = self._index
-        if k < len(self._q_ref) - 1:
-            self._index += 1
-            target, target_velocity = self._q_ref[k], self._dq_ref[k]
-        else:
-            target, target_velocity = self._q_ref[-1], 0.0
-        error = target - q
-        self._integral = min(max(self._integral + error * dt, -0.05), 0.05)
-        return (
-            self.compensation.torque(q, dq)
-            + self.kp * error
-            + self.kd * (target_velocity - dq)
-            + self.ki * self._integral
-        )
+        q_ref = np.ascontiguousarray(q_ref, dtype=float).reshape(-1)
+        dq_ref = np.ascontiguousarray(dq_ref, dtype=float).reshape(-1)
+        try:
+            super().follow(q_ref, dq_ref)
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
 
 
 def v7_projection(q, F, *, g=STANDARD_GRAVITY) -> tuple:
