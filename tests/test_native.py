@@ -66,14 +66,11 @@ def test_the_simulator_loops_run_without_allocating_under_the_sanitizers(sanitiz
     # The MuJoCo models the simulator writes: the ABLE-like plant and the ARMin-like one, each
     # with a virtual user.
     from armweight.arm import ArmRobot
-    from armweight.sim.able import AbleRobot, able_mjcf
+    from armweight.sim.able import AblePlant, AbleRobot, able_mjcf
     from armweight.sim.arm_participant import sample_arm_participant
     from armweight.sim.arm_protocols import J_EFFICACY_POSES_DEG, anatomical_to_joints
-    from armweight.sim.armin import arm_mjcf
+    from armweight.sim.armin import ArmPlant, arm_mjcf
     from armweight.sim.participant import sample_participant
-
-    from armweight.sim.able import AblePlant
-    from armweight.sim.armin import ArmPlant
 
     def with_start(xml, plant):
         """The MJCF with the plant's reset state as its first keyframe."""
