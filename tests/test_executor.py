@@ -107,3 +107,28 @@ def test_progress_counts_simulated_seconds_within_a_task(bars, kind):
 def test_without_seconds_the_bar_counts_tasks(bars):
     assert SerialExecutor(progress=False).map(abs, [-1, 2]) == [1, 2]
     assert bars["final"] == [(2, 2, "task")]
+
+
+def test_maps_from_two_threads_share_one_pool_and_keep_their_own_results_and_bars(bars):
+    # A study runs V's and J's stages side by side on one LocalExecutor: each map gets its own
+    # results in its own order, and each bar only its own tasks' simulated seconds.
+    from concurrent.futures import ThreadPoolExecutor
+
+    expected = SerialExecutor(progress=False).map(_seeded_task, ITEMS)
+    bars["final"].clear()
+    pool = LocalExecutor(2, progress=False)
+    try:
+        with ThreadPoolExecutor(2) as threads:
+            a = threads.submit(pool.map, _two_part_task, [0, 1], seconds=lambda r: r.simulated_s)
+            b = threads.submit(pool.map, _seeded_task, ITEMS)
+            c = threads.submit(pool.map, _two_part_task, [2], seconds=lambda r: r.simulated_s)
+            results = a.result(), b.result(), c.result()
+    finally:
+        pool.close()
+    assert results[0] == [_Simulated(0, 3.0), _Simulated(1, 3.0)]
+    assert results[1] == expected
+    assert results[2] == [_Simulated(2, 3.0)]
+    # Each seconds bar ends at its own tasks' total: 6 s and 3 s; the task bar at 6 tasks.
+    assert sorted(bars["final"], key=str) == sorted(
+        [(6.0, 6.0, "s"), (3.0, 3.0, "s"), (6, 6, "task")], key=str
+    )

@@ -175,3 +175,38 @@ def test_the_title_counts_participants_per_session_and_in_all_and_labels_are_one
     assert _participants_line(config) == "3 virtual participants per session, 17 in all"
     # The simulated recordings name their subject virtual-<seed> (armweight.sim.protocols).
     assert subject_label(6000) == "virtual-6000"
+
+
+def test_when_v_fails_beside_j_the_error_is_raised_and_j_starts_no_further_stage(
+    tmp_path, monkeypatch
+):
+    import threading
+
+    import armweight.study.run as module
+
+    failed = threading.Event()
+    started = []
+
+    def run_v(config, executor, stages):
+        stages.run("v_first", {}, lambda: 1)
+        failed.set()
+        raise ArmweightError("V broke")
+
+    def run_j(config, executor, stages):
+        stages.run("j_first", {}, lambda: failed.wait(10) and 1)  # running while V fails
+        started.append("j_second")
+        return stages.run("j_second", {}, lambda: 2)
+
+    monkeypatch.setattr(module, "run_v", run_v)
+    monkeypatch.setattr(module, "run_j", run_j)
+
+    class TwoWorkers:
+        workers = 2
+
+    stages = Stages(tmp_path, log=lambda _: None)
+    with pytest.raises(ArmweightError, match="V broke"):
+        module._run_v_and_j(StudyConfig(participants=3, quick=True), TwoWorkers(), stages)
+    # J's running stage finished; its next one was refused, and V's error is the one raised.
+    assert started == ["j_second"]
+    assert (tmp_path / "stages" / "j_first" / "result.pkl").is_file()
+    assert not (tmp_path / "stages" / "j_second").exists()

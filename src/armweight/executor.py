@@ -23,6 +23,7 @@ the results); on Dask it moves as tasks finish.
 import os
 import queue
 import sys
+import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextvars import ContextVar
 from itertools import count
@@ -188,6 +189,10 @@ class LocalExecutor:
         self.progress = progress
         self._pool = self._reports = None
         self._calls = count()  # labels each map's progress reports (a pool serves several maps)
+        # Maps may run concurrently from several threads (a study runs V's and J's stages side
+        # by side): one pool, and every worker report goes to the bar of its own map.
+        self._lock = threading.Lock()
+        self._bars = {}
 
     def map(self, fn, items, *, desc="tasks", seconds=None):
         """``[fn(item) for item in items]`` on the pool, in the order of ``items``.
@@ -211,35 +216,47 @@ class LocalExecutor:
         import multiprocessing
 
         items = list(items)
-        if self._pool is None:
-            context = multiprocessing.get_context()
-            self._reports = context.Queue()
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
-                                             initializer=_install_sink,
-                                             initargs=(self._reports,))  # fmt: skip
-        call = next(self._calls)
-        futures = {
-            self._pool.submit(_tracked, fn, (call, k), item): k for k, item in enumerate(items)
-        }
+        with self._lock:
+            if self._pool is None:
+                context = multiprocessing.get_context()
+                self._reports = context.Queue()
+                self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
+                                                 initializer=_install_sink,
+                                                 initargs=(self._reports,))  # fmt: skip
+            call = next(self._calls)
+            futures = {
+                self._pool.submit(_tracked, fn, (call, k), item): k for k, item in enumerate(items)
+            }
         out = [None] * len(items)
         with _Progress(len(items), desc, self.progress, seconds) as bar:
-            pending = set(futures)
-            while pending:
-                done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-                self._drain(call, bar)
-                for future in done:
-                    out[futures[future]] = future.result()
-                    bar.done(futures[future], out[futures[future]])
+            with self._lock:
+                self._bars[call] = bar
+            try:
+                pending = set(futures)
+                while pending:
+                    done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                    with self._lock:
+                        self._drain()
+                        for future in done:
+                            out[futures[future]] = future.result()
+                            bar.done(futures[future], out[futures[future]])
+            finally:
+                with self._lock:
+                    del self._bars[call]
         return out
 
-    def _drain(self, call, bar):
-        """Pass the workers' reports of this call to the bar (others' are stale)."""
+    def _drain(self):
+        """Pass the workers' reports to the bars of their maps (a finished map's are stale).
+
+        Called with the lock held.
+        """
         while True:
             try:
                 report_call, k, s = self._reports.get_nowait()
             except queue.Empty:
                 return
-            if report_call == call:
+            bar = self._bars.get(report_call)
+            if bar is not None:
                 bar.report(k, s)
 
     def close(self):

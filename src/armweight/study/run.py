@@ -24,7 +24,7 @@ from armweight.study.j_tasks import (
     sensitivity_task,
     workspace_task,
 )
-from armweight.study.stages import Stages
+from armweight.study.stages import Stages, StageStoppedError
 from armweight.study.v_tasks import (
     BlockItem,
     IdentificationItem,
@@ -121,24 +121,25 @@ def run_v(config: StudyConfig, executor, stages: Stages) -> VOutcome:
 
     base = config.to_dict()
     robot = stages.run("v_robot", {"study": base}, lambda: _identify_robot(config))
-    identification = {}
-    for session in (1, 2, 3):
-        items = [
-            IdentificationItem(
-                seed=s, session=session, hold_s=config.calibration_hold_s, able=config.able
-            )
-            for s in config.seeds(session)
-        ]
-        identification[session] = stages.run(
-            f"v_identify_s{session}",
-            {"study": base, "seeds": config.seeds(session)},
-            lambda items=items, n=session: executor.map(
-                identification_task,
-                items,
-                desc=f"V session {n}: calibrate and identify",
-                seconds=_simulated_s,
-            ),
-        )
+    # The three sessions' calibrations are independent: one map keeps every worker busy.
+    sessions = (1, 2, 3)
+    items = [
+        IdentificationItem(seed=s, session=n, hold_s=config.calibration_hold_s, able=config.able)
+        for n in sessions
+        for s in config.seeds(n)
+    ]
+    results = stages.run(
+        "v_identify",
+        {"study": base, "seeds": {n: config.seeds(n) for n in sessions}},
+        lambda: executor.map(
+            identification_task,
+            items,
+            desc="V sessions 1-3: calibrate and identify",
+            seconds=_simulated_s,
+        ),
+    )
+    identification = {n: [r for r, item in zip(results, items, strict=True) if item.session == n]
+                      for n in sessions}  # fmt: skip
     params = {n: {r.seed: r.params for r in results} for n, results in identification.items()}
     # What every V law of the study shares: the identified robot, the gains and the protocol.
     shared = {
@@ -321,10 +322,40 @@ def _study_tables(v: VOutcome, j: JOutcome, analysis: dict) -> dict:
     }
 
 
-def _simulated_seconds(v: VOutcome, j: JOutcome) -> float:
-    groups = [*v.identification.values(), v.learning, v.validation, j.sensitivity, j.efficacy,
-              j.workspace]  # fmt: skip
-    return float(sum(r.simulated_s for group in groups for r in group))
+def _run_v_and_j(config, executor, stages):
+    """V's and J's stages: one after the other in this process, else side by side.
+
+    V and J share nothing, and each is a chain of stages that wait for the previous one; run
+    together on one pool, each fills the workers the other leaves idle (the last tasks of a
+    stage). Results do not depend on it: every task carries its seed. When one side fails, the
+    other starts no further stage, and the first error is raised.
+    """
+    if getattr(executor, "workers", 1) <= 1:
+        return run_v(config, executor, stages), run_j(config, executor, stages)
+    from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+
+    with ThreadPoolExecutor(max_workers=2, thread_name_prefix="armweight-study") as threads:
+        v = threads.submit(run_v, config, executor, stages)
+        j = threads.submit(run_j, config, executor, stages)
+        wait([v, j], return_when=FIRST_EXCEPTION)
+        for side, future in (("V", v), ("J", j)):
+            if future.done() and future.exception() is not None:
+                stages.stop(f"{side}'s stages failed")
+                break
+    for future in (v, j):
+        if future.exception() is not None and not isinstance(future.exception(), StageStoppedError):
+            raise future.exception()
+    return v.result(), j.result()
+
+
+def _simulated_seconds(v: VOutcome, j: JOutcome) -> dict:
+    """Simulated time per plant [s]: ``able`` (V's sessions) and ``armin`` (J's)."""
+    able = [*v.identification.values(), v.learning, v.validation]
+    armin = [j.sensitivity, j.efficacy, j.workspace]
+    return {
+        "able": float(sum(r.simulated_s for group in able for r in group)),
+        "armin": float(sum(r.simulated_s for group in armin for r in group)),
+    }
 
 
 def _participants_line(config) -> str:
@@ -370,21 +401,22 @@ def run_study(out, config: StudyConfig, executor, *, log=print) -> dict:
     -------
     dict
         Table name → DataFrame (the analysis tables, their statistics and the study's own
-        tables), ``headline``, ``simulated_s`` (simulated time [s]) and ``stages_skipped``.
+        tables), ``headline``, ``simulated_s`` (simulated time [s]), ``simulated_s_by_plant``
+        (``able``: V's sessions, ``armin``: J's [s]) and ``stages_skipped``.
     """
     from armweight import __version__
     from armweight.analysis import statistics_tables
 
     out = Path(out)
     stages = Stages(out, log)
-    v = run_v(config, executor, stages)
-    j = run_j(config, executor, stages)
+    v, j = _run_v_and_j(config, executor, stages)
     tables = _analysis_tables(v, j)
     own = _study_tables(v, j, tables)
     stats, notes = statistics_tables(tables)
     tables.update(stats)
     headline = headline_table({**tables, **own})
-    simulated = _simulated_seconds(v, j)
+    by_plant = _simulated_seconds(v, j)
+    simulated = by_plant["able"] + by_plant["armin"]
     summary = {
         "armweight_version": __version__,
         "created_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
@@ -392,6 +424,7 @@ def run_study(out, config: StudyConfig, executor, *, log=print) -> dict:
         "notes": notes,
         "study": config.to_dict(),
         "simulated_s": simulated,
+        "simulated_s_by_plant": by_plant,
         # J's pose numbers (1 to 27), as the sensitivity table, estimation_poses.csv, figures.
         "estimation_poses": {m: [int(p) for p in j.chosen[m]] for m in ("equilibrium", "full")},
     }
@@ -401,5 +434,6 @@ def run_study(out, config: StudyConfig, executor, *, log=print) -> dict:
         **own,
         "headline": headline,
         "simulated_s": simulated,
+        "simulated_s_by_plant": by_plant,
         "stages_skipped": list(stages.skipped),
     }

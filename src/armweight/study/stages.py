@@ -11,12 +11,13 @@ import json
 import pickle
 from pathlib import Path
 
+from armweight.errors import ArmweightError
 from armweight.io.atomic import atomic_path, write_text_atomic
 
-__all__ = ["STAGE_VERSION", "Stages", "digest"]
+__all__ = ["STAGE_VERSION", "StageStoppedError", "Stages", "digest"]
 
 #: Bumped whenever a stage's code changes what it computes, so that old results are not reused.
-STAGE_VERSION = 4
+STAGE_VERSION = 5
 
 
 def digest(obj) -> str:
@@ -35,6 +36,10 @@ def digest(obj) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+class StageStoppedError(ArmweightError):
+    """A stage that was not started because :meth:`Stages.stop` was called."""
+
+
 class Stages:
     """Resumable stages under ``root/stages``.
 
@@ -51,6 +56,11 @@ class Stages:
     def __init__(self, root, log):
         self.root, self.log = Path(root) / "stages", log
         self.skipped = []
+        self.stopped = None  # why no further stage may start (set when a side by side run fails)
+
+    def stop(self, why: str) -> None:
+        """Let no further stage start (a stage already running finishes); ``why`` is said."""
+        self.stopped = why
 
     def run(self, name, inputs, compute):
         """The stored result of stage ``name`` for ``inputs``, or ``compute()`` stored.
@@ -71,6 +81,8 @@ class Stages:
         """
         from armweight import __version__
 
+        if self.stopped is not None:
+            raise StageStoppedError(f"stage {name} not started: {self.stopped}")
         folder = self.root / name
         result = folder / "result.pkl"
         stamped = {"inputs": inputs, "armweight": __version__, "stage_version": STAGE_VERSION}
