@@ -1,5 +1,7 @@
 """Every executor returns the same results in the same order."""
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -117,6 +119,7 @@ def test_maps_from_two_threads_share_one_pool_and_keep_their_own_results_and_bar
     expected = SerialExecutor(progress=False).map(_seeded_task, ITEMS)
     bars["final"].clear()
     pool = LocalExecutor(2, progress=False)
+    pool.start()  # fork the workers before the threads exist
     try:
         with ThreadPoolExecutor(2) as threads:
             a = threads.submit(pool.map, _two_part_task, [0, 1], seconds=lambda r: r.simulated_s)
@@ -132,3 +135,38 @@ def test_maps_from_two_threads_share_one_pool_and_keep_their_own_results_and_bar
     assert sorted(bars["final"], key=str) == sorted(
         [(6.0, 6.0, "s"), (3.0, 3.0, "s"), (6, 6, "task")], key=str
     )
+
+
+def _import_slow_module(_):
+    import slow_module_for_fork
+
+    return slow_module_for_fork.VALUE
+
+
+def test_workers_started_before_the_threads_do_not_inherit_a_held_import_lock(
+    tmp_path, monkeypatch
+):
+    # A study's first N = 19 run hung: the pool forked its workers while the other thread was
+    # importing a module, so each worker inherited that import lock held and waited forever.
+    import importlib
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    (tmp_path / "slow_module_for_fork.py").write_text(
+        "import time\ntime.sleep(1.5)\nVALUE = 3\n", encoding="utf-8"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    pool = LocalExecutor(2, progress=False)
+    pool.start()
+    try:
+        with ThreadPoolExecutor(2) as threads:
+            importing = threads.submit(importlib.import_module, "slow_module_for_fork")
+            time.sleep(0.3)  # the other thread holds the module's import lock now
+            mapped = threads.submit(pool.map, _import_slow_module, [0, 1])
+            assert mapped.result(timeout=60) == [3, 3]
+            importing.result()
+    finally:
+        for process in list(getattr(pool._pool, "_processes", {}).values()):
+            process.terminate()
+        pool.close()
+        sys.modules.pop("slow_module_for_fork", None)

@@ -213,16 +213,9 @@ class LocalExecutor:
         list
             The results, in the order of ``items``.
         """
-        import multiprocessing
-
         items = list(items)
         with self._lock:
-            if self._pool is None:
-                context = multiprocessing.get_context()
-                self._reports = context.Queue()
-                self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
-                                                 initializer=_install_sink,
-                                                 initargs=(self._reports,))  # fmt: skip
+            self._open()
             call = next(self._calls)
             futures = {
                 self._pool.submit(_tracked, fn, (call, k), item): k for k, item in enumerate(items)
@@ -244,6 +237,29 @@ class LocalExecutor:
                 with self._lock:
                     del self._bars[call]
         return out
+
+    def start(self) -> None:
+        """Start the worker processes now.
+
+        Workers are forked from this process. A process forked while another of its threads
+        holds a lock (the import lock, an allocator's) inherits that lock held, forever: call
+        this before starting threads that will call :meth:`map` concurrently (a study's V and J
+        side by side). Without it the first :meth:`map` starts them.
+        """
+        with self._lock:
+            self._open()
+        self._pool.submit(int).result()  # the first task forks every worker
+
+    def _open(self) -> None:
+        """The pool and its report queue (called with the lock held)."""
+        import multiprocessing
+
+        if self._pool is None:
+            context = multiprocessing.get_context()
+            self._reports = context.Queue()
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
+                                             initializer=_install_sink,
+                                             initargs=(self._reports,))  # fmt: skip
 
     def _drain(self):
         """Pass the workers' reports to the bars of their maps (a finished map's are stale).

@@ -334,6 +334,10 @@ def _run_v_and_j(config, executor, stages):
         return run_v(config, executor, stages), run_j(config, executor, stages)
     from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 
+    # Local workers are forked from this process: fork them before the threads exist (a child
+    # forked while a thread holds the import lock would wait for it forever).
+    if hasattr(executor, "start"):
+        executor.start()
     with ThreadPoolExecutor(max_workers=2, thread_name_prefix="armweight-study") as threads:
         v = threads.submit(run_v, config, executor, stages)
         j = threads.submit(run_j, config, executor, stages)
