@@ -259,9 +259,9 @@ class _Session:
     def run(self, duration, *, path=None, blend_s=0.0, log=True, labels=()):
         n = max(1, round(duration / self.dt))
         targets = None
-        if path is not None:
+        if path is not None:  # every period's target at once: path maps s (n,) to (n, nq)
             s = np.minimum(1.0, np.arange(1, n + 1) / n)
-            targets = np.ascontiguousarray([path(float(v)) for v in s], dtype=float)
+            targets = np.ascontiguousarray(path(s), dtype=float)
         draws = self.human.rng.standard_normal((n, 5))
         table = np.empty((n, self._loop.columns)) if log else None
         self._loop.run(n, targets, float(blend_s), draws, table)
@@ -277,7 +277,8 @@ class _Session:
     def move(self, start, end, duration, **kwargs):
         start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
         self.support = None
-        self.run(duration, path=lambda s: start + (end - start) * minimum_jerk(s), **kwargs)
+        self.run(duration, path=lambda s: start + (end - start) * minimum_jerk(s)[:, None],
+                 **kwargs)  # fmt: skip
 
     def frame(self, label_names, sensor, rng) -> pd.DataFrame:
         robot, nq = self.robot, self.robot.nq
