@@ -435,3 +435,22 @@ def test_a_pointing_user_holds_still_without_a_target():
     loop.run(3.0)
     q = loop.result().columns["q"]
     assert np.abs(q).max() < 0.05
+
+
+def test_emg_gains_do_not_depend_on_how_the_last_time_stamp_rounds():
+    # The N = 19 study's EMG statistics moved (F 135 → 156) with MuJoCo's time step because a
+    # last time stamp 1e-12 s later added one EMG sample, which shifted every later draw and so
+    # redrew each muscle's electrode gain.
+    from armweight.sim.emg import synthesize_emg
+
+    t = np.arange(2000) / 1000.0
+    flexor = 0.3 + 0.2 * np.sin(2 * np.pi * t)
+    extensor = 0.2 + 0.1 * np.cos(2 * np.pi * t)
+    later = t.copy()
+    later[-1] += 1e-12
+    t_emg, channels = synthesize_emg(t, flexor, extensor, seed=4)
+    t_later, channels_later = synthesize_emg(later, flexor, extensor, seed=4)
+    np.testing.assert_array_equal(t_later, t_emg)
+    assert len(t_emg) == 3998  # [0, 1.999) s at 2 kHz
+    for name, signal in channels.items():
+        np.testing.assert_allclose(channels_later[name][:-1], signal[:-1], rtol=1e-9, err_msg=name)

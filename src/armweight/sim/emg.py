@@ -66,18 +66,24 @@ def synthesize_emg(
     t = np.asarray(t, dtype=float)
     if t.size < 2:
         raise ArmweightError("EMG synthesis needs at least two drive samples")
-    rng = np.random.default_rng([seed, 3])
-    t_emg = np.arange(t[0], t[-1], 1.0 / rate_hz)
+    # The gains first, and each muscle's noise from a stream of its own: a record one sample
+    # longer (the last time stamp rounded the other way) must not redraw the gains.
+    gains = gain_V[0] * np.exp(gain_V[1] * np.random.default_rng([seed, 3]).standard_normal(
+        len(MUSCLES)))  # fmt: skip
+    # Samples in [t[0], t[-1]), counted so that float noise in t[-1] cannot add one.
+    n = int(np.floor((t[-1] - t[0]) * rate_hz - 1e-6)) + 1
+    t_emg = t[0] + np.arange(n) / rate_hz
     drives = {
         "flexor": np.interp(t_emg, t, np.asarray(flexor_drive, dtype=float)),
         "extensor": np.interp(t_emg, t, np.asarray(extensor_drive, dtype=float)),
     }
     sos = signal.butter(4, [30.0, 300.0], btype="bandpass", fs=rate_hz, output="sos")
     channels = {}
-    for muscle, (group, share) in MUSCLES.items():
+    for k, (muscle, (group, share)) in enumerate(MUSCLES.items()):
+        rng = np.random.default_rng([seed, 3, k])
         carrier = signal.sosfilt(sos, rng.standard_normal(t_emg.size))
         carrier /= carrier.std()
-        gain = gain_V[0] * np.exp(gain_V[1] * rng.standard_normal())
+        gain = gains[k]
         excitation = np.clip(share * drives[group], 0.0, 1.0) + tonic
         floor = noise_floor_V * rng.standard_normal(t_emg.size)
         channels[f"emg_{muscle}"] = gain * excitation * carrier + floor
