@@ -451,6 +451,6 @@ def test_emg_gains_do_not_depend_on_how_the_last_time_stamp_rounds():
     t_emg, channels = synthesize_emg(t, flexor, extensor, seed=4)
     t_later, channels_later = synthesize_emg(later, flexor, extensor, seed=4)
     np.testing.assert_array_equal(t_later, t_emg)
-    assert len(t_emg) == 3998  # [0, 1.999) s at 2 kHz
+    assert len(t_emg) == 3999 and t_emg[-1] == 1.999  # [0, 1.999] s at 2 kHz
     for name, signal in channels.items():
-        np.testing.assert_allclose(channels_later[name][:-1], signal[:-1], rtol=1e-9, err_msg=name)
+        np.testing.assert_allclose(channels_later[name], signal, rtol=1e-9, err_msg=name)

@@ -70,8 +70,8 @@ def synthesize_emg(
     # longer (the last time stamp rounded the other way) must not redraw the gains.
     gains = gain_V[0] * np.exp(gain_V[1] * np.random.default_rng([seed, 3]).standard_normal(
         len(MUSCLES)))  # fmt: skip
-    # Samples in [t[0], t[-1]), counted so that float noise in t[-1] cannot add one.
-    n = int(np.floor((t[-1] - t[0]) * rate_hz - 1e-6)) + 1
+    # Samples over [t[0], t[-1]], counted so that float noise in t[-1] cannot add or drop one.
+    n = int(np.floor((t[-1] - t[0]) * rate_hz + 1e-6)) + 1
     t_emg = t[0] + np.arange(n) / rate_hz
     drives = {
         "flexor": np.interp(t_emg, t, np.asarray(flexor_drive, dtype=float)),
