@@ -454,3 +454,14 @@ def test_emg_gains_do_not_depend_on_how_the_last_time_stamp_rounds():
     assert len(t_emg) == 3999 and t_emg[-1] == 1.999  # [0, 1.999] s at 2 kHz
     for name, signal in channels.items():
         np.testing.assert_allclose(channels_later[name], signal, rtol=1e-9, err_msg=name)
+
+
+def test_the_native_users_refuse_bad_parameters_in_one_line():
+    participant = sample_participant(1)
+    user = PointingUser(participant, 0.0)
+    with pytest.raises(ArmweightError, match="target, start time and duration must be finite"):
+        user.set_target(0.0, np.nan)
+    with pytest.raises(ArmweightError, match="sway_Nm must be >= 0"):
+        RelaxedUser(sway_Nm=-1.0)
+    with pytest.raises(ArmweightError, match=r"model of armweight\.sim\.human .*got object"):
+        ClosedLoop(AblePlant(ROBOT, None), _StepLaw(), object())

@@ -199,7 +199,10 @@ class PointingUser(_core.PointingUser):
         aimed = float(target) + m.endpoint_sd_rad * self._rng.standard_normal()
         start = t + max(0.08, self._rng.normal(*m.reaction_s))
         duration = max(0.3, self._rng.normal(*m.duration_s))
-        super().set_target(aimed, float(start), float(duration))
+        try:
+            super().set_target(aimed, float(start), float(duration))
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
 
     @property
     def history(self) -> list:

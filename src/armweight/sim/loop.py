@@ -129,6 +129,11 @@ class ClosedLoop:
                 f"the control period 1/{rate_hz:g} s must be a multiple of the MuJoCo time "
                 f"step {plant.timestep:g} s"
             )
+        if not isinstance(human, _core.Human):
+            raise ArmweightError(
+                "the loop's user must be a model of armweight.sim.human (RelaxedUser or "
+                f"PointingUser), got {type(human).__name__}"
+            )
         self.plant, self.law, self.human = plant, law, human
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / rate_hz
