@@ -148,7 +148,6 @@ class RelaxedUser final : public Human {
   double sway_Nm_, bandwidth_hz_;
   double a_ = 0.0, b_ = 0.0;
   double sway_ = 0.0;
-  std::size_t index_ = 0;
 };
 
 //! Parameters of PointingUser (armweight.sim.human.MotorParameters, without the draws).
