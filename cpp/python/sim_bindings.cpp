@@ -117,6 +117,16 @@ armweight::RobotCompensation robot_of(const RobotTuple &r) {
   return c;
 }
 
+// The loops are compiled against MuJoCo's headers: the library loaded must be that version.
+void require_built_mujoco() {
+  if (mj_version() != mjVERSION_HEADER) {
+    throw std::invalid_argument(
+        "loop: the installed MuJoCo (" + std::to_string(mj_version()) +
+        ") is not the one armweight was built against (" + std::to_string(mjVERSION_HEADER) +
+        "): reinstall armweight (uv sync --reinstall-package armweight)");
+  }
+}
+
 template <class T>
 T *pointer_of(std::uintptr_t address, const char *what) {
   if (address == 0) throw std::invalid_argument(std::string("loop: no MuJoCo ") + what);
@@ -135,12 +145,7 @@ struct PyLoop {
 
   static sim::AblePlant plant_of(std::uintptr_t model, std::uintptr_t data,
                                  const std::tuple<int, int, int, int, int, int, int, double> &p) {
-    if (mj_version() != mjVERSION_HEADER) {
-      throw std::invalid_argument(
-          "loop: the installed MuJoCo (" + std::to_string(mj_version()) +
-          ") is not the one armweight was built against (" + std::to_string(mjVERSION_HEADER) +
-          "): reinstall armweight (uv sync --reinstall-package armweight)");
-    }
+    require_built_mujoco();
     sim::AblePlant plant;
     plant.model = pointer_of<const mjModel_>(model, "model");
     plant.data = pointer_of<mjData_>(data, "data");
@@ -196,14 +201,16 @@ class ZeroSupport final : public sim::Support {
 // A support written in Python, q -> tau, called back once per period (the slow path).
 class PythonSupport final : public sim::Support, public PythonCallback {
  public:
-  PythonSupport(nb::object fn, int nq) : fn_(std::move(fn)), nq_(nq) {}
+  PythonSupport(nb::object fn, int nq)
+      : fn_(std::move(fn)),
+        contiguous_(nb::module_::import_("numpy").attr("ascontiguousarray")),
+        nq_(nq) {}
   void torque(const double *q, double *tau) noexcept override {
     guarded([&] {
       nb::ndarray<nb::numpy, double, nb::ndim<1>> array(const_cast<double *>(q),
                                                         {static_cast<std::size_t>(nq_)});
       nb::object out = fn_(array.cast().attr("copy")());
-      Vector values = nb::cast<Vector>(nb::module_::import_("numpy").attr("ascontiguousarray")(
-          out, "dtype"_a = "float64"));
+      Vector values = nb::cast<Vector>(contiguous_(out, "dtype"_a = "float64"));
       if (values.shape(0) != static_cast<std::size_t>(nq_)) {
         throw std::invalid_argument("a support torque needs one value per robot joint");
       }
@@ -214,6 +221,7 @@ class PythonSupport final : public sim::Support, public PythonCallback {
 
  private:
   nb::object fn_;
+  nb::object contiguous_;  // numpy.ascontiguousarray, looked up once, not every period
   int nq_;
 };
 
@@ -254,7 +262,7 @@ struct PyArmLoop {
                                 IntVector robot_dof, IntVector actuators, int ball_qpos,
                                 IntVector human_dof, IntVector hinge_qpos,
                                 IntVector sensor_index, int upper_arm_body) {
-    PyLoop::plant_of(model, data, {0, 0, -1, -1, 0, 0, -1, 1.0});  // checks the MuJoCo version
+    require_built_mujoco();
     sim::ArmPlantSpec s;
     s.model = pointer_of<const mjModel_>(model, "model");
     s.data = pointer_of<mjData_>(data, "data");
