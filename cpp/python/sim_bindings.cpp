@@ -1,5 +1,6 @@
-// armweight._core's simulator classes (armweight.sim): the closed loop, the position mode, the
-// virtual users. MuJoCo's model and data come from Python's mujoco.MjModel/MjData by address.
+// armweight._core's simulator classes (armweight.sim): the plants, the closed loop, the devices'
+// position modes, the virtual users. MuJoCo's model and data come from Python's
+// mujoco.MjModel/MjData by address.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
@@ -72,8 +73,8 @@ class PythonCallback {
   std::string message_;
 };
 
-// A law written in Python: called back once per period (the slow path, with the GIL held). A
-// Python exception stops the stretch and is raised again by Loop.run.
+// A 1-DoF law written in Python: called back once per period (the slow path, with the GIL
+// held). A Python exception stops the stretch and is raised again by Loop.run.
 class PythonLaw final : public sim::Law, public PythonCallback {
  public:
   explicit PythonLaw(nb::object law)
@@ -82,15 +83,18 @@ class PythonLaw final : public sim::Law, public PythonCallback {
         has_saturated_(nb::hasattr(law_, "saturated")),
         has_target_(nb::hasattr(law_, "last_target")) {}
 
-  double step(double q, double dq, double F, double dt) noexcept override {
-    double tau = 0.0;
+  int joints() const noexcept override { return 1; }
+  int forces() const noexcept override { return 1; }
+  void step(const double *q, const double *dq, const double *force, double dt,
+            double *tau) noexcept override {
+    tau[0] = 0.0;
     guarded([&] {
-      tau = nb::cast<double>(law_.attr("step")("q"_a = q, "dq"_a = dq, "F"_a = F, "dt"_a = dt));
+      tau[0] = nb::cast<double>(
+          law_.attr("step")("q"_a = q[0], "dq"_a = dq[0], "F"_a = force[0], "dt"_a = dt));
       mode_ = has_mode_ ? nb::cast<int>(law_.attr("mode_code")) : 0;
       saturated_ = has_saturated_ && nb::cast<bool>(law_.attr("saturated"));
       target_ = has_target_ ? nb::cast<double>(law_.attr("last_target")) : kNaN;
     });
-    return tau;
   }
   void reset() noexcept override {
     guarded([&] {
@@ -99,7 +103,7 @@ class PythonLaw final : public sim::Law, public PythonCallback {
   }
   int mode() const noexcept override { return mode_; }
   bool saturated() const noexcept override { return saturated_; }
-  double target() const noexcept override { return target_; }
+  double force_target() const noexcept override { return target_; }
   bool failed() const noexcept override { return callback_failed(); }
 
  private:
@@ -129,64 +133,35 @@ void require_built_mujoco() {
 
 template <class T>
 T *pointer_of(std::uintptr_t address, const char *what) {
-  if (address == 0) throw std::invalid_argument(std::string("loop: no MuJoCo ") + what);
+  if (address == 0) throw std::invalid_argument(std::string("plant: no MuJoCo ") + what);
   return reinterpret_cast<T *>(address);
 }
 
-// The loop with what Python hands it per stretch.
-struct PyLoop {
-  PyLoop(std::uintptr_t model, std::uintptr_t data, const std::tuple<int, int, int, int, int,
-                                                                      int, int, double> &plant,
-         const std::tuple<double, double, double, double, double> &sensor, double dt,
-         int substeps, int delay_samples, double encoder_resolution_rad,
-         double velocity_cutoff_hz)
-      : loop(plant_of(model, data, plant), sensor_of(sensor), dt, substeps, delay_samples,
-             encoder_resolution_rad, velocity_cutoff_hz) {}
+using IntVector = nb::ndarray<const std::int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using AnyArray = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
+using SensorTuple = std::tuple<double, double, double, double, double>;
 
-  static sim::AblePlant plant_of(std::uintptr_t model, std::uintptr_t data,
-                                 const std::tuple<int, int, int, int, int, int, int, double> &p) {
-    require_built_mujoco();
-    sim::AblePlant plant;
-    plant.model = pointer_of<const mjModel_>(model, "model");
-    plant.data = pointer_of<mjData_>(data, "data");
-    std::tie(plant.q_qpos, plant.q_dof, plant.elbow_qpos, plant.elbow_dof, plant.force_adr,
-             plant.motor_ctrl, plant.muscle_ctrl, plant.torque_limit_Nm) = p;
-    return plant;
-  }
-  static sim::ForceSensorSpec sensor_of(const std::tuple<double, double, double, double, double> &s) {
-    sim::ForceSensorSpec spec;
-    std::tie(spec.cutoff_hz, spec.noise_N, spec.bias_drift_N_sqrt_s, spec.tare_error_N,
-             spec.range_N) = s;
-    return spec;
-  }
+std::vector<int> ints(IntVector v) {
+  std::vector<int> out(v.shape(0));
+  for (std::size_t k = 0; k < out.size(); ++k) out[k] = static_cast<int>(v.data()[k]);
+  return out;
+}
 
-  sim::Loop loop;
-};
+std::vector<double> doubles(Vector v) { return {v.data(), v.data() + v.shape(0)}; }
 
-// The law behind a Python object: a native ForceLaw, the native position mode, or a callback.
-struct LawHandle {
-  explicit LawHandle(nb::handle law) {
-    if (nb::isinstance<armweight::ForceLaw>(law)) {
-      force.emplace(*nb::cast<armweight::ForceLaw *>(law));
-      native = &*force;
-    } else if (nb::isinstance<sim::PositionLaw>(law)) {
-      native = nb::cast<sim::PositionLaw *>(law);
-    } else {
-      python.emplace(nb::borrow<nb::object>(law));
-      native = &*python;
-    }
-  }
-  std::optional<sim::ForceLawRef> force;
-  std::optional<PythonLaw> python;
-  sim::Law *native = nullptr;
-};
+template <std::size_t N, class T>
+std::array<T, N> fixed(const std::vector<T> &v, const char *what) {
+  if (v.size() != N) throw std::invalid_argument(std::string("arm plant: ") + what);
+  std::array<T, N> out{};
+  for (std::size_t k = 0; k < N; ++k) out[k] = v[k];
+  return out;
+}
 
-sim::Human &human_of(nb::handle human) {
-  if (!nb::isinstance<sim::Human>(human)) {
-    throw nb::type_error("the loop's user must be an armweight.sim.human model "
-                         "(RelaxedUser or PointingUser)");
-  }
-  return *nb::cast<sim::Human *>(human);
+sim::ForceSensorSpec sensor_of(const SensorTuple &s) {
+  sim::ForceSensorSpec spec;
+  std::tie(spec.cutoff_hz, spec.noise_N, spec.bias_drift_N_sqrt_s, spec.tare_error_N,
+           spec.range_N) = s;
+  return spec;
 }
 
 // Zero support: the robot transparent (gravity compensation only), J's "active" condition.
@@ -225,114 +200,171 @@ class PythonSupport final : public sim::Support, public PythonCallback {
   int nq_;
 };
 
-using IntVector = nb::ndarray<const std::int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-
-std::vector<int> ints(IntVector v) {
-  std::vector<int> out(v.shape(0));
-  for (std::size_t k = 0; k < out.size(); ++k) out[k] = static_cast<int>(v.data()[k]);
-  return out;
-}
-
-std::vector<double> doubles(Vector v) { return {v.data(), v.data() + v.shape(0)}; }
-
-template <std::size_t N, class T>
-std::array<T, N> fixed(const std::vector<T> &v, const char *what) {
-  if (v.size() != N) throw std::invalid_argument(std::string("arm loop: ") + what);
-  std::array<T, N> out{};
-  for (std::size_t k = 0; k < N; ++k) out[k] = v[k];
-  return out;
-}
-
-// The arm loop with the support object it borrows kept alive.
-struct PyArmLoop {
-  PyArmLoop(std::uintptr_t model, std::uintptr_t data, IntVector robot_qpos, IntVector robot_dof,
-            IntVector actuators, int ball_qpos, IntVector human_dof, IntVector hinge_qpos,
-            IntVector sensor_index, int upper_arm_body, const std::string &urdf,
-            const std::array<double, 3> &gravity, Vector kp, Vector kd, Vector ki, Vector limits,
-            Vector human_kp, Vector human_kd, Vector human_ki, Vector tone_scale, double dt,
-            int substeps)
-      : loop(spec(model, data, robot_qpos, robot_dof, actuators, ball_qpos, human_dof,
-                  hinge_qpos, sensor_index, upper_arm_body),
-             armweight::RobotGravity(urdf, gravity),
-             gains(kp, kd, ki, limits, human_kp, human_kd, human_ki, tone_scale), dt, substeps) {
-    zero.nq = loop.nq();
-  }
-
-  static sim::ArmPlantSpec spec(std::uintptr_t model, std::uintptr_t data, IntVector robot_qpos,
-                                IntVector robot_dof, IntVector actuators, int ball_qpos,
-                                IntVector human_dof, IntVector hinge_qpos,
-                                IntVector sensor_index, int upper_arm_body) {
-    require_built_mujoco();
-    sim::ArmPlantSpec s;
-    s.model = pointer_of<const mjModel_>(model, "model");
-    s.data = pointer_of<mjData_>(data, "data");
-    s.robot_qpos = ints(robot_qpos);
-    s.robot_dof = ints(robot_dof);
-    s.actuators = ints(actuators);
-    s.ball_qpos = ball_qpos;
-    s.human_dof = fixed<5>(ints(human_dof), "five human dofs");
-    s.hinge_qpos = fixed<2>(ints(hinge_qpos), "two human hinges");
-    s.sensor_index = fixed<12>(ints(sensor_index), "twelve cuff sensor values");
-    s.upper_arm_body = upper_arm_body;
-    return s;
-  }
-
-  static sim::ArmGains gains(Vector kp, Vector kd, Vector ki, Vector limits, Vector human_kp,
-                             Vector human_kd, Vector human_ki, Vector tone_scale) {
-    sim::ArmGains g;
-    g.kp = doubles(kp);
-    g.kd = doubles(kd);
-    g.ki = doubles(ki);
-    g.limits = doubles(limits);
-    g.human_kp = fixed<5>(doubles(human_kp), "five human kp");
-    g.human_kd = fixed<5>(doubles(human_kd), "five human kd");
-    g.human_ki = fixed<5>(doubles(human_ki), "five human ki");
-    g.tone_scale = fixed<5>(doubles(tone_scale), "five tone scales");
-    return g;
+// The arm controller with the support object it borrows kept alive.
+struct PyArmController {
+  PyArmController(const std::string &urdf, const std::array<double, 3> &gravity, Vector kp,
+                  Vector kd, Vector ki)
+      : controller(armweight::RobotGravity(urdf, gravity), doubles(kp), doubles(kd),
+                   doubles(ki)) {
+    zero.nq = controller.joints();
   }
 
   void set_support(nb::handle support) {
+    controller.set_support(nullptr);
     arm.reset();
     python.reset();
     owner = nb::none();
-    if (support.is_none()) {
-      loop.set_support(nullptr);
-    } else if (nb::isinstance<nb::str>(support) && nb::cast<std::string>(support) == "zero") {
-      loop.set_support(&zero);
+    if (support.is_none()) return;
+    if (nb::isinstance<nb::str>(support) && nb::cast<std::string>(support) == "zero") {
+      controller.set_support(&zero);
     } else if (nb::isinstance<Arm>(support)) {
       Arm &model = nb::cast<Arm &>(support);
-      if (model.model.nq() != loop.nq()) {
-        throw std::invalid_argument("arm loop: the arm model is for another robot (nq differs)");
+      if (model.model.nq() != controller.joints()) {
+        throw std::invalid_argument(
+            "arm controller: the arm model is for another robot (nq differs)");
       }
       owner = nb::borrow<nb::object>(support);
       arm.emplace(model.model, model.data);
-      loop.set_support(&*arm);
+      controller.set_support(&*arm);
     } else {
-      python.emplace(nb::borrow<nb::object>(support), loop.nq());
-      loop.set_support(&*python);
+      python.emplace(nb::borrow<nb::object>(support), controller.joints());
+      controller.set_support(&*python);
     }
   }
 
-  sim::ArmLoop loop;
+  sim::ArmController controller;
   ZeroSupport zero;
   std::optional<sim::ArmSupport> arm;
   std::optional<PythonSupport> python;
   nb::object owner;
 };
 
+// The law behind a Python object: a native law, the arm controller, or a 1-DoF callback.
+struct LawHandle {
+  explicit LawHandle(nb::handle law) {
+    if (nb::isinstance<armweight::ForceLaw>(law)) {
+      force.emplace(*nb::cast<armweight::ForceLaw *>(law));
+      native = &*force;
+    } else if (nb::isinstance<PyArmController>(law)) {
+      arm = nb::cast<PyArmController *>(law);
+      native = &arm->controller;
+    } else if (nb::isinstance<sim::Law>(law)) {
+      native = nb::cast<sim::Law *>(law);
+    } else {
+      python.emplace(nb::borrow<nb::object>(law));
+      native = &*python;
+    }
+  }
+  bool calls_python() const { return python.has_value() || (arm != nullptr && arm->python); }
+  void raise_if_failed() {
+    if (python) python->raise_if_failed();
+    if (arm != nullptr && arm->python) arm->python->raise_if_failed();
+  }
+  std::optional<sim::ForceLawRef> force;
+  std::optional<PythonLaw> python;
+  PyArmController *arm = nullptr;
+  sim::Law *native = nullptr;
+};
+
+sim::Human &human_of(nb::handle human) {
+  if (!nb::isinstance<sim::Human>(human)) {
+    throw nb::type_error("the loop's user must be an armweight.sim.human model "
+                         "(RelaxedUser or PointingUser) or the arm's posture user");
+  }
+  return *nb::cast<sim::Human *>(human);
+}
+
+// An optional array argument: its data, after checking it holds `size` values.
+const double *optional_data(nb::handle array, std::size_t size, const char *what) {
+  if (array.is_none()) return nullptr;
+  AnyArray values = nb::cast<AnyArray>(array);
+  if (values.size() != size) {
+    throw std::invalid_argument(std::string("run: ") + what + " needs " + std::to_string(size) +
+                                " values, got " + std::to_string(values.size()));
+  }
+  return values.data();
+}
+
+nb::dict sections(const sim::Layout &l) {
+  nb::dict out;
+  const std::pair<const char *, const sim::Section *> named[] = {
+      {"t", &l.t},
+      {"q", &l.q},
+      {"dq", &l.dq},
+      {"force", &l.force},
+      {"tau_cmd", &l.tau_cmd},
+      {"tau_motor", &l.tau_motor},
+      {"human_position", &l.human_position},
+      {"human_torque", &l.human_torque},
+      {"human_drive", &l.human_drive},
+      {"law_mode", &l.law_mode},
+      {"saturated", &l.saturated},
+      {"force_target", &l.force_target},
+      {"force_true", &l.force_true},
+      {"record", &l.record},
+  };
+  for (const auto &[name, section] : named) {
+    out[name] = nb::make_tuple(section->offset, section->size);
+  }
+  return out;
+}
+
 }  // namespace
 
 void bind_sim(nb::module_ &m) {
-  m.attr("LOOP_COLUMNS") = static_cast<int>(sim::kColumns);
   m.def("mujoco_header_version", &sim::mujoco_header_version,
         "MuJoCo's version this core was compiled against (mjVERSION_HEADER).");
   m.def("mujoco_library_version", &sim::mujoco_library_version,
         "The version of the MuJoCo library loaded (mj_version()).");
 
-  nb::class_<sim::Law>(m, "SimLaw", "A law the native loop can drive.");
+  // --- Plants ---
+  nb::class_<sim::Plant>(m, "Plant", "A MuJoCo device with its user, as the loop sees it.")
+      .def_prop_ro("joints", [](const sim::Plant &p) { return p.shape().joints; })
+      .def_prop_ro("forces", [](const sim::Plant &p) { return p.shape().forces; })
+      .def_prop_ro("torque_limits", &sim::Plant::torque_limits, "Per joint [N m].");
+  nb::class_<sim::AblePlant, sim::Plant>(m, "AblePlant", "The ABLE-like 1-DoF plant (V).")
+      .def("__init__",
+           [](sim::AblePlant *self, std::uintptr_t model, std::uintptr_t data,
+              const std::tuple<int, int, int, int, int, int, int, double> &addresses) {
+             require_built_mujoco();
+             sim::AbleAddresses a;
+             std::tie(a.q_qpos, a.q_dof, a.elbow_qpos, a.elbow_dof, a.force_adr, a.motor_ctrl,
+                      a.muscle_ctrl, a.torque_limit_Nm) = addresses;
+             new (self) sim::AblePlant(pointer_of<const mjModel_>(model, "model"),
+                                       pointer_of<mjData_>(data, "data"), a);
+           },
+           "model"_a, "data"_a, "addresses"_a,
+           "addresses: (q qpos, q dof, elbow qpos, elbow dof, force sensor adr, motor ctrl, "
+           "muscle ctrl, torque limit [N m]).");
+  nb::class_<sim::ArmPlant, sim::Plant>(m, "ArmPlant", "The ARMin-like plant (J).")
+      .def("__init__",
+           [](sim::ArmPlant *self, std::uintptr_t model, std::uintptr_t data,
+              IntVector robot_qpos, IntVector robot_dof, IntVector actuators, Vector limits,
+              int ball_qpos, IntVector human_dof, IntVector hinge_qpos, IntVector sensor_index,
+              int upper_arm_body) {
+             require_built_mujoco();
+             sim::ArmAddresses a;
+             a.robot_qpos = ints(robot_qpos);
+             a.robot_dof = ints(robot_dof);
+             a.actuators = ints(actuators);
+             a.torque_limits = doubles(limits);
+             a.ball_qpos = ball_qpos;
+             a.human_dof = fixed<5>(ints(human_dof), "five human dofs");
+             a.hinge_qpos = fixed<2>(ints(hinge_qpos), "two human hinges");
+             a.sensor_index = fixed<12>(ints(sensor_index), "twelve cuff sensor values");
+             a.upper_arm_body = upper_arm_body;
+             new (self) sim::ArmPlant(pointer_of<const mjModel_>(model, "model"),
+                                      pointer_of<mjData_>(data, "data"), a);
+           },
+           "model"_a, "data"_a, "robot_qpos"_a, "robot_dof"_a, "actuators"_a, "limits"_a,
+           "ball_qpos"_a, "human_dof"_a, "hinge_qpos"_a, "sensor_index"_a, "upper_arm_body"_a);
+
+  // --- Laws ---
+  nb::class_<sim::Law>(m, "SimLaw", "A law the native loop can drive.")
+      .def_prop_ro("joints", &sim::Law::joints);
   nb::class_<sim::PositionLaw, sim::Law>(
       m, "PositionLaw", nb::dynamic_attr(),
-      "The device's position mode: PID on the angle over the V(14) compensation.")
+      "A 1-DoF device's position mode: PID on the angle over the V(14) compensation.")
       .def("__init__",
            [](sim::PositionLaw *self, const RobotTuple &robot, double kp, double kd, double ki,
               double integral_limit) {
@@ -349,11 +381,55 @@ void bind_sim(nb::module_ &m) {
             law.follow(q_ref.data(), dq_ref.data(), q_ref.shape(0));
           },
           "q_ref"_a, "dq_ref"_a, "Track q_ref [rad] and dq_ref [rad/s], one sample per period.")
-      .def("step", &sim::PositionLaw::step, "q"_a, "dq"_a, "F"_a, "dt"_a,
-           "PID torque [N m] towards the reference.")
+      .def(
+          "step",
+          [](sim::PositionLaw &law, double q, double dq, double F, double dt) {
+            double tau = 0.0;
+            law.step(&q, &dq, &F, dt, &tau);
+            return tau;
+          },
+          "q"_a, "dq"_a, "F"_a, "dt"_a, "PID torque [N m] towards the reference.")
       .def("reset", &sim::PositionLaw::reset, "Clear the integral.")
       .def_prop_ro("integral", &sim::PositionLaw::integral, "Integral of the error [rad s].");
 
+  nb::class_<PyArmController>(
+      m, "ArmController",
+      "A multi-DoF device's controller: its gravity from the URDF, plus a PID position mode or a "
+      "support condition.")
+      .def(nb::init<const std::string &, const std::array<double, 3> &, Vector, Vector,
+                    Vector>(),
+           "urdf"_a, "gravity"_a, "kp"_a, "kd"_a, "ki"_a)
+      .def_prop_ro("joints", [](const PyArmController &c) { return c.controller.joints(); })
+      .def("set_support", &PyArmController::set_support, "support"_a.none(),
+           "None (position mode), 'zero', an ArmModel, or a callable q -> tau.")
+      .def_prop_ro("has_support",
+                   [](const PyArmController &c) { return c.controller.has_support(); })
+      .def_prop_rw(
+          "blend", [](const PyArmController &c) { return c.controller.blend(); },
+          [](PyArmController &c, double value) { c.controller.set_blend(value); })
+      .def_prop_rw(
+          "target", [](const PyArmController &c) { return c.controller.target(); },
+          [](PyArmController &c, Vector q) {
+            if (q.shape(0) != static_cast<std::size_t>(c.controller.joints())) {
+              throw std::invalid_argument("arm controller: a target has one angle per joint");
+            }
+            c.controller.set_target(q.data());
+          })
+      .def(
+          "follow",
+          [](PyArmController &c, Matrix path) {
+            if (path.shape(1) != static_cast<std::size_t>(c.controller.joints())) {
+              throw std::invalid_argument("follow: the path needs shape (n, nq)");
+            }
+            c.controller.follow(path.data(), path.shape(0));
+          },
+          "path"_a, "Targets of the next periods, one row per period.")
+      .def(
+          "hand_over", [](PyArmController &c, double blend_s) { c.controller.hand_over(blend_s); },
+          "blend_s"_a, "The support's hand-over time of the next stretch [s] (0: at once).")
+      .def("clear_integral", [](PyArmController &c) { c.controller.clear_integral(); });
+
+  // --- Users ---
   nb::class_<sim::Human>(m, "Human", "A virtual user's motor control.")
       .def("reset", &sim::Human::reset, "Back to the initial state.")
       .def_prop_ro("draws_per_step", &sim::Human::draws_per_step,
@@ -398,137 +474,111 @@ void bind_sim(nb::module_ &m) {
           },
           "(t, target, duration, load belief) of each movement started.");
 
-  nb::class_<PyLoop>(m, "Loop", "The native closed loop of the ABLE-like plant.")
-      .def(nb::init<std::uintptr_t, std::uintptr_t,
-                    const std::tuple<int, int, int, int, int, int, int, double> &,
-                    const std::tuple<double, double, double, double, double> &, double, int, int,
-                    double, double>(),
-           "model"_a, "data"_a, "plant"_a, "sensor"_a, "dt"_a, "substeps"_a, "delay_samples"_a,
-           "encoder_resolution_rad"_a, "velocity_cutoff_hz"_a)
+  nb::class_<sim::PostureUser, sim::Human>(
+      m, "PostureUser", nb::dynamic_attr(),
+      "A whole arm that relaxes or holds a posture (J's protocols): tone, and a PID when holding.")
+      .def("__init__",
+           [](sim::PostureUser *self, Vector kp, Vector kd, Vector ki, Vector tone_scale,
+              double tone_time_constant_s) {
+             sim::PostureGains g;
+             g.kp = fixed<5>(doubles(kp), "five posture kp");
+             g.kd = fixed<5>(doubles(kd), "five posture kd");
+             g.ki = fixed<5>(doubles(ki), "five posture ki");
+             g.tone_scale = fixed<5>(doubles(tone_scale), "five tone scales");
+             g.tone_time_constant_s = tone_time_constant_s;
+             new (self) sim::PostureUser(g);
+           },
+           "kp"_a, "kd"_a, "ki"_a, "tone_scale"_a, "tone_time_constant_s"_a = 0.5)
+      .def("relax", &sim::PostureUser::relax, "Relax: the tone only.")
+      .def(
+          "hold",
+          [](sim::PostureUser &user, Vector quat, Vector hinges) {
+            if (quat.shape(0) != 4 || hinges.shape(0) != 2) {
+              throw std::invalid_argument("hold: a quaternion (4) and two hinge angles");
+            }
+            user.hold(quat.data(), hinges.data());
+          },
+          "quat"_a, "hinges"_a, "Hold the shoulder quaternion and the two hinge angles.")
+      .def_prop_ro("holding", &sim::PostureUser::holding);
+
+  // --- The loop ---
+  nb::class_<sim::Loop>(m, "Loop", "The native closed loop over any plant.")
+      .def(
+          "__init__",
+          [](sim::Loop *self, sim::Plant &plant, double dt, int substeps, int delay_samples,
+             double encoder_resolution_rad, double velocity_cutoff_hz,
+             const std::vector<SensorTuple> &sensors) {
+            sim::Measurement measurement;
+            measurement.delay_samples = delay_samples;
+            measurement.encoder_resolution_rad = encoder_resolution_rad;
+            measurement.velocity_cutoff_hz = velocity_cutoff_hz;
+            for (const SensorTuple &s : sensors) measurement.forces.push_back(sensor_of(s));
+            new (self) sim::Loop(plant, measurement, dt, substeps);
+          },
+          "plant"_a, "dt"_a, "substeps"_a, "delay_samples"_a, "encoder_resolution_rad"_a,
+          "velocity_cutoff_hz"_a, "sensors"_a, nb::keep_alive<1, 2>(),
+          "sensors: (cutoff_hz, noise_N, bias_drift_N_sqrt_s, tare_error_N, range_N) per force "
+          "channel; velocity_cutoff_hz 0 takes the simulator's joint velocity.")
+      .def_prop_ro("layout", [](const sim::Loop &loop) { return sections(loop.layout()); },
+                   "Name -> (offset, size) of each quantity in a logged row.")
+      .def_prop_ro("columns", [](const sim::Loop &loop) { return loop.layout().columns; })
+      .def_prop_ro("dt", &sim::Loop::dt)
       .def(
           "start",
-          [](PyLoop &self, nb::handle law, nb::handle human, double tare_draw) {
+          [](sim::Loop &loop, nb::handle law, nb::handle human, nb::handle tare_draws) {
             LawHandle handle(law);
             sim::Human &user = human_of(human);
-            user.prepare(self.loop.dt());
-            self.loop.start(*handle.native, user, tare_draw);
-            if (handle.python) handle.python->raise_if_failed();
+            loop.check(*handle.native, user);
+            user.prepare(loop.dt());
+            const double *tare = optional_data(
+                tare_draws, static_cast<std::size_t>(loop.plant().shape().forces), "tare_draws");
+            loop.start(*handle.native, user, tare);
+            handle.raise_if_failed();
           },
-          "law"_a, "human"_a, "tare_draw"_a,
-          "Reset the sensor on the plant's force, the law and the user.")
+          "law"_a, "human"_a, "tare_draws"_a.none(),
+          "Reset the sensors on the plant's forces, the law and the user.")
       .def(
           "run",
-          [](PyLoop &self, nb::handle law, nb::handle human, Matrix sensor_draws,
-             nb::object human_draws, nb::object force_override, Log log) {
-            const std::size_t n = log.shape(0);
-            if (log.shape(1) != sim::kColumns) {
-              throw std::invalid_argument("run: the log needs one column per loop column");
-            }
-            if (sensor_draws.shape(0) != n || sensor_draws.shape(1) != 2) {
-              throw std::invalid_argument("run: sensor_draws needs shape (n, 2)");
-            }
+          [](sim::Loop &loop, nb::handle law, nb::handle human, std::size_t n,
+             nb::handle sensor_draws, nb::handle human_draws, nb::handle force_override,
+             nb::handle log) {
+            const auto forces = static_cast<std::size_t>(loop.plant().shape().forces);
+            LawHandle handle(law);
             sim::Human &user = human_of(human);
+            loop.check(*handle.native, user);
+            const double *sensor = optional_data(sensor_draws, 2 * forces * n, "sensor_draws");
+            const std::size_t per_step = static_cast<std::size_t>(user.draws_per_step());
             const double *draws = nullptr;
-            if (user.draws_per_step() > 0) {
-              Vector array = nb::cast<Vector>(human_draws);
-              if (array.shape(0) != n * static_cast<std::size_t>(user.draws_per_step())) {
-                throw std::invalid_argument("run: human_draws needs one draw per period");
+            if (per_step > 0) {
+              if (human_draws.is_none()) {
+                throw std::invalid_argument("run: this user needs human_draws");
               }
-              draws = array.data();
+              draws = optional_data(human_draws, per_step * n, "human_draws");
             }
-            const double *override_data = nullptr;
-            if (!force_override.is_none()) {
-              Vector array = nb::cast<Vector>(force_override);
-              if (array.shape(0) != n) {
-                throw std::invalid_argument("run: force_override needs one value per period");
-              }
-              override_data = array.data();
-            }
-            LawHandle handle(law);
-            std::size_t rows;
-            if (handle.python) {
-              rows = self.loop.run(*handle.native, user, n, sensor_draws.data(), draws,
-                                   override_data, log.data());
-              handle.python->raise_if_failed();
-            } else {
-              // Nothing in the stretch touches Python: let other threads run.
-              nb::gil_scoped_release release;
-              rows = self.loop.run(*handle.native, user, n, sensor_draws.data(), draws,
-                                   override_data, log.data());
-            }
-            return rows;
-          },
-          "law"_a, "human"_a, "sensor_draws"_a, "human_draws"_a.none(), "force_override"_a.none(), "log"_a,
-          "Run log.shape[0] periods, writing one row per period into log.");
-
-  nb::class_<PyArmLoop>(m, "ArmLoop", "The native loop of the ARMin-like plant (J's protocols).")
-      .def(nb::init<std::uintptr_t, std::uintptr_t, IntVector, IntVector, IntVector, int,
-                    IntVector, IntVector, IntVector, int, const std::string &,
-                    const std::array<double, 3> &, Vector, Vector, Vector, Vector, Vector, Vector,
-                    Vector, Vector, double, int>(),
-           "model"_a, "data"_a, "robot_qpos"_a, "robot_dof"_a, "actuators"_a, "ball_qpos"_a,
-           "human_dof"_a, "hinge_qpos"_a, "sensor_index"_a, "upper_arm_body"_a, "urdf"_a,
-           "gravity"_a, "kp"_a, "kd"_a, "ki"_a, "limits"_a, "human_kp"_a, "human_kd"_a,
-           "human_ki"_a, "tone_scale"_a, "dt"_a, "substeps"_a)
-      .def_prop_ro("nq", [](const PyArmLoop &self) { return self.loop.nq(); })
-      .def_prop_ro("columns", [](const PyArmLoop &self) { return self.loop.columns(); },
-                   "Columns of a logged row: t, q, tau, 12 wrench values, 9 of R, 5 human.")
-      .def("set_support", &PyArmLoop::set_support, "support"_a.none(),
-           "None (position mode), 'zero', an ArmModel, or a callable q -> tau.")
-      .def_prop_ro("has_support", [](const PyArmLoop &self) { return self.loop.has_support(); })
-      .def_prop_rw("blend", [](const PyArmLoop &self) { return self.loop.blend(); },
-                   [](PyArmLoop &self, double value) { self.loop.set_blend(value); })
-      .def_prop_rw(
-          "target", [](const PyArmLoop &self) { return self.loop.target(); },
-          [](PyArmLoop &self, Vector q) {
-            if (q.shape(0) != static_cast<std::size_t>(self.loop.nq())) {
-              throw std::invalid_argument("arm loop: a target has one angle per robot joint");
-            }
-            self.loop.set_target(q.data());
-          })
-      .def("clear_integral", [](PyArmLoop &self) { self.loop.clear_integral(); })
-      .def("relax", [](PyArmLoop &self) { self.loop.relax(); })
-      .def("hold", [](PyArmLoop &self, Vector quat, Vector hinges) {
-             if (quat.shape(0) != 4 || hinges.shape(0) != 2) {
-               throw std::invalid_argument("hold: a quaternion (4) and two hinge angles");
-             }
-             self.loop.hold(quat.data(), hinges.data());
-           }, "quat"_a, "hinges"_a)
-      .def(
-          "run",
-          [](PyArmLoop &self, std::size_t n, nb::object path, double blend_s, Matrix tone_draws,
-             nb::object log) {
-            const auto nq = static_cast<std::size_t>(self.loop.nq());
-            const double *path_data = nullptr;
-            if (!path.is_none()) {
-              Matrix array = nb::cast<Matrix>(path);
-              if (array.shape(0) != n || array.shape(1) != nq) {
-                throw std::invalid_argument("run: path needs shape (n, nq)");
-              }
-              path_data = array.data();
-            }
-            if (tone_draws.shape(0) != n || tone_draws.shape(1) != 5) {
-              throw std::invalid_argument("run: tone_draws needs shape (n, 5)");
-            }
+            const double *override_data = optional_data(force_override, forces * n,
+                                                         "force_override");
             double *log_data = nullptr;
             if (!log.is_none()) {
               Log array = nb::cast<Log>(log);
               if (array.shape(0) != n ||
-                  array.shape(1) != static_cast<std::size_t>(self.loop.columns())) {
-                throw std::invalid_argument("run: log needs shape (n, columns)");
+                  array.shape(1) != static_cast<std::size_t>(loop.layout().columns)) {
+                throw std::invalid_argument("run: the log needs shape (n, loop.columns)");
               }
               log_data = array.data();
             }
             std::size_t rows;
-            if (self.python) {
-              rows = self.loop.run(n, path_data, blend_s, tone_draws.data(), log_data);
-              self.python->raise_if_failed();
+            if (handle.calls_python()) {
+              rows = loop.run(*handle.native, user, n, sensor, draws, override_data, log_data);
+              handle.raise_if_failed();
             } else {
+              // Nothing in the stretch touches Python: let other threads run.
               nb::gil_scoped_release release;
-              rows = self.loop.run(n, path_data, blend_s, tone_draws.data(), log_data);
+              rows = loop.run(*handle.native, user, n, sensor, draws, override_data, log_data);
             }
             return rows;
           },
-          "n"_a, "path"_a.none(), "blend_s"_a, "tone_draws"_a, "log"_a.none(),
-          "Run n periods (path: n x nq targets or None; log: n x columns or None).");
+          "law"_a, "human"_a, "n"_a, "sensor_draws"_a.none() = nb::none(),
+          "human_draws"_a.none() = nb::none(), "force_override"_a.none() = nb::none(),
+          "log"_a.none() = nb::none(),
+          "Run n periods, writing one row per period into log (n x columns) when given.");
 }

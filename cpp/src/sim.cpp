@@ -1,5 +1,5 @@
 // The simulator's closed loop; see sim.hpp. The arithmetic follows the order of the operations
-// of the Python loop it replaced (tests/data/loop_vectors), so that both agree to 1e-9.
+// of the Python loops it replaced (tests/data/loop_vectors), so that both agree to 1e-9.
 #include "armweight/sim.hpp"
 
 #include <mujoco/mujoco.h>
@@ -27,23 +27,163 @@ void require(bool ok, const std::string &message) {
 
 bool positive(double value) noexcept { return std::isfinite(value) && value > 0.0; }
 
+std::size_t size_of(int n) noexcept { return static_cast<std::size_t>(n); }
+
 }  // namespace
 
-double Law::target() const noexcept { return kNaN; }
+double Law::force_target() const noexcept { return kNaN; }
+
+// --- Plants ----------------------------------------------------------------------------------
+
+Plant::Plant(const mjModel_ *model, mjData_ *data, const PlantShape &shape,
+             std::vector<double> torque_limits)
+    : model_(model), data_(data), shape_(shape), limits_(std::move(torque_limits)) {
+  require(model != nullptr && data != nullptr, "plant: no MuJoCo model and data");
+  require(shape.joints >= 1 && shape.forces >= 0 && shape.human_position >= 0 &&
+              shape.human_velocity >= 0 && shape.human_torques >= 0 && shape.human_drives >= 0 &&
+              shape.record >= 0,
+          "plant: at least one joint, and no negative size");
+  require(limits_.size() == size_of(shape.joints), "plant: one torque limit per joint");
+  for (double limit : limits_) {
+    require(positive(limit), "plant: the torque limits must be finite and > 0");
+  }
+}
+
+double Plant::time() const noexcept { return data_->time; }
+
+namespace {
+
+PlantShape able_shape() { return PlantShape{}; }
+
+PlantShape arm_shape(const ArmAddresses &a) {
+  PlantShape s;
+  s.joints = static_cast<int>(a.robot_qpos.size());
+  s.forces = 12;
+  s.human_position = 6;
+  s.human_velocity = 5;
+  s.human_torques = 5;
+  s.human_drives = 0;
+  s.record = s.joints + 12 + 9;
+  return s;
+}
+
+}  // namespace
+
+AblePlant::AblePlant(const mjModel_ *model, mjData_ *data, const AbleAddresses &addresses)
+    : Plant(model, data, able_shape(), {addresses.torque_limit_Nm}), a_(addresses) {
+  const mjModel *m = model;
+  require(a_.q_qpos >= 0 && a_.q_qpos < m->nq && a_.q_dof >= 0 && a_.q_dof < m->nv,
+          "ABLE plant: the robot joint's addresses are outside the model");
+  require(a_.elbow_qpos < m->nq && a_.elbow_dof < m->nv &&
+              (a_.elbow_qpos >= 0) == (a_.elbow_dof >= 0),
+          "ABLE plant: the elbow's addresses are outside the model");
+  require(a_.force_adr >= 0 && a_.force_adr + 2 < m->nsensordata,
+          "ABLE plant: the force sensor's address is outside the model");
+  require(a_.motor_ctrl >= 0 && a_.motor_ctrl < m->nu && a_.muscle_ctrl < m->nu,
+          "ABLE plant: the actuators are outside the model");
+}
+
+void AblePlant::sense(double *q, double *dq, double *force) const noexcept {
+  const mjData *d = data();
+  q[0] = d->qpos[a_.q_qpos];
+  dq[0] = d->qvel[a_.q_dof];
+  force[0] = d->sensordata[a_.force_adr + 2];
+}
+
+void AblePlant::human_state(double *position, double *velocity) const noexcept {
+  const mjData *d = data();
+  const bool has_user = a_.elbow_qpos >= 0;
+  position[0] = has_user ? d->qpos[a_.elbow_qpos] : kNaN;
+  velocity[0] = has_user ? d->qvel[a_.elbow_dof] : kNaN;
+}
+
+void AblePlant::actuate(const double *tau, const double *human) noexcept {
+  mjData *d = data();
+  d->ctrl[a_.motor_ctrl] = tau[0];
+  if (a_.muscle_ctrl >= 0) d->ctrl[a_.muscle_ctrl] = human[0];
+}
+
+ArmPlant::ArmPlant(const mjModel_ *model, mjData_ *data, const ArmAddresses &addresses)
+    : Plant(model, data, arm_shape(addresses), addresses.torque_limits), a_(addresses) {
+  const std::size_t n = a_.robot_qpos.size();
+  require(a_.robot_dof.size() == n && a_.actuators.size() == n,
+          "arm plant: one qpos, dof and actuator address per robot joint");
+  const mjModel *m = model;
+  for (std::size_t j = 0; j < n; ++j) {
+    require(a_.robot_qpos[j] >= 0 && a_.robot_qpos[j] < m->nq && a_.robot_dof[j] >= 0 &&
+                a_.robot_dof[j] < m->nv && a_.actuators[j] >= 0 && a_.actuators[j] < m->nu,
+            "arm plant: a robot joint's addresses are outside the model");
+  }
+  require(a_.ball_qpos >= 0 && a_.ball_qpos + 4 <= m->nq,
+          "arm plant: the shoulder's address is outside the model");
+  for (int dof : a_.human_dof) {
+    require(dof >= 0 && dof < m->nv, "arm plant: a human dof is outside the model");
+  }
+  for (int adr : a_.hinge_qpos) {
+    require(adr >= 0 && adr < m->nq, "arm plant: a human hinge is outside the model");
+  }
+  for (int adr : a_.sensor_index) {
+    require(adr >= 0 && adr < m->nsensordata, "arm plant: a cuff sensor is outside the model");
+  }
+  require(a_.upper_arm_body >= 0 && a_.upper_arm_body < m->nbody,
+          "arm plant: the upper arm's body is outside the model");
+}
+
+void ArmPlant::wrenches(double *out) const noexcept {
+  // The sensors give what the robot's link exerts on the (massless) cuff body: the user's
+  // wrench on the robot is its opposite.
+  const mjData *d = data();
+  for (std::size_t c = 0; c < a_.sensor_index.size(); ++c) {
+    out[c] = -d->sensordata[a_.sensor_index[c]];
+  }
+}
+
+void ArmPlant::sense(double *q, double *dq, double *force) const noexcept {
+  const mjData *d = data();
+  for (std::size_t j = 0; j < a_.robot_qpos.size(); ++j) {
+    q[j] = d->qpos[a_.robot_qpos[j]];
+    dq[j] = d->qvel[a_.robot_dof[j]];
+  }
+  wrenches(force);
+}
+
+void ArmPlant::human_state(double *position, double *velocity) const noexcept {
+  const mjData *d = data();
+  for (int k = 0; k < 4; ++k) position[k] = d->qpos[a_.ball_qpos + k];
+  position[4] = d->qpos[a_.hinge_qpos[0]];
+  position[5] = d->qpos[a_.hinge_qpos[1]];
+  for (std::size_t k = 0; k < 5; ++k) velocity[k] = d->qvel[a_.human_dof[k]];
+}
+
+void ArmPlant::actuate(const double *tau, const double *human) noexcept {
+  mjData *d = data();
+  for (std::size_t j = 0; j < a_.actuators.size(); ++j) d->ctrl[a_.actuators[j]] = tau[j];
+  for (std::size_t c = 0; c < 5; ++c) d->qfrc_applied[a_.human_dof[c]] = human[c];
+}
+
+void ArmPlant::record(double *out) const noexcept {
+  const mjData *d = data();
+  for (int adr : a_.robot_qpos) *out++ = d->qpos[adr];
+  wrenches(out);
+  out += 12;
+  const mjtNum *R = d->xmat + 9 * a_.upper_arm_body;
+  for (int c = 0; c < 9; ++c) *out++ = R[c];
+}
 
 // --- SensorChain -----------------------------------------------------------------------------
 
 SensorChain::SensorChain(const ForceSensorSpec &spec, double rate_hz) : spec_(spec) {
   require(positive(rate_hz), "sensor: the sampling rate must be finite and > 0");
-  require(positive(spec.cutoff_hz), "sensor: cutoff_hz must be finite and > 0");
+  require(spec.cutoff_hz > 0.0, "sensor: cutoff_hz must be > 0 (inf: no filter)");
   require(std::isfinite(spec.noise_N) && spec.noise_N >= 0.0, "sensor: noise_N must be >= 0");
   require(std::isfinite(spec.bias_drift_N_sqrt_s) && spec.bias_drift_N_sqrt_s >= 0.0,
           "sensor: bias_drift_N_sqrt_s must be >= 0");
   require(std::isfinite(spec.tare_error_N) && spec.tare_error_N >= 0.0,
           "sensor: tare_error_N must be >= 0");
-  require(positive(spec.range_N), "sensor: range_N must be finite and > 0");
+  require(spec.range_N > 0.0, "sensor: range_N must be > 0 (inf: no saturation)");
   const double dt = 1.0 / rate_hz;
-  alpha_ = 1.0 - std::exp(-2.0 * kPi * spec.cutoff_hz * dt);
+  filtered_channel_ = std::isfinite(spec.cutoff_hz);
+  alpha_ = filtered_channel_ ? 1.0 - std::exp(-2.0 * kPi * spec.cutoff_hz * dt) : 1.0;
   drift_step_ = spec.bias_drift_N_sqrt_s * std::sqrt(dt);
 }
 
@@ -53,7 +193,11 @@ void SensorChain::reset(double force, double tare_draw) noexcept {
 }
 
 double SensorChain::measure(double force, double drift_draw, double noise_draw) noexcept {
-  filtered_ += alpha_ * (force - filtered_);
+  if (filtered_channel_) {
+    filtered_ += alpha_ * (force - filtered_);
+  } else {
+    filtered_ = force;
+  }
   bias_ += drift_step_ * drift_draw;
   const double value = filtered_ + bias_ + spec_.noise_N * noise_draw;
   return py_min(py_max(value, -spec_.range_N), spec_.range_N);
@@ -84,7 +228,9 @@ void PositionLaw::follow(const double *q_ref, const double *dq_ref, std::size_t 
   index_ = 0;
 }
 
-double PositionLaw::step(double q, double dq, double /*F*/, double dt) noexcept {
+void PositionLaw::step(const double *q_in, const double *dq_in, const double *, double dt,
+                       double *tau) noexcept {
+  const double q = q_in[0], dq = dq_in[0];
   double target, target_velocity;
   const std::size_t k = index_;
   if (k + 1 < q_ref_.size()) {
@@ -97,8 +243,72 @@ double PositionLaw::step(double q, double dq, double /*F*/, double dt) noexcept 
   }
   const double error = target - q;
   integral_ = py_min(py_max(integral_ + error * dt, -integral_limit_), integral_limit_);
-  return compensation_.torque(q, dq) + kp_ * error + kd_ * (target_velocity - dq) +
-         ki_ * integral_;
+  tau[0] = compensation_.torque(q, dq) + kp_ * error + kd_ * (target_velocity - dq) +
+           ki_ * integral_;
+}
+
+// --- ArmController ---------------------------------------------------------------------------
+
+ArmController::ArmController(RobotGravity gravity, std::vector<double> kp, std::vector<double> kd,
+                             std::vector<double> ki)
+    : gravity_(std::move(gravity)), kp_(std::move(kp)), kd_(std::move(kd)), ki_(std::move(ki)) {
+  nq_ = gravity_.nq();
+  const std::size_t n = size_of(nq_);
+  require(kp_.size() == n && kd_.size() == n && ki_.size() == n,
+          "arm controller: one kp, kd and ki per robot joint");
+  for (std::size_t j = 0; j < n; ++j) {
+    require(std::isfinite(kp_[j]) && std::isfinite(kd_[j]) && std::isfinite(ki_[j]),
+            "arm controller: the gains must be finite");
+  }
+  target_.assign(n, 0.0);
+  integral_.assign(n, 0.0);
+  position_.assign(n, 0.0);
+  support_tau_.assign(n, 0.0);
+}
+
+void ArmController::hand_over(double blend_s) noexcept {
+  blend_s_ = blend_s;
+  blend_step_ = 0;
+}
+
+void ArmController::set_target(const double *q) noexcept {
+  for (std::size_t j = 0; j < size_of(nq_); ++j) target_[j] = q[j];
+}
+
+void ArmController::follow(const double *path, std::size_t n) {
+  path_.assign(path, path + n * size_of(nq_));
+  path_rows_ = n;
+  path_index_ = 0;
+}
+
+void ArmController::clear_integral() noexcept {
+  for (double &v : integral_) v = 0.0;
+}
+
+void ArmController::step(const double *q, const double *dq, const double *, double dt,
+                         double *tau) noexcept {
+  const std::size_t nq = size_of(nq_);
+  if (path_index_ < path_rows_) set_target(path_.data() + nq * path_index_++);
+  gravity_.torque(q, tau);
+  for (double &v : position_) v = 0.0;
+  if (support_ == nullptr || blend_ < 1.0) {
+    for (std::size_t j = 0; j < nq; ++j) {
+      const double error = target_[j] - q[j];
+      integral_[j] += error * dt;
+      position_[j] = kp_[j] * error - kd_[j] * dq[j] + ki_[j] * integral_[j];
+    }
+  }
+  const double step = static_cast<double>(++blend_step_);
+  if (support_ != nullptr) {
+    blend_ = blend_s_ > 0 ? py_min(1.0, step * dt / blend_s_) : 1.0;
+    support_->torque(q, support_tau_.data());
+    if (support_->failed()) return;
+    for (std::size_t j = 0; j < nq; ++j) {
+      tau[j] = tau[j] + blend_ * support_tau_[j] + (1.0 - blend_) * position_[j];
+    }
+  } else {
+    for (std::size_t j = 0; j < nq; ++j) tau[j] = tau[j] + position_[j];
+  }
 }
 
 // --- RelaxedUser -----------------------------------------------------------------------------
@@ -115,10 +325,15 @@ void RelaxedUser::prepare(double dt) {
   b_ = sway_Nm_ * std::sqrt(1.0 - a_ * a_);
 }
 
-HumanOutput RelaxedUser::step(double, double, double, double) noexcept {
-  if (sway_Nm_ == 0.0 || draws_ == nullptr) return {};
+void RelaxedUser::step(double, const double *, const double *, double, double *torque,
+                       double *drive) noexcept {
+  drive[0] = drive[1] = 0.0;
+  if (sway_Nm_ == 0.0 || draws_ == nullptr) {
+    torque[0] = 0.0;
+    return;
+  }
   sway_ = a_ * sway_ + b_ * *draws_++;
-  return {sway_, 0.0, 0.0};
+  torque[0] = sway_;
 }
 
 // --- PointingUser ----------------------------------------------------------------------------
@@ -222,7 +437,9 @@ void PointingUser::start_movement(double t, double theta) noexcept {
   pending_time_ = kInf;
 }
 
-HumanOutput PointingUser::step(double t, double theta, double dtheta, double dt) noexcept {
+void PointingUser::step(double t, const double *position, const double *velocity, double dt,
+                        double *torque, double *drive) noexcept {
+  const double theta = position[0], dtheta = velocity[0];
   if (pending_ && t >= pending_time_) start_movement(t, theta);
   double pos, vel, acc;
   plan(t, pos, vel, acc);
@@ -263,49 +480,169 @@ HumanOutput PointingUser::step(double t, double theta, double dtheta, double dt)
   // The muscles' own viscoelasticity acts without the reflex delay.
   const double intrinsic = m_.intrinsic_stiffness_Nm_rad * (pos - theta) +
                            m_.intrinsic_damping_Nms_rad * (vel - dtheta);
-  return {flexor_ - extensor_ + intrinsic, flexor_cmd / m_.max_flexor_Nm,
-          extensor_cmd / m_.max_extensor_Nm};
+  torque[0] = flexor_ - extensor_ + intrinsic;
+  drive[0] = flexor_cmd / m_.max_flexor_Nm;
+  drive[1] = extensor_cmd / m_.max_extensor_Nm;
+}
+
+
+// --- PostureUser -----------------------------------------------------------------------------
+
+PostureUser::PostureUser(const PostureGains &gains) : g_(gains) {
+  require(positive(gains.tone_time_constant_s),
+          "posture user: the tone's time constant must be finite and > 0");
+  for (std::size_t k = 0; k < 5; ++k) {
+    require(std::isfinite(gains.kp[k]) && std::isfinite(gains.kd[k]) &&
+                std::isfinite(gains.ki[k]) && std::isfinite(gains.tone_scale[k]) &&
+                gains.tone_scale[k] >= 0.0,
+            "posture user: the gains must be finite and the tone's scales >= 0");
+  }
+}
+
+void PostureUser::prepare(double dt) {
+  require(positive(dt), "posture user: the period must be finite and > 0");
+}
+
+void PostureUser::reset() noexcept {
+  holding_ = false;
+  integral_.fill(0.0);
+  tone_.fill(0.0);
+}
+
+void PostureUser::relax() noexcept {
+  holding_ = false;
+  integral_.fill(0.0);
+}
+
+void PostureUser::hold(const double *quat, const double *hinges) noexcept {
+  holding_ = true;
+  for (std::size_t k = 0; k < 4; ++k) target_quat_[k] = quat[k];
+  target_hinges_ = {hinges[0], hinges[1]};
+  integral_.fill(0.0);
+}
+
+void PostureUser::step(double, const double *position, const double *velocity, double dt,
+                       double *torque, double *) noexcept {
+  // Involuntary tone: Ornstein-Uhlenbeck with its time constant.
+  const double tau_c = g_.tone_time_constant_s;
+  const double spread = std::sqrt(2 * dt / tau_c);
+  const double *draws = draws_;
+  if (draws_ != nullptr) draws_ += 5;
+  for (std::size_t k = 0; k < 5; ++k) {
+    const double draw = draws != nullptr ? draws[k] : 0.0;
+    tone_[k] += -tone_[k] * dt / tau_c + g_.tone_scale[k] * spread * draw;
+  }
+  if (!holding_) {
+    for (std::size_t k = 0; k < 5; ++k) torque[k] = tone_[k];
+    return;
+  }
+  double error[5];
+  mju_subQuat(error, target_quat_.data(), position);
+  error[3] = target_hinges_[0] - position[4];
+  error[4] = target_hinges_[1] - position[5];
+  for (std::size_t k = 0; k < 5; ++k) {
+    integral_[k] += error[k] * dt;
+    torque[k] = g_.kp[k] * error[k] - g_.kd[k] * velocity[k] + g_.ki[k] * integral_[k] + tone_[k];
+  }
 }
 
 // --- Loop ------------------------------------------------------------------------------------
 
-Loop::Loop(const AblePlant &plant, const ForceSensorSpec &sensor, double dt, int substeps,
-           int delay_samples, double encoder_resolution_rad, double velocity_cutoff_hz)
-    : plant_(plant),
-      sensor_(sensor, positive(dt) ? 1.0 / dt : kNaN),
-      dt_(dt),
-      substeps_(substeps),
-      resolution_(encoder_resolution_rad) {
-  require(plant.model != nullptr && plant.data != nullptr, "loop: no MuJoCo model and data");
+namespace {
+
+Layout layout_of(const PlantShape &s) {
+  Layout l;
+  int at = 0;
+  auto next = [&at](int size) {
+    Section section{at, size};
+    at += size;
+    return section;
+  };
+  l.t = next(1);
+  l.q = next(s.joints);
+  l.dq = next(s.joints);
+  l.force = next(s.forces);
+  l.tau_cmd = next(s.joints);
+  l.tau_motor = next(s.joints);
+  l.human_position = next(s.human_position);
+  l.human_torque = next(s.human_torques);
+  l.human_drive = next(s.human_drives);
+  l.law_mode = next(1);
+  l.saturated = next(1);
+  l.force_target = next(1);
+  l.force_true = next(s.forces);
+  l.record = next(s.record);
+  l.columns = at;
+  return l;
+}
+
+void copy(const std::vector<double> &from, double *to) noexcept {
+  for (double v : from) *to++ = v;
+}
+
+}  // namespace
+
+Loop::Loop(Plant &plant, const Measurement &measurement, double dt, int substeps)
+    : plant_(&plant), measurement_(measurement), dt_(dt), substeps_(substeps) {
+  const PlantShape &s = plant.shape();
+  require(positive(dt), "loop: the control period must be finite and > 0");
   require(substeps >= 1, "loop: at least one MuJoCo step per control period");
-  require(delay_samples >= 0, "loop: delay_samples must be >= 0");
-  require(std::isfinite(encoder_resolution_rad) && encoder_resolution_rad >= 0.0,
+  require(measurement.delay_samples >= 0, "loop: delay_samples must be >= 0");
+  require(std::isfinite(measurement.encoder_resolution_rad) &&
+              measurement.encoder_resolution_rad >= 0.0,
           "loop: the encoder resolution must be finite and >= 0");
-  require(positive(velocity_cutoff_hz), "loop: the velocity cutoff must be finite and > 0");
-  require(positive(plant.torque_limit_Nm), "loop: the torque limit must be finite and > 0");
-  const mjModel *m = plant.model;
-  require(plant.q_qpos >= 0 && plant.q_qpos < m->nq && plant.q_dof >= 0 && plant.q_dof < m->nv,
-          "loop: the robot joint's addresses are outside the model");
-  require(plant.elbow_qpos < m->nq && plant.elbow_dof < m->nv,
-          "loop: the elbow's addresses are outside the model");
-  require(plant.force_adr >= 0 && plant.force_adr + 2 < m->nsensordata,
-          "loop: the force sensor's address is outside the model");
-  require(plant.motor_ctrl >= 0 && plant.motor_ctrl < m->nu && plant.muscle_ctrl < m->nu,
-          "loop: the actuators are outside the model");
-  velocity_alpha_ = 1.0 - std::exp(-2.0 * kPi * velocity_cutoff_hz * dt);
-  pending_.assign(static_cast<std::size_t>(delay_samples), 0.0);
+  require(std::isfinite(measurement.velocity_cutoff_hz) && measurement.velocity_cutoff_hz >= 0.0,
+          "loop: the velocity cutoff must be finite and >= 0 (0: the simulator's velocity)");
+  require(measurement.forces.size() == size_of(s.forces),
+          "loop: one sensor spec per force channel of the plant");
+  for (const ForceSensorSpec &spec : measurement.forces) sensors_.emplace_back(spec, 1.0 / dt);
+  if (measurement.velocity_cutoff_hz > 0.0) {
+    velocity_alpha_ = 1.0 - std::exp(-2.0 * kPi * measurement.velocity_cutoff_hz * dt);
+  }
+  layout_ = layout_of(s);
+  const std::size_t J = size_of(s.joints), F = size_of(s.forces);
+  for (std::vector<double> *v : {&q_raw_, &dq_raw_, &q_, &q_prev_, &dq_, &tau_cmd_, &tau_,
+                                 &tau_motor_}) {
+    v->assign(J, 0.0);
+  }
+  force_true_.assign(F, 0.0);
+  force_.assign(F, 0.0);
+  human_position_.assign(size_of(s.human_position), 0.0);
+  human_velocity_.assign(size_of(s.human_velocity), 0.0);
+  human_torque_.assign(size_of(s.human_torques), 0.0);
+  human_drive_.assign(size_of(s.human_drives), 0.0);
+  pending_.assign(size_of(measurement.delay_samples) * J, 0.0);
+}
+
+void Loop::check(const Law &law, const Human &human) const {
+  const PlantShape &s = plant_->shape();
+  require(law.joints() == s.joints,
+          "loop: the law drives " + std::to_string(law.joints()) + " joints, the plant has " +
+              std::to_string(s.joints));
+  require(law.forces() <= s.forces,
+          "loop: the law reads " + std::to_string(law.forces()) +
+              " force channels, the plant has " + std::to_string(s.forces));
+  require(human.positions() == s.human_position && human.velocities() == s.human_velocity &&
+              human.torques() == s.human_torques && human.drives() == s.human_drives,
+          "loop: the user's model is for another plant (its joints differ)");
 }
 
 double Loop::encoder(double q) const noexcept {
-  return resolution_ > 0 ? std::nearbyint(q / resolution_) * resolution_ : q;
+  const double resolution = measurement_.encoder_resolution_rad;
+  return resolution > 0 ? std::nearbyint(q / resolution) * resolution : q;
 }
 
-void Loop::start(Law &law, Human &human, double tare_draw) noexcept {
-  sensor_.reset(plant_.data->sensordata[plant_.force_adr + 2], tare_draw);
+void Loop::start(Law &law, Human &human, const double *tare_draws) noexcept {
+  plant_->sense(q_raw_.data(), dq_raw_.data(), force_true_.data());
+  for (std::size_t c = 0; c < sensors_.size(); ++c) {
+    sensors_[c].reset(force_true_[c], tare_draws != nullptr ? tare_draws[c] : 0.0);
+  }
   law.reset();
   human.reset();
-  q_prev_ = encoder(plant_.data->qpos[plant_.q_qpos]);
-  dq_ = 0.0;
+  for (std::size_t j = 0; j < q_raw_.size(); ++j) {
+    q_prev_[j] = encoder(q_raw_[j]);
+    dq_[j] = 0.0;
+  }
   for (double &tau : pending_) tau = 0.0;
   pending_head_ = 0;
 }
@@ -313,193 +650,74 @@ void Loop::start(Law &law, Human &human, double tare_draw) noexcept {
 std::size_t Loop::run(Law &law, Human &human, std::size_t n, const double *sensor_draws,
                       const double *human_draws, const double *force_override,
                       double *log) noexcept {
-  const mjModel *m = plant_.model;
-  mjData *d = plant_.data;
-  const double limit = plant_.torque_limit_Nm;
-  const bool has_user = plant_.elbow_qpos >= 0;
+  const mjModel *m = plant_->model();
+  mjData *d = plant_->data();
+  const std::size_t J = q_.size(), F = force_.size();
+  const std::size_t delay = size_of(measurement_.delay_samples);
+  const bool differenced = measurement_.velocity_cutoff_hz > 0.0;
+  const std::vector<double> &limits = plant_->torque_limits();
+  const Layout &L = layout_;
   human.set_draws(human_draws);
   for (std::size_t k = 0; k < n; ++k) {
     const double t = d->time;
-    const double q = encoder(d->qpos[plant_.q_qpos]);
-    dq_ += velocity_alpha_ * ((q - q_prev_) / dt_ - dq_);
-    q_prev_ = q;
-    const double F_true = d->sensordata[plant_.force_adr + 2];
-    double F = sensor_.measure(F_true, sensor_draws[2 * k], sensor_draws[2 * k + 1]);
-    if (force_override != nullptr && force_override[k] == force_override[k]) {
-      F = force_override[k];
+    plant_->sense(q_raw_.data(), dq_raw_.data(), force_true_.data());
+    for (std::size_t j = 0; j < J; ++j) {
+      q_[j] = encoder(q_raw_[j]);
+      if (differenced) {
+        dq_[j] += velocity_alpha_ * ((q_[j] - q_prev_[j]) / dt_ - dq_[j]);
+        q_prev_[j] = q_[j];
+      } else {
+        dq_[j] = dq_raw_[j];
+      }
     }
-    const double tau_cmd = law.step(q, dq_, F, dt_);
+    for (std::size_t c = 0; c < F; ++c) {
+      const double *draw = sensor_draws != nullptr ? sensor_draws + 2 * (k * F + c) : nullptr;
+      force_[c] = sensors_[c].measure(force_true_[c], draw ? draw[0] : 0.0, draw ? draw[1] : 0.0);
+      if (force_override != nullptr) {
+        const double reading = force_override[k * F + c];
+        if (reading == reading) force_[c] = reading;
+      }
+    }
+    law.step(q_.data(), dq_.data(), force_.data(), dt_, tau_cmd_.data());
     if (law.failed()) return k;
-    double tau = tau_cmd;
-    if (!pending_.empty()) {
-      tau = pending_[pending_head_];
-      pending_[pending_head_] = tau_cmd;
-      pending_head_ = (pending_head_ + 1) % pending_.size();
-    }
-    const double tau_motor = tau == tau ? py_min(py_max(tau, -limit), limit) : 0.0;
-    const bool saturated = tau_motor != tau || law.saturated();
-    const double theta = has_user ? d->qpos[plant_.elbow_qpos] : kNaN;
-    const double dtheta = has_user ? d->qvel[plant_.elbow_dof] : kNaN;
-    const HumanOutput h = human.step(t, theta, dtheta, dt_);
-    double *row = log + k * kColumns;
-    row[kT] = t;
-    row[kQ] = q;
-    row[kDq] = dq_;
-    row[kF] = F;
-    row[kTauCmd] = tau_cmd;
-    row[kTauMotor] = tau_motor;
-    row[kThetaH] = theta;
-    row[kFTrue] = F_true;
-    row[kTauMuscle] = h.torque;
-    row[kFlexor] = h.flexor;
-    row[kExtensor] = h.extensor;
-    row[kLawMode] = law.mode();
-    row[kSaturated] = saturated ? 1.0 : 0.0;
-    row[kFTarget] = law.target();
-    d->ctrl[plant_.motor_ctrl] = tau_motor;
-    if (plant_.muscle_ctrl >= 0) d->ctrl[plant_.muscle_ctrl] = h.torque;
-    for (int s = 0; s < substeps_; ++s) mj_step(m, d);
-  }
-  return n;
-}
-
-// --- ArmLoop ---------------------------------------------------------------------------------
-
-ArmLoop::ArmLoop(const ArmPlantSpec &plant, RobotGravity gravity, const ArmGains &gains, double dt,
-                 int substeps)
-    : plant_(plant), gravity_(std::move(gravity)), gains_(gains), dt_(dt), substeps_(substeps) {
-  nq_ = gravity_.nq();
-  const auto n = static_cast<std::size_t>(nq_);
-  require(plant.model != nullptr && plant.data != nullptr, "arm loop: no MuJoCo model and data");
-  require(positive(dt), "arm loop: the control period must be finite and > 0");
-  require(substeps >= 1, "arm loop: at least one MuJoCo step per control period");
-  require(plant.robot_qpos.size() == n && plant.robot_dof.size() == n &&
-              plant.actuators.size() == n,
-          "arm loop: one qpos, dof and actuator address per robot joint");
-  require(gains.kp.size() == n && gains.kd.size() == n && gains.ki.size() == n &&
-              gains.limits.size() == n,
-          "arm loop: one gain and one limit per robot joint");
-  const mjModel *m = plant.model;
-  for (std::size_t j = 0; j < n; ++j) {
-    require(plant.robot_qpos[j] >= 0 && plant.robot_qpos[j] < m->nq && plant.robot_dof[j] >= 0 &&
-                plant.robot_dof[j] < m->nv && plant.actuators[j] >= 0 && plant.actuators[j] < m->nu,
-            "arm loop: a robot joint's addresses are outside the model");
-  }
-  require(plant.ball_qpos >= 0 && plant.ball_qpos + 4 <= m->nq,
-          "arm loop: the shoulder's address is outside the model");
-  for (int dof : plant.human_dof) require(dof >= 0 && dof < m->nv, "arm loop: a human dof is outside the model");
-  for (int adr : plant.hinge_qpos) require(adr >= 0 && adr < m->nq, "arm loop: a human hinge is outside the model");
-  for (int adr : plant.sensor_index) {
-    require(adr >= 0 && adr < m->nsensordata, "arm loop: a cuff sensor is outside the model");
-  }
-  require(plant.upper_arm_body >= 0 && plant.upper_arm_body < m->nbody,
-          "arm loop: the upper arm's body is outside the model");
-  require(positive(gains.tone_time_constant_s), "arm loop: the tone's time constant must be > 0");
-  target_.assign(n, 0.0);
-  integral_.assign(n, 0.0);
-  q_.assign(n, 0.0);
-  dq_.assign(n, 0.0);
-  tau_.assign(n, 0.0);
-  position_.assign(n, 0.0);
-  support_tau_.assign(n, 0.0);
-}
-
-void ArmLoop::set_target(const double *q) noexcept {
-  for (int j = 0; j < nq_; ++j) target_[static_cast<std::size_t>(j)] = q[j];
-}
-
-void ArmLoop::clear_integral() noexcept {
-  for (double &v : integral_) v = 0.0;
-}
-
-void ArmLoop::relax() noexcept {
-  holding_ = false;
-  human_integral_.fill(0.0);
-}
-
-void ArmLoop::hold(const double *quat, const double *hinges) noexcept {
-  holding_ = true;
-  for (int k = 0; k < 4; ++k) target_quat_[static_cast<std::size_t>(k)] = quat[k];
-  target_hinges_ = {hinges[0], hinges[1]};
-  human_integral_.fill(0.0);
-}
-
-void ArmLoop::human_torque(const double *draws, double *out) noexcept {
-  const mjData *d = plant_.data;
-  // Involuntary tone: Ornstein-Uhlenbeck with its time constant.
-  const double tau_c = gains_.tone_time_constant_s;
-  const double spread = std::sqrt(2 * dt_ / tau_c);
-  for (std::size_t k = 0; k < 5; ++k) {
-    tone_[k] += -tone_[k] * dt_ / tau_c + gains_.tone_scale[k] * spread * draws[k];
-  }
-  if (!holding_) {
-    for (std::size_t k = 0; k < 5; ++k) out[k] = tone_[k];
-    return;
-  }
-  double quat[4];
-  for (int k = 0; k < 4; ++k) quat[k] = d->qpos[plant_.ball_qpos + k];
-  double error[5];
-  mju_subQuat(error, target_quat_.data(), quat);
-  error[3] = target_hinges_[0] - d->qpos[plant_.hinge_qpos[0]];
-  error[4] = target_hinges_[1] - d->qpos[plant_.hinge_qpos[1]];
-  for (std::size_t k = 0; k < 5; ++k) {
-    human_integral_[k] += error[k] * dt_;
-    const double velocity = d->qvel[plant_.human_dof[k]];
-    out[k] = gains_.human_kp[k] * error[k] - gains_.human_kd[k] * velocity +
-             gains_.human_ki[k] * human_integral_[k] + tone_[k];
-  }
-}
-
-std::size_t ArmLoop::run(std::size_t n, const double *path, double blend_s,
-                         const double *tone_draws, double *log) noexcept {
-  const mjModel *m = plant_.model;
-  mjData *d = plant_.data;
-  const auto nq = static_cast<std::size_t>(nq_);
-  const int width = columns();
-  for (std::size_t k = 0; k < n; ++k) {
-    for (std::size_t j = 0; j < nq; ++j) {
-      q_[j] = d->qpos[plant_.robot_qpos[j]];
-      dq_[j] = d->qvel[plant_.robot_dof[j]];
-    }
-    if (path != nullptr) set_target(path + k * nq);
-    gravity_.torque(q_.data(), tau_.data());
-    for (double &v : position_) v = 0.0;
-    if (support_ == nullptr || blend_ < 1.0) {
-      for (std::size_t j = 0; j < nq; ++j) {
-        const double error = target_[j] - q_[j];
-        integral_[j] += error * dt_;
-        position_[j] = gains_.kp[j] * error - gains_.kd[j] * dq_[j] + gains_.ki[j] * integral_[j];
+    if (delay > 0) {
+      double *slot = &pending_[pending_head_ * J];
+      for (std::size_t j = 0; j < J; ++j) {
+        tau_[j] = slot[j];
+        slot[j] = tau_cmd_[j];
       }
-    }
-    if (support_ != nullptr) {
-      blend_ = blend_s > 0 ? py_min(1.0, static_cast<double>(k + 1) * dt_ / blend_s) : 1.0;
-      support_->torque(q_.data(), support_tau_.data());
-      if (support_->failed()) return k;
-      for (std::size_t j = 0; j < nq; ++j) {
-        tau_[j] = tau_[j] + blend_ * support_tau_[j] + (1.0 - blend_) * position_[j];
-      }
+      pending_head_ = (pending_head_ + 1) % delay;
     } else {
-      for (std::size_t j = 0; j < nq; ++j) tau_[j] = tau_[j] + position_[j];
+      for (std::size_t j = 0; j < J; ++j) tau_[j] = tau_cmd_[j];
     }
-    for (std::size_t j = 0; j < nq; ++j) {  // numpy.clip: NaN stays NaN
-      const double limit = gains_.limits[j];
-      if (tau_[j] == tau_[j]) tau_[j] = std::fmin(std::fmax(tau_[j], -limit), limit);
+    bool saturated = law.saturated();
+    for (std::size_t j = 0; j < J; ++j) {
+      const double tau = tau_[j];
+      tau_motor_[j] = tau == tau ? py_min(py_max(tau, -limits[j]), limits[j]) : 0.0;
+      if (tau_motor_[j] != tau) saturated = true;
     }
-    human_torque(tone_draws + 5 * k, human_.data());
-    for (std::size_t j = 0; j < nq; ++j) d->ctrl[plant_.actuators[j]] = tau_[j];
-    for (std::size_t c = 0; c < 5; ++c) d->qfrc_applied[plant_.human_dof[c]] = human_[c];
+    plant_->human_state(human_position_.data(), human_velocity_.data());
+    human.step(t, human_position_.data(), human_velocity_.data(), dt_, human_torque_.data(),
+               human_drive_.data());
+    double *row = log != nullptr ? log + k * size_of(L.columns) : nullptr;
+    if (row != nullptr) {
+      row[L.t.offset] = t;
+      copy(q_, row + L.q.offset);
+      copy(dq_, row + L.dq.offset);
+      copy(force_, row + L.force.offset);
+      copy(tau_cmd_, row + L.tau_cmd.offset);
+      copy(tau_motor_, row + L.tau_motor.offset);
+      copy(human_position_, row + L.human_position.offset);
+      copy(human_torque_, row + L.human_torque.offset);
+      copy(human_drive_, row + L.human_drive.offset);
+      row[L.law_mode.offset] = law.mode();
+      row[L.saturated.offset] = saturated ? 1.0 : 0.0;
+      row[L.force_target.offset] = law.force_target();
+      copy(force_true_, row + L.force_true.offset);
+    }
+    plant_->actuate(tau_motor_.data(), human_torque_.data());
     for (int s = 0; s < substeps_; ++s) mj_step(m, d);
-    if (log == nullptr) continue;
-    double *row = log + k * static_cast<std::size_t>(width);
-    *row++ = d->time;
-    for (std::size_t j = 0; j < nq; ++j) *row++ = d->qpos[plant_.robot_qpos[j]];
-    for (std::size_t j = 0; j < nq; ++j) *row++ = tau_[j];
-    // The sensors give what the robot's link exerts on the (massless) cuff body: the user's
-    // wrench on the robot is its opposite.
-    for (int adr : plant_.sensor_index) *row++ = -d->sensordata[adr];
-    const mjtNum *R = d->xmat + 9 * plant_.upper_arm_body;
-    for (int c = 0; c < 9; ++c) *row++ = R[c];
-    for (std::size_t c = 0; c < 5; ++c) *row++ = human_[c];
+    if (row != nullptr) plant_->record(row + L.record.offset);
   }
   return n;
 }

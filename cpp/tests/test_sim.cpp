@@ -55,20 +55,26 @@ std::vector<double> normals(std::size_t n, unsigned seed) {
 
 // V's block under BC: 6 movements of 60 degrees between T_bot and T_up, then a hold.
 std::vector<double> able_block(const mjModel *m, mjData *d) {
-  sim::AblePlant plant;
-  plant.model = m;
-  plant.data = d;
-  plant.q_qpos = m->jnt_qposadr[id(m, mjOBJ_JOINT, "q")];
-  plant.q_dof = m->jnt_dofadr[id(m, mjOBJ_JOINT, "q")];
-  plant.elbow_qpos = m->jnt_qposadr[id(m, mjOBJ_JOINT, "elbow")];
-  plant.elbow_dof = m->jnt_dofadr[id(m, mjOBJ_JOINT, "elbow")];
-  plant.force_adr = m->sensor_adr[id(m, mjOBJ_SENSOR, "cuff_force")];
-  plant.motor_ctrl = id(m, mjOBJ_ACTUATOR, "motor");
-  plant.muscle_ctrl = id(m, mjOBJ_ACTUATOR, "muscle");
-  plant.torque_limit_Nm = 20.0;
+  sim::AbleAddresses a;
+  a.q_qpos = m->jnt_qposadr[id(m, mjOBJ_JOINT, "q")];
+  a.q_dof = m->jnt_dofadr[id(m, mjOBJ_JOINT, "q")];
+  a.elbow_qpos = m->jnt_qposadr[id(m, mjOBJ_JOINT, "elbow")];
+  a.elbow_dof = m->jnt_dofadr[id(m, mjOBJ_JOINT, "elbow")];
+  a.force_adr = m->sensor_adr[id(m, mjOBJ_SENSOR, "cuff_force")];
+  a.motor_ctrl = id(m, mjOBJ_ACTUATOR, "motor");
+  a.muscle_ctrl = id(m, mjOBJ_ACTUATOR, "muscle");
+  a.torque_limit_Nm = 20.0;
+  sim::AblePlant plant(m, d, a);
   const double dt = 1e-3;
   const int substeps = static_cast<int>(std::lround(dt / m->opt.timestep));
-  sim::Loop loop(plant, sim::ForceSensorSpec{}, dt, substeps, 1, 2 * 3.141592653589793 / (16384 * 70.7), 50.0);
+  sim::Measurement measurement;
+  measurement.encoder_resolution_rad = 2 * 3.141592653589793 / (16384 * 70.7);
+  measurement.velocity_cutoff_hz = 50.0;
+  measurement.delay_samples = 1;
+  measurement.forces = {sim::ForceSensorSpec{}};
+  sim::Loop loop(plant, measurement, dt, substeps);
+  const sim::Layout &L = loop.layout();
+  const auto width = static_cast<std::size_t>(L.columns);
 
   armweight::RobotCompensation robot;
   robot.inertia_kgm2 = 0.014;
@@ -83,79 +89,91 @@ std::vector<double> able_block(const mjModel *m, mjData *d) {
   sim::ForceLawRef law(force_law);
   sim::MotorParameters motor;
   sim::PointingUser user(motor, 1.8, 0.06, 0.0);
+  loop.check(law, user);
   user.prepare(dt);
 
   mj_resetDataKeyframe(m, d, 0);  // the plant's reset state, written by the test
   mj_forward(m, d);
-  loop.start(law, user, 0.3);
+  const double tare = 0.3;
+  loop.start(law, user, &tare);
   const std::size_t per_trial = 3000;
   const std::vector<double> draws = normals(2 * per_trial * 7, 7);
-  std::vector<double> log(per_trial * 7 * sim::kColumns);
+  std::vector<double> log(per_trial * 7 * width);
   for (std::size_t trial = 0; trial < 7; ++trial) {
     user.set_target(trial % 2 == 0 ? -0.5 : 0.5, d->time + 0.2, 0.6);  // reserves, off the path
     counting = true;
     const std::size_t rows = loop.run(law, user, per_trial, draws.data() + 2 * per_trial * trial,
-                                      nullptr, nullptr, log.data() + per_trial * trial * sim::kColumns);
+                                      nullptr, nullptr, log.data() + per_trial * trial * width);
     counting = false;
     if (rows != per_trial) fail("the ABLE loop stopped early");
   }
   if (allocations != 0) fail("the ABLE loop allocated " + std::to_string(allocations) + " times");
   if (user.history().size() != 7) fail("the pointing user did not make its 7 movements");
-  for (std::size_t r = 0; r < log.size() / sim::kColumns; ++r) {
-    const double *row = &log[r * sim::kColumns];
-    for (int c = 0; c < sim::kColumns; ++c) {
-      if (c != sim::kFTarget && !std::isfinite(row[c])) {
+  for (std::size_t r = 0; r < log.size() / width; ++r) {
+    const double *row = &log[r * width];
+    for (std::size_t c = 0; c < width; ++c) {
+      if (static_cast<int>(c) != L.force_target.offset && !std::isfinite(row[c])) {
         fail("the ABLE log has a non-finite value in column " + std::to_string(c));
         break;
       }
     }
-    if (std::fabs(row[sim::kTauMotor]) > 20.0) fail("the ABLE motor torque exceeds its limit");
+    if (std::fabs(row[L.tau_motor.offset]) > 20.0) fail("the ABLE motor torque exceeds its limit");
   }
   return log;
 }
 
 // J's holding condition: the arm held at the strap pose, Equilibrium support blended in.
 std::vector<double> arm_hold(const mjModel *m, mjData *d, const std::string &urdf) {
-  sim::ArmPlantSpec spec;
-  spec.model = m;
-  spec.data = d;
-  for (int a = 0; a < m->nu; ++a) {
-    const int joint = m->actuator_trnid[2 * a];
-    spec.robot_qpos.push_back(m->jnt_qposadr[joint]);
-    spec.robot_dof.push_back(m->jnt_dofadr[joint]);
-    spec.actuators.push_back(a);
+  sim::ArmAddresses a;
+  for (int u = 0; u < m->nu; ++u) {
+    const int joint = m->actuator_trnid[2 * u];
+    a.robot_qpos.push_back(m->jnt_qposadr[joint]);
+    a.robot_dof.push_back(m->jnt_dofadr[joint]);
+    a.actuators.push_back(u);
+    a.torque_limits.push_back(40.0);
   }
   const int shoulder = id(m, mjOBJ_JOINT, "h_shoulder");
-  spec.ball_qpos = m->jnt_qposadr[shoulder];
+  a.ball_qpos = m->jnt_qposadr[shoulder];
   const int elbow = id(m, mjOBJ_JOINT, "h_elbow"), pronation = id(m, mjOBJ_JOINT, "h_pronation");
   const int dof = m->jnt_dofadr[shoulder];
-  spec.human_dof = {dof, dof + 1, dof + 2, m->jnt_dofadr[elbow], m->jnt_dofadr[pronation]};
-  spec.hinge_qpos = {m->jnt_qposadr[elbow], m->jnt_qposadr[pronation]};
+  a.human_dof = {dof, dof + 1, dof + 2, m->jnt_dofadr[elbow], m->jnt_dofadr[pronation]};
+  a.hinge_qpos = {m->jnt_qposadr[elbow], m->jnt_qposadr[pronation]};
   int k = 0;
   for (const char *segment : {"upper_arm", "forearm"}) {
     const int force = m->sensor_adr[id(m, mjOBJ_SENSOR, (std::string("force_") + segment).c_str())];
     const int torque = m->sensor_adr[id(m, mjOBJ_SENSOR, (std::string("torque_") + segment).c_str())];
-    for (int c = 0; c < 3; ++c) spec.sensor_index[static_cast<std::size_t>(k++)] = force + c;
-    for (int c = 0; c < 3; ++c) spec.sensor_index[static_cast<std::size_t>(k++)] = torque + c;
+    for (int c = 0; c < 3; ++c) a.sensor_index[static_cast<std::size_t>(k++)] = force + c;
+    for (int c = 0; c < 3; ++c) a.sensor_index[static_cast<std::size_t>(k++)] = torque + c;
   }
-  spec.upper_arm_body = id(m, mjOBJ_BODY, "h_upper_arm");
+  a.upper_arm_body = id(m, mjOBJ_BODY, "h_upper_arm");
+  sim::ArmPlant plant(m, d, a);
   armweight::RobotGravity gravity(urdf, {0.0, 0.0, -armweight::kStandardGravity});
   const auto nq = static_cast<std::size_t>(gravity.nq());
   if (nq != static_cast<std::size_t>(m->nu)) fail("one motor per URDF joint expected");
-  sim::ArmGains gains;
-  gains.limits.assign(nq, 40.0);
-  for (std::size_t j = 0; j < nq; ++j) {
-    gains.kp.push_back(400.0);
-    gains.kd.push_back(20.0);
-    gains.ki.push_back(1600.0);
-  }
-  gains.human_kp = {40.0, 40.0, 40.0, 20.0, 4.0};
-  gains.human_kd = {2.0, 2.0, 2.0, 0.8, 0.15};
-  gains.human_ki = {120.0, 120.0, 120.0, 60.0, 10.0};
+  sim::ArmController controller(std::move(gravity), std::vector<double>(nq, 400.0),
+                                std::vector<double>(nq, 20.0), std::vector<double>(nq, 1600.0));
+  sim::PostureGains gains;
+  gains.kp = {40.0, 40.0, 40.0, 20.0, 4.0};
+  gains.kd = {2.0, 2.0, 2.0, 0.8, 0.15};
+  gains.ki = {120.0, 120.0, 120.0, 60.0, 10.0};
   gains.tone_scale = {0.06, 0.06, 0.06, 0.03, 0.012};
+  sim::PostureUser user(gains);
   const double dt = 1e-3;
   const int substeps = static_cast<int>(std::lround(dt / m->opt.timestep));
-  sim::ArmLoop loop(spec, std::move(gravity), gains, dt, substeps);
+  // The cuffs' wrench sensors as a law would see them (ATI-like noise, a tare residual).
+  sim::Measurement measurement;
+  sim::ForceSensorSpec channel;
+  channel.cutoff_hz = 500.0;
+  channel.noise_N = 0.08;
+  channel.bias_drift_N_sqrt_s = 0.0;
+  channel.tare_error_N = 0.05;
+  channel.range_N = 290.0;
+  measurement.forces.assign(12, channel);
+  sim::Loop loop(plant, measurement, dt, substeps);
+  loop.check(controller, user);
+  user.prepare(dt);
+  const sim::Layout &L = loop.layout();
+  const auto width = static_cast<std::size_t>(L.columns);
   armweight::ArmModel model(urdf, {"ua_cuff", "fa_cuff"},
                             R"({"kind": "arm_weight", "method": "equilibrium",
                                 "support_N": {"upper_arm": 20.0, "forearm": 12.0}})");
@@ -164,37 +182,65 @@ std::vector<double> arm_hold(const mjModel *m, mjData *d, const std::string &urd
 
   mj_resetDataKeyframe(m, d, 0);  // strapped on at the pose, written by the test
   mj_forward(m, d);
+  const std::vector<double> tare = normals(12, 3);
+  loop.start(controller, user, tare.data());
   std::vector<double> strap(nq);
-  for (std::size_t j = 0; j < nq; ++j) strap[j] = d->qpos[spec.robot_qpos[j]];
-  loop.set_target(strap.data());
+  for (std::size_t j = 0; j < nq; ++j) strap[j] = d->qpos[a.robot_qpos[j]];
+  controller.set_target(strap.data());
   const std::size_t n = 4000;
   const std::vector<double> draws = normals(5 * n, 11);
-  std::vector<double> log(n * static_cast<std::size_t>(loop.columns()));
+  const std::vector<double> sensor_draws = normals(24 * n, 13);
+  std::vector<double> log(n * width);
   counting = true;
-  std::size_t rows = loop.run(1000, nullptr, 0.0, draws.data(), log.data());
-  const double hinges[2] = {d->qpos[spec.hinge_qpos[0]], d->qpos[spec.hinge_qpos[1]]};
-  loop.hold(d->qpos + spec.ball_qpos, hinges);
-  loop.set_support(&support);
-  loop.set_blend(0.0);
-  rows += loop.run(n - 1000, nullptr, 0.5, draws.data() + 5 * 1000,
-                   log.data() + 1000 * static_cast<std::size_t>(loop.columns()));
+  std::size_t rows = loop.run(controller, user, 1000, sensor_draws.data(), draws.data(), nullptr,
+                              log.data());
+  const double hinges[2] = {d->qpos[a.hinge_qpos[0]], d->qpos[a.hinge_qpos[1]]};
+  user.hold(d->qpos + a.ball_qpos, hinges);
+  controller.set_support(&support);
+  controller.set_blend(0.0);
+  controller.hand_over(0.5);
+  rows += loop.run(controller, user, n - 1000, sensor_draws.data() + 24 * 1000,
+                   draws.data() + 5 * 1000, nullptr, log.data() + 1000 * width);
   counting = false;
   if (rows != n) fail("the arm loop stopped early");
   if (allocations != 0) fail("the arm loop allocated " + std::to_string(allocations) + " times");
-  if (loop.blend() != 1.0) fail("the hand-over to the support did not complete");
-  for (double v : log) {
-    if (!std::isfinite(v)) {
-      fail("the arm log has a non-finite value");
-      break;
+  if (controller.blend() != 1.0) fail("the hand-over to the support did not complete");
+  for (std::size_t r = 0; r < n; ++r) {
+    for (std::size_t c = 0; c < width; ++c) {
+      if (static_cast<int>(c) != L.force_target.offset && !std::isfinite(log[r * width + c])) {
+        fail("the arm log has a non-finite value");
+        r = n;
+        break;
+      }
     }
   }
-  const auto width = static_cast<std::size_t>(loop.columns());
+  // What the loop's sensors read differs from the truth by their noise and tare, no more.
+  double sum = 0.0, sum2 = 0.0;
   for (std::size_t r = 0; r < n; ++r) {
+    const double error = log[r * width + static_cast<std::size_t>(L.force.offset)] -
+                         log[r * width + static_cast<std::size_t>(L.force_true.offset)];
+    sum += error;
+    sum2 += error * error;
     for (std::size_t j = 0; j < nq; ++j) {
-      if (std::fabs(log[r * width + 1 + nq + j]) > 40.0) fail("an arm motor exceeds its limit");
+      if (std::fabs(log[r * width + static_cast<std::size_t>(L.tau_motor.offset) + j]) > 40.0) {
+        fail("an arm motor exceeds its limit");
+      }
     }
+  }
+  const double sd = std::sqrt(sum2 / n - (sum / n) * (sum / n));
+  if (sd < 0.05 || sd > 0.2) {
+    fail("the cuff sensor's noise is not what its spec says: sd " + std::to_string(sd));
   }
   return log;
+}
+
+// Two logs hold the same values (NaN where the other has NaN: a law without a force target).
+bool same(const std::vector<double> &a, const std::vector<double> &b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    if (a[k] != b[k] && !(std::isnan(a[k]) && std::isnan(b[k]))) return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -211,14 +257,14 @@ int main(int argc, char **argv) {
   mjData *able_data = mj_makeData(able);
   mjData *arm_data = mj_makeData(arm);
   const std::vector<double> first = able_block(able, able_data);
-  if (able_block(able, able_data) != first) fail("the ABLE loop is not deterministic");
+  if (!same(able_block(able, able_data), first)) fail("the ABLE loop is not deterministic");
   const std::vector<double> held = arm_hold(arm, arm_data, argv[3]);
-  if (arm_hold(arm, arm_data, argv[3]) != held) fail("the arm loop is not deterministic");
+  if (!same(arm_hold(arm, arm_data, argv[3]), held)) fail("the arm loop is not deterministic");
   mj_deleteData(able_data);
   mj_deleteData(arm_data);
   mj_deleteModel(able);
   mj_deleteModel(arm);
-  std::printf("ABLE block %zu periods, arm hold %zu values; %d failures\n",
-              first.size() / sim::kColumns, held.size(), failures);
+  std::printf("ABLE block %zu values, arm hold %zu values; %d failures\n", first.size(),
+              held.size(), failures);
   return failures == 0 ? 0 : 1;
 }

@@ -1,10 +1,12 @@
 // armweight native core: the closed loop of the simulator, stepping MuJoCo through its C API.
 //
-// What runs per control period in armweight.sim lives here, once: the device's measurement
-// chain (encoder, velocity estimate, force sensor), the law (a native ForceLaw, the device's
-// position mode, or a host callback), the transport delay and the motor's saturation, the
-// virtual user's motor control, and the log, written into arrays the caller owns. MuJoCo's
-// mjModel and mjData are borrowed (Python's mujoco.MjModel/MjData own them).
+// What runs per control period in armweight.sim lives here, once, for every device: one Loop
+// over a small Plant interface (the ABLE-like 1-DoF elbow, the ARMin-like arm, or any MuJoCo
+// device that implements it). Per period the loop measures (encoder, velocity estimate, force
+// channels through their sensor chains), runs the law, delays and saturates its torques, steps
+// the virtual user's motor control, drives the plant for one control period and logs the
+// period into an array the caller owns. MuJoCo's mjModel and mjData are borrowed (Python's
+// mujoco.MjModel/MjData own them).
 //
 // Random numbers are drawn by the caller (numpy's seeded generators, in the order the Python
 // simulator drew them) and passed per stretch, so a seeded run is the same in either host.
@@ -27,16 +29,120 @@ struct mjData_;
 
 namespace armweight::sim {
 
-//! The normal-force channel of the cuff's F/T sensor (armweight.sim.able.ForceSensor).
+// --- What the loop drives --------------------------------------------------------------------
+
+//! Sizes of what a plant exchanges with the loop in one control period.
+struct PlantShape {
+  int joints = 1;          //!< robot joints: angles, rates and motor torques
+  int forces = 1;          //!< force-sensor channels
+  int human_position = 1;  //!< the user's joint positions its motor control sees
+  int human_velocity = 1;  //!< the user's joint rates
+  int human_torques = 1;   //!< the user's torques the plant applies
+  int human_drives = 2;    //!< the user's neural drives (logged for the EMG; not applied)
+  int record = 0;          //!< values the plant logs at the end of a period
+};
+
+//! A MuJoCo device with its user, as the loop sees it (model and data borrowed).
+//!
+//! The loop reads the true state (sense, human_state) at the start of a period, applies the
+//! torques (actuate), steps MuJoCo, and lets the plant log what it wants from the end of the
+//! period (record). A new device is a new Plant: its addresses into the model, nothing else.
+class Plant {
+ public:
+  virtual ~Plant() = default;
+  const PlantShape &shape() const noexcept { return shape_; }
+  const mjModel_ *model() const noexcept { return model_; }
+  mjData_ *data() const noexcept { return data_; }
+  //! Simulated time [s].
+  double time() const noexcept;
+  //! Motor torque limits [N m], one per joint.
+  const std::vector<double> &torque_limits() const noexcept { return limits_; }
+  //! The robot's joint angles [rad] and rates [rad/s], and the true force channels.
+  virtual void sense(double *q, double *dq, double *force) const noexcept = 0;
+  //! The user's joint positions and rates (NaN when the plant has no user).
+  virtual void human_state(double *position, double *velocity) const noexcept = 0;
+  //! Hold the motor torques [N m] and the user's torques over the next period.
+  virtual void actuate(const double *tau, const double *human) noexcept = 0;
+  //! What the plant logs once the period's MuJoCo steps are done (shape().record values).
+  virtual void record(double * /*out*/) const noexcept {}
+
+ protected:
+  //! Throws std::invalid_argument when the model or data is missing or a limit is not > 0.
+  Plant(const mjModel_ *model, mjData_ *data, const PlantShape &shape,
+        std::vector<double> torque_limits);
+
+ private:
+  const mjModel_ *model_;
+  mjData_ *data_;
+  PlantShape shape_;
+  std::vector<double> limits_;
+};
+
+//! Addresses of the ABLE-like 1-DoF plant (armweight.sim.able) in its MuJoCo model.
+struct AbleAddresses {
+  int q_qpos = 0, q_dof = 0;            //!< the robot joint
+  int elbow_qpos = -1, elbow_dof = -1;  //!< the human elbow (-1: no user)
+  int force_adr = 0;                    //!< cuff_force sensor's first address (normal: +2)
+  int motor_ctrl = 0, muscle_ctrl = -1;
+  double torque_limit_Nm = 20.0;
+};
+
+//! The ABLE-like plant: one joint, the cuff's normal force, the user's elbow (V).
+class AblePlant final : public Plant {
+ public:
+  AblePlant(const mjModel_ *model, mjData_ *data, const AbleAddresses &addresses);
+  void sense(double *q, double *dq, double *force) const noexcept override;
+  void human_state(double *position, double *velocity) const noexcept override;
+  void actuate(const double *tau, const double *human) noexcept override;
+
+ private:
+  AbleAddresses a_;
+};
+
+//! Addresses of the ARMin-like plant (armweight.sim.armin) in its MuJoCo model.
+struct ArmAddresses {
+  std::vector<int> robot_qpos, robot_dof, actuators;  //!< per robot joint, URDF order
+  std::vector<double> torque_limits;                  //!< per robot joint [N m]
+  int ball_qpos = 0;                   //!< the human shoulder's quaternion (4 values)
+  std::array<int, 5> human_dof{};      //!< shoulder (3), elbow, pronation
+  std::array<int, 2> hinge_qpos{};     //!< elbow, pronation
+  std::array<int, 12> sensor_index{};  //!< force, torque of each cuff in SEGMENTS order
+  int upper_arm_body = 0;              //!< the human upper arm's body (its xmat is logged)
+};
+
+//! The ARMin-like plant (J): nq joints, the two cuffs' wrenches (12 channels, by the user on
+//! the robot), the user's shoulder (ball), elbow and pronation.
+//!
+//! It records, at the end of each period, the joint angles, the cuff wrenches and the upper
+//! arm's orientation: J's recordings pair a period's torque with the state it produced.
+class ArmPlant final : public Plant {
+ public:
+  ArmPlant(const mjModel_ *model, mjData_ *data, const ArmAddresses &addresses);
+  void sense(double *q, double *dq, double *force) const noexcept override;
+  //! Position: the shoulder's quaternion (w, x, y, z), elbow and pronation angles; velocity:
+  //! the shoulder's angular velocity (3), elbow and pronation rates.
+  void human_state(double *position, double *velocity) const noexcept override;
+  void actuate(const double *tau, const double *human) noexcept override;
+  //! q (nq), the cuff wrenches (12), the upper arm's rotation matrix (9, row major).
+  void record(double *out) const noexcept override;
+
+ private:
+  void wrenches(double *out) const noexcept;
+  ArmAddresses a_;
+};
+
+// --- The measurement chain -------------------------------------------------------------------
+
+//! One force channel of a sensor (armweight.sim.able.ForceSensor; a cuff's wrench channel).
 struct ForceSensorSpec {
-  double cutoff_hz = 150.0;            //!< first-order low-pass of the sensor's filter [Hz]
+  double cutoff_hz = 150.0;            //!< first-order low-pass [Hz]; +inf: none
   double noise_N = 0.08;               //!< white noise, standard deviation [N]
   double bias_drift_N_sqrt_s = 0.004;  //!< random-walk intensity of the bias [N/sqrt(s)]
   double tare_error_N = 0.03;          //!< residual of the start-up tare, sd [N]
-  double range_N = 130.0;              //!< the reading saturates here [N]
+  double range_N = 130.0;              //!< the reading saturates here [N]; +inf: never
 };
 
-//! The measurement chain of the normal force, once per control period.
+//! The measurement chain of one force channel, once per control period.
 class SensorChain {
  public:
   SensorChain(const ForceSensorSpec &spec, double rate_hz);
@@ -49,43 +155,65 @@ class SensorChain {
  private:
   ForceSensorSpec spec_;
   double alpha_, drift_step_;
+  bool filtered_channel_;
   double filtered_ = 0.0, bias_ = 0.0;
 };
 
-//! What a law of the loop answers to, besides its torque.
+//! How the loop measures the robot and when its torques act.
+struct Measurement {
+  double encoder_resolution_rad = 0.0;  //!< the encoder quantum at the joint [rad] (0: none)
+  //! The velocity estimate's low-pass cutoff [Hz] on the encoder's backward difference;
+  //! 0 takes the simulator's joint velocity instead (an ideal tachometer).
+  double velocity_cutoff_hz = 0.0;
+  int delay_samples = 0;  //!< periods between a measurement and the torque computed from it
+  //! One spec per force channel of the plant.
+  std::vector<ForceSensorSpec> forces;
+};
+
+// --- Laws ------------------------------------------------------------------------------------
+
+//! What the loop runs each period: a law of the device's joints.
 class Law {
  public:
   virtual ~Law() = default;
-  //! Motor torque [N m] from the measured q [rad], dq [rad/s], F [N], period dt [s].
-  virtual double step(double q, double dq, double F, double dt) noexcept = 0;
+  //! Joints the law drives (the plant's shape().joints).
+  virtual int joints() const noexcept = 0;
+  //! Force channels it reads (at most the plant's shape().forces).
+  virtual int forces() const noexcept { return 0; }
+  //! Motor torques [N m] from the measured q [rad], dq [rad/s], force channels, period dt [s].
+  virtual void step(const double *q, const double *dq, const double *force, double dt,
+                    double *tau) noexcept = 0;
   virtual void reset() noexcept {}
   //! 0 normal, 1 holding, 2 fallback (ForceLaw's modes); 0 for laws without modes.
   virtual int mode() const noexcept { return 0; }
   //! The law clipped its torque in the last step.
   virtual bool saturated() const noexcept { return false; }
   //! The law's target force F^ of the last step [N]; NaN for laws without one.
-  virtual double target() const noexcept;
+  virtual double force_target() const noexcept;
   //! The host asked the loop to stop (a callback failed); the loop ends the stretch.
   virtual bool failed() const noexcept { return false; }
 };
 
-//! A native ForceLaw driving the loop (borrowed: the caller keeps it alive).
+//! A native ForceLaw (V) driving a 1-DoF device (borrowed: the caller keeps it alive).
 class ForceLawRef final : public Law {
  public:
   explicit ForceLawRef(ForceLaw &law) noexcept : law_(&law) {}
-  double step(double q, double dq, double F, double dt) noexcept override {
-    return law_->step(q, dq, F, dt);
+  int joints() const noexcept override { return 1; }
+  int forces() const noexcept override { return 1; }
+  void step(const double *q, const double *dq, const double *force, double dt,
+            double *tau) noexcept override {
+    tau[0] = law_->step(q[0], dq[0], force[0], dt);
   }
   void reset() noexcept override { law_->reset(); }
   int mode() const noexcept override { return static_cast<int>(law_->mode()); }
   bool saturated() const noexcept override { return law_->saturated(); }
-  double target() const noexcept override { return law_->last_target(); }
+  double force_target() const noexcept override { return law_->last_target(); }
 
  private:
   ForceLaw *law_;
 };
 
-//! The device's position mode: PID on the angle over the V(14) compensation.
+//! A 1-DoF device's position mode: PID on the angle over the V(14) compensation.
 //!
 //! tau = tau_comp(q, dq) + kp (q_ref - q) + kd (dq_ref - dq) + ki int (q_ref - q) dt, the
 //! integral clipped to +-integral_limit [rad s]. follow() sets a reference, one sample per
@@ -98,7 +226,9 @@ class PositionLaw final : public Law {
   void hold(double target);
   //! Track q_ref [rad] and dq_ref [rad/s] (copied; not on the real-time path).
   void follow(const double *q_ref, const double *dq_ref, std::size_t n);
-  double step(double q, double dq, double F, double dt) noexcept override;
+  int joints() const noexcept override { return 1; }
+  void step(const double *q, const double *dq, const double *force, double dt,
+            double *tau) noexcept override;
   void reset() noexcept override { integral_ = 0.0; }
   double integral() const noexcept { return integral_; }
 
@@ -110,23 +240,89 @@ class PositionLaw final : public Law {
   double integral_ = 0.0;
 };
 
-//! The user's muscle torque and neural drives of one control period.
-struct HumanOutput {
-  double torque = 0.0;    //!< net elbow muscle torque [N m], flexion positive
-  double flexor = 0.0;    //!< flexor drive in [0, 1]
-  double extensor = 0.0;  //!< extensor drive in [0, 1]
+//! The torque a support condition adds to the gravity compensation, q -> tau.
+class Support {
+ public:
+  virtual ~Support() = default;
+  //! nq torques [N m] at q [rad].
+  virtual void torque(const double *q, double *tau) noexcept = 0;
+  //! The host asked the loop to stop (a callback failed).
+  virtual bool failed() const noexcept { return false; }
 };
 
-//! The virtual user's motor control (armweight.sim.human).
+//! A native arm model (J(2), J(4), J(5)) with its own scratch memory (borrowed).
+class ArmSupport final : public Support {
+ public:
+  ArmSupport(const ArmModel &model, ArmData &data) noexcept : model_(&model), data_(&data) {}
+  void torque(const double *q, double *tau) noexcept override {
+    arm_torque(*model_, *data_, q, tau);
+  }
+
+ private:
+  const ArmModel *model_;
+  ArmData *data_;
+};
+
+//! A multi-DoF device's controller (J's protocols): its own gravity, plus a PID position mode
+//! or a support condition.
+//!
+//! tau = g(q) + PID(q_ref - q), or, with a support, g(q) + b tau_s(q) + (1 - b) PID, where the
+//! blend b rises linearly from 0 to 1 over the hand-over time set by hand_over() (at once when
+//! 0). The PID's integral runs only while the position mode contributes.
+class ArmController final : public Law {
+ public:
+  ArmController(RobotGravity gravity, std::vector<double> kp, std::vector<double> kd,
+                std::vector<double> ki);
+  int joints() const noexcept override { return nq_; }
+  void step(const double *q, const double *dq, const double *force, double dt,
+            double *tau) noexcept override;
+  bool failed() const noexcept override { return support_ != nullptr && support_->failed(); }
+  //! Clears the position mode's integral.
+  void reset() noexcept override { clear_integral(); }
+  //! Position mode (null) or a support (borrowed until replaced).
+  void set_support(Support *support) noexcept { support_ = support; }
+  bool has_support() const noexcept { return support_ != nullptr; }
+  double blend() const noexcept { return blend_; }
+  void set_blend(double blend) noexcept { blend_ = blend; }
+  //! The hand-over of the next stretch [s] (0: at once); its clock starts at the next step.
+  void hand_over(double blend_s) noexcept;
+  //! The position mode's target [rad] (nq values).
+  void set_target(const double *q) noexcept;
+  const std::vector<double> &target() const noexcept { return target_; }
+  //! Targets for the next periods, n x nq, one row per period (copied; not on the real-time
+  //! path); the last row stays the target afterwards.
+  void follow(const double *path, std::size_t n);
+  void clear_integral() noexcept;
+
+ private:
+  RobotGravity gravity_;
+  std::vector<double> kp_, kd_, ki_;
+  int nq_;
+  Support *support_ = nullptr;
+  double blend_ = 1.0, blend_s_ = 0.0;
+  std::size_t blend_step_ = 0;
+  std::vector<double> target_, integral_, position_, support_tau_, path_;
+  std::size_t path_rows_ = 0, path_index_ = 0;
+};
+
+// --- The virtual user ------------------------------------------------------------------------
+
+//! The virtual user's motor control (armweight.sim.human, armweight.sim.arm_protocols).
 class Human {
  public:
   virtual ~Human() = default;
+  //! The plant shape this model fits (human_* sizes).
+  virtual int positions() const noexcept { return 1; }
+  virtual int velocities() const noexcept { return 1; }
+  virtual int torques() const noexcept { return 1; }
+  virtual int drives() const noexcept { return 2; }
   //! Get ready for periods of `dt` [s] (sizes the buffers; not on the real-time path).
   virtual void prepare(double dt) = 0;
   virtual void reset() noexcept = 0;
-  //! One period at time t [s], forearm angle theta [rad] and rate dtheta [rad/s].
-  virtual HumanOutput step(double t, double theta, double dtheta, double dt) noexcept = 0;
-  //! Standard normal draws it needs per period (0 or 1), supplied by the caller per stretch.
+  //! One period at time t [s] from the user's joint state: its torques and neural drives.
+  virtual void step(double t, const double *position, const double *velocity, double dt,
+                    double *torque, double *drive) noexcept = 0;
+  //! Standard normal draws it needs per period, supplied by the caller per stretch.
   virtual int draws_per_step() const noexcept { return 0; }
   //! The draws for the next stretch (borrowed until the stretch ends).
   void set_draws(const double *draws) noexcept { draws_ = draws; }
@@ -135,13 +331,14 @@ class Human {
   const double *draws_ = nullptr;
 };
 
-//! A relaxed user: a zero-mean involuntary torque, white noise through a first-order low-pass.
+//! A relaxed elbow: a zero-mean involuntary torque, white noise through a first-order low-pass.
 class RelaxedUser final : public Human {
  public:
   RelaxedUser(double sway_Nm, double sway_bandwidth_hz);
   void prepare(double dt) override;
   void reset() noexcept override { sway_ = 0.0; }
-  HumanOutput step(double t, double theta, double dtheta, double dt) noexcept override;
+  void step(double t, const double *position, const double *velocity, double dt, double *torque,
+            double *drive) noexcept override;
   int draws_per_step() const noexcept override { return sway_Nm_ == 0.0 ? 0 : 1; }
 
  private:
@@ -173,7 +370,7 @@ struct Movement {
   double t = 0.0, target = 0.0, duration = 0.0, load = 0.0;
 };
 
-//! A user who holds postures and points at targets (armweight.sim.human.PointingUser).
+//! An elbow that holds postures and points at targets (armweight.sim.human.PointingUser).
 //!
 //! Plan: minimum-jerk to the aimed target after the reaction time. Feedforward from the
 //! internal model, I^ theta''_plan + g^ m g x_g cos theta_plan, with the load belief g^
@@ -188,7 +385,8 @@ class PointingUser final : public Human {
                double theta_start);
   void prepare(double dt) override;
   void reset() noexcept override;
-  HumanOutput step(double t, double theta, double dtheta, double dt) noexcept override;
+  void step(double t, const double *position, const double *velocity, double dt, double *torque,
+            double *drive) noexcept override;
   //! The LED turns on: the user will move to `aimed` [rad] at `start_time` [s] for
   //! `duration` [s] (the caller drew the end-point error, reaction time and duration).
   void set_target(double aimed, double start_time, double duration);
@@ -216,149 +414,97 @@ class PointingUser final : public Human {
   std::vector<Movement> history_;
 };
 
-//! The ABLE-like 1-DoF plant: addresses into a borrowed MuJoCo model and data.
-struct AblePlant {
-  const mjModel_ *model = nullptr;
-  mjData_ *data = nullptr;
-  int q_qpos = 0, q_dof = 0;        //!< the robot joint
-  int elbow_qpos = -1, elbow_dof = -1;  //!< the human elbow (-1: no user)
-  int force_adr = 0;                //!< cuff_force sensor's first address (normal: +2)
-  int motor_ctrl = 0, muscle_ctrl = -1;
-  double torque_limit_Nm = 20.0;
+//! Gains of PostureUser, per human joint (shoulder x, y, z, elbow, pronation).
+struct PostureGains {
+  std::array<double, 5> kp{}, kd{}, ki{};
+  std::array<double, 5> tone_scale{};  //!< sd of the involuntary torque [N m]
+  double tone_time_constant_s = 0.5;
 };
 
-//! Columns of one logged row, in Loop's order (armweight.sim.loop).
-enum Column : int {
-  kT = 0, kQ, kDq, kF, kTauCmd, kTauMotor, kThetaH, kFTrue, kTauMuscle, kFlexor, kExtensor,
-  kLawMode, kSaturated, kFTarget, kColumns
+//! A whole arm that relaxes or holds a posture (J's protocols, armweight.sim.arm_protocols).
+//!
+//! Always an Ornstein-Uhlenbeck involuntary tone (five draws per period); when holding, a PID
+//! on the posture: the shoulder's quaternion error (mju_subQuat) and the hinge errors.
+class PostureUser final : public Human {
+ public:
+  explicit PostureUser(const PostureGains &gains);
+  int positions() const noexcept override { return 6; }
+  int velocities() const noexcept override { return 5; }
+  int torques() const noexcept override { return 5; }
+  int drives() const noexcept override { return 0; }
+  void prepare(double dt) override;
+  void reset() noexcept override;
+  void step(double t, const double *position, const double *velocity, double dt, double *torque,
+            double *drive) noexcept override;
+  int draws_per_step() const noexcept override { return 5; }
+  //! Relax (tone only), or hold the shoulder quaternion and the two hinge angles.
+  void relax() noexcept;
+  void hold(const double *quat, const double *hinges) noexcept;
+  bool holding() const noexcept { return holding_; }
+
+ private:
+  PostureGains g_;
+  bool holding_ = false;
+  std::array<double, 4> target_quat_{};
+  std::array<double, 2> target_hinges_{};
+  std::array<double, 5> integral_{}, tone_{};
 };
 
-//! The closed loop: law, plant, sensor chain and user, period by period; resumable.
+// --- The loop --------------------------------------------------------------------------------
+
+//! Where each quantity sits in a logged row: [offset, offset + size).
+struct Section {
+  int offset = 0, size = 0;
+};
+
+//! The columns of one logged row, in order; sizes from the plant's shape.
+struct Layout {
+  Section t, q, dq, force, tau_cmd, tau_motor, human_position, human_torque, human_drive,
+      law_mode, saturated, force_target, force_true, record;
+  int columns = 0;
+};
+
+//! The closed loop: law, plant, measurement chain and user, period by period; resumable.
+//!
+//! Per period, at time t: measure q (encoder), dq (filtered backward difference, or the
+//! plant's), the force channels (sensor chains, or an injected reading); the law's torques;
+//! the transport delay; saturation at the plant's limits (a NaN torque becomes 0, flagged);
+//! the user's torques from its joint state; actuate and step MuJoCo `substeps` times; log.
 class Loop {
  public:
-  //! `substeps` MuJoCo steps per control period of `dt` [s]; the law's output is applied
-  //! `delay_samples` periods later; the encoder quantum [rad] (0: none); the velocity
-  //! estimate's low-pass cutoff [Hz].
-  Loop(const AblePlant &plant, const ForceSensorSpec &sensor, double dt, int substeps,
-       int delay_samples, double encoder_resolution_rad, double velocity_cutoff_hz);
-  //! Reset the sensor on the plant's force, the law and the user (the plant is already reset).
-  void start(Law &law, Human &human, double tare_draw) noexcept;
-  //! Run `n` periods; `sensor_draws` holds 2 n standard normal draws (drift, noise per row),
-  //! `human_draws` n x human.draws_per_step(); `force_override`, when not null, n forces [N]
-  //! that replace the sensor's reading where they are not NaN (an injected sensor fault).
-  //! Writes n rows of kColumns into `log` (row major). Returns the rows written (fewer than n
-  //! only when the law failed).
+  Loop(Plant &plant, const Measurement &measurement, double dt, int substeps);
+  const Layout &layout() const noexcept { return layout_; }
+  double dt() const noexcept { return dt_; }
+  const Plant &plant() const noexcept { return *plant_; }
+  //! Throws std::invalid_argument when the law or the user does not fit the plant.
+  void check(const Law &law, const Human &human) const;
+  //! Reset the sensors on the plant's forces, the law and the user (the plant is already
+  //! reset); `tare_draws` one standard normal draw per force channel (null: none).
+  void start(Law &law, Human &human, const double *tare_draws) noexcept;
+  //! Run `n` periods; `sensor_draws` n x 2 forces standard normal draws (drift, noise per
+  //! channel and period; null: none), `human_draws` n x human.draws_per_step();
+  //! `force_override`, when not null, n x forces readings that replace the sensors' where
+  //! they are not NaN (an injected sensor fault). Writes n rows of layout().columns into
+  //! `log` (row major) when it is not null. Returns the periods run (fewer than n only when
+  //! the law failed).
   std::size_t run(Law &law, Human &human, std::size_t n, const double *sensor_draws,
                   const double *human_draws, const double *force_override,
                   double *log) noexcept;
   double encoder(double q) const noexcept;
-  double dt() const noexcept { return dt_; }
 
  private:
-  AblePlant plant_;
-  SensorChain sensor_;
+  Plant *plant_;
+  Measurement measurement_;
+  std::vector<SensorChain> sensors_;
+  Layout layout_;
   double dt_;
   int substeps_;
-  double resolution_, velocity_alpha_;
-  double q_prev_ = 0.0, dq_ = 0.0;
-  std::vector<double> pending_;  // ring of the delayed torques
+  double velocity_alpha_ = 0.0;
+  // Per-period scratch, sized at construction.
+  std::vector<double> q_raw_, dq_raw_, q_, q_prev_, dq_, force_true_, force_, tau_cmd_, tau_,
+      tau_motor_, human_position_, human_velocity_, human_torque_, human_drive_;
+  std::vector<double> pending_;  // ring of the delayed torques, delay_samples x joints
   std::size_t pending_head_ = 0;
-};
-
-// --- The ARMin-like plant (J) ----------------------------------------------------------------
-
-//! The torque a support condition adds to the gravity compensation, q -> tau.
-class Support {
- public:
-  virtual ~Support() = default;
-  //! nq torques [N m] at q [rad].
-  virtual void torque(const double *q, double *tau) noexcept = 0;
-  //! The host asked the loop to stop (a callback failed).
-  virtual bool failed() const noexcept { return false; }
-};
-
-//! A native arm model (J(2), J(4), J(5)) with its own scratch memory (borrowed).
-class ArmSupport final : public Support {
- public:
-  ArmSupport(const ArmModel &model, ArmData &data) noexcept : model_(&model), data_(&data) {}
-  void torque(const double *q, double *tau) noexcept override {
-    arm_torque(*model_, *data_, q, tau);
-  }
-
- private:
-  const ArmModel *model_;
-  ArmData *data_;
-};
-
-//! Addresses of the ARMin-like plant in a borrowed MuJoCo model and data (armweight.sim.armin).
-struct ArmPlantSpec {
-  const mjModel_ *model = nullptr;
-  mjData_ *data = nullptr;
-  std::vector<int> robot_qpos, robot_dof, actuators;  //!< per robot joint, URDF order
-  int ball_qpos = 0;                 //!< the human shoulder's quaternion (4 values)
-  std::array<int, 5> human_dof{};    //!< shoulder (3), elbow, pronation
-  std::array<int, 2> hinge_qpos{};   //!< elbow, pronation
-  std::array<int, 12> sensor_index{};  //!< force, torque of each cuff in SEGMENTS order
-  int upper_arm_body = 0;            //!< the human upper arm's body (its xmat is logged)
-};
-
-//! Gains of the robot's position mode and of the user's posture control (armweight.sim).
-struct ArmGains {
-  std::vector<double> kp, kd, ki;       //!< robot, per joint
-  std::vector<double> limits;           //!< robot torque limits [N m], per joint
-  std::array<double, 5> human_kp{}, human_kd{}, human_ki{};
-  std::array<double, 5> tone_scale{};   //!< sd of the involuntary torque [N m]
-  double tone_time_constant_s = 0.5;
-};
-
-//! The robot controller, the user and the log around one ARMin-like plant, period by period.
-//!
-//! Per period: tau = g(q) + position mode (PID to the target) or, with a support, the support's
-//! torque blended in from the position mode over blend_s; clipped to the limits. The user adds
-//! an Ornstein-Uhlenbeck tone and, when holding, a PID on its posture (quaternion error of the
-//! shoulder, hinge errors). Logged after the MuJoCo steps: t, q, tau, the cuff wrenches (by the
-//! user on the robot), the upper arm's orientation, the user's torques.
-class ArmLoop {
- public:
-  ArmLoop(const ArmPlantSpec &plant, RobotGravity gravity, const ArmGains &gains, double dt,
-          int substeps);
-  int nq() const noexcept { return nq_; }
-  //! Columns of one logged row: 1 + 2 nq + 12 + 9 + 5.
-  int columns() const noexcept { return 1 + 2 * nq_ + 12 + 9 + 5; }
-  //! Position mode (null) or a support (borrowed until replaced).
-  void set_support(Support *support) noexcept { support_ = support; }
-  bool has_support() const noexcept { return support_ != nullptr; }
-  double blend() const noexcept { return blend_; }
-  void set_blend(double blend) noexcept { blend_ = blend; }
-  //! The position mode's target [rad] (nq values) and its integral.
-  void set_target(const double *q) noexcept;
-  const std::vector<double> &target() const noexcept { return target_; }
-  void clear_integral() noexcept;
-  //! The user relaxes (tone only) or holds the posture (shoulder quaternion, hinge angles).
-  void relax() noexcept;
-  void hold(const double *quat, const double *hinges) noexcept;
-  //! Run n periods. `path`, when not null, gives the target of each period (n x nq); blend_s
-  //! the support's hand-over [s] (0: at once); tone_draws n x 5 standard normal draws; `log`
-  //! (n x columns(), row major) may be null. Returns the periods run (fewer only on failure).
-  std::size_t run(std::size_t n, const double *path, double blend_s, const double *tone_draws,
-                  double *log) noexcept;
-
- private:
-  void human_torque(const double *draws, double *out) noexcept;
-
-  ArmPlantSpec plant_;
-  RobotGravity gravity_;
-  ArmGains gains_;
-  double dt_;
-  int substeps_, nq_;
-  Support *support_ = nullptr;
-  double blend_ = 1.0;
-  std::vector<double> target_, integral_, q_, dq_, tau_, position_, support_tau_;
-  // The user.
-  bool holding_ = false;
-  std::array<double, 4> target_quat_{};
-  std::array<double, 2> target_hinges_{};
-  std::array<double, 5> human_integral_{}, tone_{}, human_{};
 };
 
 //! MuJoCo's library version this core was compiled against (mjVERSION_HEADER).

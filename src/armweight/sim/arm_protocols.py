@@ -163,25 +163,33 @@ _TONE_SHARE = (1.0, 1.0, 1.0, 0.5, 0.2)
 
 
 class _Human:
-    """The user's posture controller: relaxed (tone only) or holding a target posture.
+    """The user's posture control: relaxed (tone only) or holding a target posture.
 
-    The controller steps in the native loop (``cpp/src/sim.cpp``, ``ArmLoop``): an
+    The model steps in the native loop (``cpp/src/sim.cpp``, ``PostureUser``): an
     Ornstein–Uhlenbeck tone (0.5 s time constant) and, when holding, a PID on the posture. This
     is its face: the tone's draws come from ``rng``, five per period.
     """
 
-    def __init__(self, loop, rng):
-        self._loop, self.rng = loop, rng
-        self.holding = False
+    def __init__(self, tone_scale, rng):
+        gains = (np.array(_HUMAN_KP), np.array(_HUMAN_KD), np.array(_HUMAN_KI))
+        self.native = _core.PostureUser(*gains, np.asarray(tone_scale, dtype=float))
+        self.rng = rng
+
+    @property
+    def holding(self) -> bool:
+        return self.native.holding
 
     def relax(self):
-        self.holding = False
-        self._loop.relax()
+        self.native.relax()
 
     def hold(self, quat, hinges):
-        self.holding = True
-        self._loop.hold(np.ascontiguousarray(quat, dtype=float),
-                        np.ascontiguousarray(hinges, dtype=float))  # fmt: skip
+        self.native.hold(np.ascontiguousarray(quat, dtype=float),
+                         np.ascontiguousarray(hinges, dtype=float))  # fmt: skip
+
+
+#: Each cuff's six wrench channels as the controller's loop sees them: the true wrench (J's
+#: compensation reads no force; the recording's sensor errors are added by ``WrenchSensor``).
+_IDEAL_CHANNEL = (np.inf, 0.0, 0.0, 0.0, np.inf)
 
 
 class _Session:
@@ -200,25 +208,25 @@ class _Session:
         self.kd, self.ki = 0.05 * self.kp, 4.0 * self.kp
         self.limits = limits
         plant = self.plant
+        qpos, dof, actuators, ball, human_dof, hinges, sensors, upper_arm = plant.native_addresses()
+        ints = [np.asarray(a, dtype=np.int64) for a in (qpos, dof, actuators)]
         try:
-            self._loop = _core.ArmLoop(
-                plant.model._address,
-                plant.data._address,
-                *(np.asarray(a, dtype=np.int64) for a in plant.native_addresses()[:3]),
-                plant.native_addresses()[3],
-                *(np.asarray(a, dtype=np.int64) for a in plant.native_addresses()[4:7]),
-                plant.native_addresses()[7],
-                str(robot.urdf),
-                tuple(float(g) for g in robot.gravity),
-                self.kp, self.kd, self.ki, limits,
-                np.array(_HUMAN_KP), np.array(_HUMAN_KD), np.array(_HUMAN_KI),
-                participant.tone_Nm * np.array(_TONE_SHARE),
-                self.dt,
-                steps,
+            self._plant = _core.ArmPlant(
+                plant.model._address, plant.data._address, *ints, limits, ball,
+                np.asarray(human_dof, dtype=np.int64), np.asarray(hinges, dtype=np.int64),
+                np.asarray(sensors, dtype=np.int64), upper_arm,
             )  # fmt: skip
+            self._controller = _core.ArmController(
+                str(robot.urdf), tuple(float(g) for g in robot.gravity), self.kp, self.kd, self.ki
+            )
+            self._loop = _core.Loop(self._plant, self.dt, steps, 0, 0.0, 0.0,
+                                    [_IDEAL_CHANNEL] * self._plant.forces)  # fmt: skip
         except ValueError as error:
             raise ArmweightError(str(error)) from None
-        self.human = _Human(self._loop, np.random.default_rng([seed, 77]))
+        self.human = _Human(participant.tone_Nm * np.array(_TONE_SHARE),
+                            np.random.default_rng([seed, 77]))  # fmt: skip
+        self._loop.start(self._controller, self.human.native, None)
+        self._layout = self._loop.layout
         self.target = np.asarray(strap_pose, dtype=float)
         self._support = None
         self.chunks = []  # (log array, labels) per logged stretch
@@ -226,11 +234,11 @@ class _Session:
     @property
     def target(self) -> np.ndarray:
         """The position mode's target [rad] (a copy)."""
-        return np.array(self._loop.target)
+        return np.array(self._controller.target)
 
     @target.setter
     def target(self, q) -> None:
-        self._loop.target = np.ascontiguousarray(q, dtype=float)
+        self._controller.target = np.ascontiguousarray(q, dtype=float)
 
     @property
     def support(self):
@@ -241,30 +249,33 @@ class _Session:
     @support.setter
     def support(self, support) -> None:
         self._support = support
-        self._loop.set_support(_native_support(support))
+        self._controller.set_support(_native_support(support))
 
     @property
     def blend(self) -> float:
         """How far the hand-over from position control to the support has gone, in [0, 1]."""
-        return self._loop.blend
+        return self._controller.blend
 
     @blend.setter
     def blend(self, value) -> None:
-        self._loop.blend = float(value)
+        self._controller.blend = float(value)
 
     def clear_integral(self) -> None:
         """Reset the position mode's integral."""
-        self._loop.clear_integral()
+        self._controller.clear_integral()
 
     def run(self, duration, *, path=None, blend_s=0.0, log=True, labels=()):
         n = max(1, round(duration / self.dt))
-        targets = None
         if path is not None:  # every period's target at once: path maps s (n,) to (n, nq)
             s = np.minimum(1.0, np.arange(1, n + 1) / n)
-            targets = np.ascontiguousarray(path(s), dtype=float)
+            self._controller.follow(np.ascontiguousarray(path(s), dtype=float))
+        self._controller.hand_over(float(blend_s))
         draws = self.human.rng.standard_normal((n, 5))
         table = np.empty((n, self._loop.columns)) if log else None
-        self._loop.run(n, targets, float(blend_s), draws, table)
+        try:
+            self._loop.run(self._controller, self.human.native, n, None, draws, None, table)
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
         if log:
             self.chunks.append((table, tuple(labels)))
         # The study's progress bar counts simulated seconds (a no-op outside an executor).
@@ -283,12 +294,21 @@ class _Session:
     def frame(self, label_names, sensor, rng) -> pd.DataFrame:
         robot, nq = self.robot, self.robot.nq
         table = np.concatenate([table for table, _ in self.chunks])
-        t = table[:, 0]
+        layout = self._layout
+
+        def section(name):
+            offset, size = layout[name]
+            return table[:, offset : offset + size]
+
+        # A row pairs the period's torques with the state at the period's end (the plant's
+        # record): t is stamped there too.
+        t = section("t")[:, 0]
         columns = {"t": t - t[0] + self.dt}
-        q, tau = table[:, 1 : 1 + nq], table[:, 1 + nq : 1 + 2 * nq]
-        wrenches = table[:, 1 + 2 * nq : 13 + 2 * nq]
-        rotations = table[:, 13 + 2 * nq : 22 + 2 * nq].reshape(-1, 3, 3)
-        human = table[:, 22 + 2 * nq :]
+        record = section("record")
+        q, tau = record[:, :nq], section("tau_motor")
+        wrenches = record[:, nq : nq + 12]
+        rotations = record[:, nq + 12 : nq + 21].reshape(-1, 3, 3)
+        human = section("human_torque")
         for j, name in enumerate(robot.joint_names):
             columns[f"q_{name}"] = q[:, j]
         for j, name in enumerate(robot.joint_names):

@@ -53,6 +53,28 @@ _COLUMNS = (
 )
 
 
+def _column_index(layout) -> dict:
+    """Each logged column's index in a row of the native loop (its ``layout`` of sections)."""
+    sections = {
+        "t": "t",
+        "q": "q",
+        "dq": "dq",
+        "F": "force",
+        "tau_cmd": "tau_cmd",
+        "tau_motor": "tau_motor",
+        "theta_h": "human_position",
+        "F_true": "force_true",
+        "tau_muscle": "human_torque",
+        "flexor_drive": "human_drive",
+        "law_mode": "law_mode",
+        "saturated": "saturated",
+        "F_target": "force_target",
+    }
+    index = {name: layout[section][0] for name, section in sections.items()}
+    index["extensor_drive"] = layout["human_drive"][0] + 1
+    return {column: index[column] for column in _COLUMNS}
+
+
 @dataclass
 class SimulationLog:
     """Time series of a closed-loop run, one row per control period.
@@ -142,20 +164,23 @@ class ClosedLoop:
         self.encoder_resolution_rad = float(encoder_resolution_rad)
         sensor = plant.robot.sensor
         try:
+            # The loop borrows the native plant, which borrows MuJoCo's model and data: the
+            # Python plant (kept as self.plant) owns them.
+            native_plant = _core.AblePlant(plant.model._address, plant.data._address,
+                                           plant.native_addresses())  # fmt: skip
             self._native = _core.Loop(
-                plant.model._address,
-                plant.data._address,
-                plant.native_addresses(),
-                (sensor.cutoff_hz, sensor.noise_N, sensor.bias_drift_N_sqrt_s,
-                 sensor.tare_error_N, sensor.range_N),
+                native_plant,
                 self.dt,
                 substeps,
                 self.delay_samples,
                 self.encoder_resolution_rad,
                 float(velocity_cutoff_hz),
+                [(sensor.cutoff_hz, sensor.noise_N, sensor.bias_drift_N_sqrt_s,
+                  sensor.tare_error_N, sensor.range_N)],
             )  # fmt: skip
         except ValueError as error:
             raise ArmweightError(str(error)) from None
+        self._column_index = _column_index(self._native.layout)
         self._sensor_rng = np.random.default_rng([seed, 1])
         self.log = SimulationLog(columns={c: [] for c in _COLUMNS})
         self._label_values: dict = {}
@@ -188,7 +213,7 @@ class ClosedLoop:
         tare = float(self._sensor_rng.standard_normal())
         self.human.reset()
         try:
-            self._native.start(self.law, self.human, tare)
+            self._native.start(self.law, self.human, np.array([tare]))
         except ValueError as error:
             raise ArmweightError(str(error)) from None
         self._period = 0
@@ -219,13 +244,16 @@ class ClosedLoop:
         if not self._started:
             raise ArmweightError("call start(q0) before run()")
         n = round(duration_s * self.rate_hz)
-        table = np.empty((n, len(_COLUMNS)))
+        table = np.empty((n, self._native.columns))
         sensor_draws = self._sensor_rng.standard_normal((n, 2))
         human_draws = self.human.draws(n)
-        self._native.run(self.law, self.human, sensor_draws, human_draws, self._override(n),
-                         table)  # fmt: skip
+        try:
+            self._native.run(self.law, self.human, n, sensor_draws, human_draws,
+                             self._override(n), table)  # fmt: skip
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
         self._period += n
-        for j, column in enumerate(_COLUMNS):
+        for column, j in self._column_index.items():
             self.log.columns[column].append(table[:, j])
         for name in set(self._label_values) | set(labels):
             default = -1 if name in ("pose", "movement") else np.nan
