@@ -277,6 +277,23 @@ def test_the_control_period_must_be_a_multiple_of_the_time_step():
         ClosedLoop(AblePlant(ROBOT, None), _StepLaw(), RelaxedUser(), rate_hz=1300.0)
 
 
+def test_a_coarser_time_step_identifies_the_same_robot_and_a_bad_one_is_refused():
+    from armweight.identify.robot import identify_robot
+
+    # V(14) identified on the same excitation at MuJoCo steps of 0.25 ms and 0.5 ms (the
+    # study's): the discretisation moves the gravity and friction terms by < 1 %.
+    fits = []
+    for step in (2.5e-4, 5e-4):
+        run = simulate_robot_excitation(duration_s=20.0, timestep=step, seed=3)
+        fits.append(identify_robot(run.t, run.q, run.data["tau_motor"].to_numpy()).to_params())
+    for name in ("inertia_kgm2", "gravity_cos_Nm", "viscous_Nms_rad", "coulomb_Nm"):
+        assert fits[1][name] == pytest.approx(fits[0][name], rel=0.01), name
+    with pytest.raises(ArmweightError, match="multiple"):
+        simulate_robot_excitation(duration_s=10.0, timestep=3e-4)
+    with pytest.raises(ArmweightError, match="time step must be finite and > 0"):
+        AblePlant(ROBOT, None, timestep=0.0)
+
+
 def test_the_transparent_law_falls_back_after_a_sustained_fault():
     law = TransparentLaw(RobotCompensation(gravity_cos_Nm=1.5), hold_samples=5)
     healthy = law.step(q=0.0, dq=0.0, F=0.0, dt=1e-3)

@@ -54,6 +54,10 @@ def test_the_config_holds_every_setting_and_the_quick_preset_fills_the_rest():
         StudyConfig(participants=2)
     with pytest.raises(ArmweightError, match="hold_s"):
         StudyConfig(hold_s=0.0)
+    assert StudyConfig(able_timestep_s=2.5e-4).to_dict() != settings
+    for step in (3e-4, 0.0, float("nan"), 2e-3):
+        with pytest.raises(ArmweightError, match="able_timestep_s must divide"):
+            StudyConfig(able_timestep_s=step)
 
 
 def test_law_settings_default_to_the_force_law_defaults():

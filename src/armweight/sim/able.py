@@ -281,6 +281,9 @@ class AblePlant:
     def __init__(self, robot: AbleRobot, participant=None, *, timestep=2.5e-4):
         import mujoco
 
+        if not (np.isfinite(timestep) and timestep > 0):
+            raise ArmweightError(f"the MuJoCo time step must be finite and > 0, got {timestep} s")
+
         self._mujoco = mujoco
         self.robot = robot
         self.participant = participant

@@ -231,6 +231,7 @@ def simulate_calibration(
     move_s=2.0,
     rate_hz=1000.0,
     delay_samples=1,
+    timestep=2.5e-4,
     seed=0,
 ) -> Recording:
     """V's identification protocol on the simulated device, with the user relaxed.
@@ -250,6 +251,8 @@ def simulate_calibration(
         Control and logging rate [Hz].
     delay_samples : int, optional
         Loop delay [periods].
+    timestep : float, optional
+        MuJoCo's time step [s] (the control period must be a multiple of it).
     seed : int, optional
         Seed of the sensor noise.
 
@@ -261,7 +264,7 @@ def simulate_calibration(
     if n_poses < 4:
         raise ArmweightError("a calibration needs at least 4 poses (V: 20)")
     robot = robot or AbleRobot()
-    plant = AblePlant(robot, participant)
+    plant = AblePlant(robot, participant, timestep=timestep)
     law = PositionLaw(nominal_compensation(robot))
     loop = ClosedLoop(plant, law, RelaxedUser(seed=seed), rate_hz=rate_hz,
                       delay_samples=delay_samples, seed=seed)  # fmt: skip
@@ -297,6 +300,7 @@ def simulate_block(
     rate_hz=1000.0,
     delay_samples=1,
     load_belief=1.0,
+    timestep=2.5e-4,
     seed=0,
 ):
     """A block of V's pointing task under a law, then the static holds at the three targets.
@@ -323,6 +327,8 @@ def simulate_block(
     load_belief : float, optional
         The user's initial belief of how much of their arm's weight they carry (1: they have
         just come from transparent mode or from outside the robot).
+    timestep : float, optional
+        MuJoCo's time step [s] (the control period must be a multiple of it).
     seed : int, optional
         Seed of the user's variability and of the sensor noise.
 
@@ -345,7 +351,7 @@ def simulate_block(
             "armweight.control.make_law(name, params=, robot=, ...)"
         )
     robot = robot or AbleRobot()
-    plant = AblePlant(robot, participant)
+    plant = AblePlant(robot, participant, timestep=timestep)
     rate = rate_hz
     targets = V_TARGETS_RAD
 
@@ -406,6 +412,7 @@ def simulate_robot_excitation(
     duration_s=60.0,
     rate_hz=1000.0,
     delay_samples=1,
+    timestep=2.5e-4,
     seed=0,
 ) -> Recording:
     """The robot alone on an exciting trajectory, to identify V(14).
@@ -424,6 +431,8 @@ def simulate_robot_excitation(
         Control and logging rate [Hz], at least 100.
     delay_samples : int, optional
         Loop delay [periods].
+    timestep : float, optional
+        MuJoCo's time step [s] (the control period must be a multiple of it).
     seed : int, optional
         Seed of the phases and of the sensor noise.
 
@@ -437,7 +446,7 @@ def simulate_robot_excitation(
         raise ArmweightError("a robot excitation lasts at least 10 s at 100 Hz or more")
     check_seed(seed)
     rng = np.random.default_rng([seed, 4])
-    plant = AblePlant(robot, None)
+    plant = AblePlant(robot, None, timestep=timestep)
     law = PositionLaw(nominal_compensation(robot))
     loop = ClosedLoop(plant, law, RelaxedUser(sway_Nm=0.0), rate_hz=rate_hz,
                       delay_samples=delay_samples, seed=seed)  # fmt: skip

@@ -96,6 +96,12 @@ class StudyConfig:
         Stroke-like participants of J's workspace study (J: 3).
     able : AbleRobot
         The ABLE-like elbow (:class:`armweight.sim.able.AbleRobot`).
+    able_timestep_s : float
+        MuJoCo's time step of the ABLE-like plant [s]; the 1 kHz control period must be a
+        whole multiple of it. 5e-4 s, twice the simulator's default of 2.5e-4 s: at N = 19 it
+        moves no per-participant mean of the study by more than 0.16 of its standard error
+        over participants (tracking, static and kinematic figures, EMG, identification;
+        ``docs/simulator.md``), and halves the plant's cost.
     laws : LawSettings
         Gains and limits of every V law.
     arm_urdf, arm_device : str, optional
@@ -114,6 +120,7 @@ class StudyConfig:
     static_hold_s: float = 5.0
     stroke_participants: int = 3
     able: AbleRobot = field(default_factory=AbleRobot)
+    able_timestep_s: float = 5e-4
     laws: LawSettings = field(default_factory=LawSettings)
     arm_urdf: str | None = None
     arm_device: str | None = None
@@ -142,6 +149,12 @@ class StudyConfig:
         ):
             if not getattr(self, name) > 0:
                 raise ArmweightError(f"{name} must be > 0 s, got {getattr(self, name)}")
+        substeps = 1e-3 / self.able_timestep_s if self.able_timestep_s > 0 else 0.0
+        if not (substeps >= 1 and abs(substeps - round(substeps)) < 1e-9):
+            raise ArmweightError(
+                "able_timestep_s must divide the 1 kHz control period (1e-3 s, 5e-4 s, "
+                f"2.5e-4 s, ...), got {self.able_timestep_s} s"
+            )
 
     def with_(self, **changes) -> "StudyConfig":
         """A copy with some fields changed (the preset fills the ones set to ``None``)."""

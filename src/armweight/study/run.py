@@ -96,7 +96,7 @@ def _identify_robot(config):
     from armweight.identify.robot import identify_robot
     from armweight.sim.protocols import simulate_robot_excitation
 
-    run = simulate_robot_excitation(config.able, seed=config.seed)
+    run = simulate_robot_excitation(config.able, timestep=config.able_timestep_s, seed=config.seed)
     return identify_robot(run.t, run.q, run.data["tau_motor"].to_numpy()).to_params()
 
 
@@ -123,8 +123,9 @@ def run_v(config: StudyConfig, executor, stages: Stages) -> VOutcome:
     robot = stages.run("v_robot", {"study": base}, lambda: _identify_robot(config))
     # The three sessions' calibrations are independent: one map keeps every worker busy.
     sessions = (1, 2, 3)
+    device = {"able": config.able, "timestep": config.able_timestep_s}
     items = [
-        IdentificationItem(seed=s, session=n, hold_s=config.calibration_hold_s, able=config.able)
+        IdentificationItem(seed=s, session=n, hold_s=config.calibration_hold_s, **device)
         for n in sessions
         for s in config.seeds(n)
     ]
@@ -148,6 +149,7 @@ def run_v(config: StudyConfig, executor, stages: Stages) -> VOutcome:
         "static_hold_s": config.static_hold_s,
         "gains": config.laws.gains(),
         "able": config.able,
+        "timestep": config.able_timestep_s,
     }
 
     def blocks(session, law, ff):

@@ -56,12 +56,15 @@ class IdentificationItem:
         Hold of each calibration pose [s] (V: 5 s).
     able : AbleRobot
         The device.
+    timestep : float
+        The device's MuJoCo time step [s] (:attr:`StudyConfig.able_timestep_s`).
     """
 
     seed: int
     session: int
     hold_s: float = 5.0
     able: AbleRobot = field(default_factory=AbleRobot)
+    timestep: float = 2.5e-4
 
 
 @dataclass(frozen=True)
@@ -103,7 +106,8 @@ def identification_task(item: IdentificationItem) -> IdentificationResult:
     from armweight.sim.protocols import simulate_calibration
 
     participant = sample_participant(item.seed, _population(item.session))
-    rec = simulate_calibration(participant, item.able, hold_s=item.hold_s, seed=item.seed)
+    rec = simulate_calibration(participant, item.able, hold_s=item.hold_s,
+                               timestep=item.timestep, seed=item.seed)  # fmt: skip
     identification = identify_sagittal(rec)
     tables = analyze_calibration(rec, identification=identification)
     truth = rec.meta.extra["truth"]
@@ -141,6 +145,8 @@ class BlockItem:
     gains : dict
         :meth:`LawSettings.gains`.
     able : AbleRobot
+    timestep : float
+        The device's MuJoCo time step [s].
     """
 
     seed: int
@@ -153,6 +159,7 @@ class BlockItem:
     static_hold_s: float
     gains: dict
     able: AbleRobot = field(default_factory=AbleRobot)
+    timestep: float = 2.5e-4
 
 
 @dataclass(frozen=True)
@@ -188,6 +195,7 @@ def _block(participant, law, name, item, order):
         law_name=name,
         n_movements=item.movements,
         static_hold_s=item.static_hold_s,
+        timestep=item.timestep,
         seed=item.seed * 7 + order,
     )
 
@@ -229,6 +237,8 @@ class ValidationItem:
     static_hold_s : float
     gains : dict
     able : AbleRobot
+    timestep : float
+        The device's MuJoCo time step [s].
     """
 
     seed: int
@@ -240,6 +250,7 @@ class ValidationItem:
     static_hold_s: float
     gains: dict
     able: AbleRobot = field(default_factory=AbleRobot)
+    timestep: float = 2.5e-4
 
 
 @dataclass(frozen=True)
