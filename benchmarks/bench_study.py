@@ -7,9 +7,10 @@
   Aim (issue 13): at most 1.5.
 - ``study_quick_serial``: the whole main job (``armweight study --quick``: V and J, 3
   participants per session, serial, into a temporary folder) against bare ``mj_step`` over the
-  study's simulated seconds, each plant's at its own bare speed (V's on the ABLE-like plant with
-  a user, J's on the ARMin-like one): the cost of everything that is not MuJoCo stepping (the
-  laws, the users, identification, statistics, figures, the report). Aim (issue 13): at most 1.5.
+  study's simulated seconds, each plant's at its own bare speed and the study's time step (V's
+  on the ABLE-like plant with a user, J's on the ARMin-like one): the cost of everything that
+  is not MuJoCo stepping (the laws, the users, identification, statistics, figures, the
+  report). Aim (issue 13): at most 1.5.
   The simulated seconds per wall second are printed.
 """
 
@@ -46,8 +47,8 @@ def _armin_bare(robot, participant) -> float:
     return _bare_per_simulated_second(plant.model, plant.data)
 
 
-def _able_bare() -> float:
-    plant = AblePlant(AbleRobot(), sample_participant(0))
+def _able_bare(timestep) -> float:
+    plant = AblePlant(AbleRobot(), sample_participant(0), timestep=timestep)
     plant.reset(0.0)
     return _bare_per_simulated_second(plant.model, plant.data)
 
@@ -78,7 +79,9 @@ def run():
         tables = run_study(folder, config, SerialExecutor(progress=False), log=lambda _: None)
         wall = time.perf_counter() - start
     by_plant = tables["simulated_s_by_plant"]
-    study_bare = by_plant["able"] * _able_bare() + by_plant["armin"] * armin_bare
+    # Each plant at the study's own time step (the ABLE-like one: StudyConfig.able_timestep_s).
+    able_bare = _able_bare(config.able_timestep_s)
+    study_bare = by_plant["able"] * able_bare + by_plant["armin"] * armin_bare
     total = by_plant["able"] + by_plant["armin"]
     print(f"  study --quick: {total:.0f} s simulated ({by_plant['able']:.0f} ABLE, "
           f"{by_plant['armin']:.0f} ARMin) in {wall:.0f} s wall, {total / wall:.1f} simulated "

@@ -186,7 +186,11 @@ def workspace_boundary(x, y=None, *, shrink=0.5) -> shapely.Polygon:
     rank = max(int(np.ceil((1.0 - float(shrink)) * len(spectrum))), 1)
     alpha = spectrum[rank - 1]
     kept = points[triangles[radii <= alpha]]
-    region = shapely.union_all(shapely.polygons(np.concatenate([kept, kept[:, :1]], axis=1)))
+    # Delaunay triangles share their edges exactly: a valid coverage, whose union GEOS
+    # computes from the edges alone (an order of magnitude faster than a general union).
+    region = shapely.coverage_union_all(
+        shapely.polygons(np.concatenate([kept, kept[:, :1]], axis=1))
+    )
     if region.geom_type != "Polygon":  # one edge-connected region by construction
         raise ArmweightError(f"the workspace outline came out as a {region.geom_type}")
     return shapely.Polygon(region.exterior)

@@ -236,21 +236,14 @@ def _holding_ranking(tables):
 
 
 def _dunnett(method):
+    # The contrast of the study's statistics (stats_mei, the mixed model of MEI on method and
+    # pose with Dunnett's adjustment against Equilibrium): the headline quotes that table.
     def compute(tables):
-        from armweight.evaluate.statistics import dunnett_contrasts, mixed_model
-
-        mei = _get(tables, "mei")
-        if mei is None or mei["subject"].nunique() < 3:
+        stats = _get(tables, "stats_mei")
+        if stats is None:
             return None
-        if not {"equilibrium", method} <= set(mei["method"]):
-            return None
-        data = mei.rename(columns={"mei": "MEI"})
-        fit = mixed_model(
-            data, dv="MEI", fixed=("method", "pose"), group="subject", reference="equilibrium"
-        )
-        contrasts = dunnett_contrasts(fit, factor="method", reference="equilibrium")
-        for _, r in contrasts.iterrows():
-            if method not in (r["A"], r["B"]):
+        for _, r in stats[stats["test"] == "dunnett"].iterrows():
+            if {r["A"], r["B"]} != {method, "equilibrium"}:
                 continue
             sign = 1.0 if r["B"] == "equilibrium" else -1.0  # method − equilibrium
             low, high = sorted((sign * r["CI95_low"], sign * r["CI95_high"]))
