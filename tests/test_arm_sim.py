@@ -119,6 +119,31 @@ def test_the_sensors_give_the_users_wrench_on_the_robot():
     assert down < -0.5 * participant.arm_mass_kg * 9.81
 
 
+def test_the_cuff_sensors_add_their_noise_and_a_session_bias_in_the_loop():
+    """J's compensation reads no force, so the sensor cannot change the motion: two runs with
+    the same seed differ only by the sensor's errors, whose statistics are its spec."""
+    participant = sample_arm_participant(1)
+    sensor = WrenchSensor(force_noise_N=0.08, torque_noise_Nm=0.004, force_bias_N=0.05,
+                          torque_bias_Nm=0.003)  # fmt: skip
+    poses = [J_EFFICACY_POSES_DEG["P1"]]
+    runs = []
+    for s in (WrenchSensor(0.0, 0.0, 0.0, 0.0), sensor):
+        runs.append(simulate_arm_calibration(participant, poses=poses, hold_s=4.0, sensor=s,
+                                             seed=7).data)  # fmt: skip
+    q = [f"q_{j}" for j in ROBOT.joint_names]
+    np.testing.assert_array_equal(runs[0][q].to_numpy(), runs[1][q].to_numpy())
+    for segment in SEGMENTS:
+        columns = wrench_columns(ROBOT.cuffs[segment])
+        error = runs[1][columns].to_numpy() - runs[0][columns].to_numpy()
+        noise = np.r_[np.full(3, 0.08), np.full(3, 0.004)]
+        # The sd of n ≈ 6000 white samples is within 5 % of sigma (its relative se is 0.9 %).
+        np.testing.assert_allclose(error.std(axis=0), noise, rtol=0.05)
+        # The bias is constant over the session: the error's mean moves only by noise / sqrt(n).
+        halves = np.array_split(error, 2)
+        tolerance = 5 * noise / np.sqrt(len(error) / 2)
+        assert np.all(np.abs(halves[0].mean(axis=0) - halves[1].mean(axis=0)) < tolerance)
+
+
 def _exact_support_residual(cuff):
     participant = _ideal(sample_arm_participant(2))
     model = _true_model(participant)

@@ -1,6 +1,7 @@
 """The simulator's closed loop reproduces its stored trajectories (tests/data/loop_vectors).
 
-The vectors were written by the Python loop before the native one replaced it (issue 13). Each
+The vectors were written by the Python loop before the native one replaced it (issue 13); the two
+ARMin-like cases were regenerated once since, after a check of the change (README.md). Each
 case reruns the same public protocol (``simulate_block``, ``simulate_calibration``,
 ``simulate_robot_excitation``) with the same seeds, and every stored column must match: the
 trajectory (t, q, dq), the force the law saw, the torques, the law's target and codes, the

@@ -1,5 +1,6 @@
 // The simulator's closed loop; see sim.hpp. The arithmetic follows the order of the operations
-// of the Python loops it replaced (tests/data/loop_vectors), so that both agree to 1e-9.
+// of the Python loops it replaced (tests/data/loop_vectors/README.md), so that both agree to
+// 1e-9.
 #include "armweight/sim.hpp"
 
 #include <mujoco/mujoco.h>
@@ -63,7 +64,7 @@ PlantShape arm_shape(const ArmAddresses &a) {
   s.human_velocity = 5;
   s.human_torques = 5;
   s.human_drives = 0;
-  s.record = s.joints + 12 + 9;
+  s.record = 9;
   return s;
 }
 
@@ -162,12 +163,8 @@ void ArmPlant::actuate(const double *tau, const double *human) noexcept {
 }
 
 void ArmPlant::record(double *out) const noexcept {
-  const mjData *d = data();
-  for (int adr : a_.robot_qpos) *out++ = d->qpos[adr];
-  wrenches(out);
-  out += 12;
-  const mjtNum *R = d->xmat + 9 * a_.upper_arm_body;
-  for (int c = 0; c < 9; ++c) *out++ = R[c];
+  const mjtNum *R = data()->xmat + 9 * a_.upper_arm_body;
+  for (int c = 0; c < 9; ++c) out[c] = R[c];
 }
 
 // --- SensorChain -----------------------------------------------------------------------------
@@ -714,10 +711,10 @@ std::size_t Loop::run(Law &law, Human &human, std::size_t n, const double *senso
       row[L.saturated.offset] = saturated ? 1.0 : 0.0;
       row[L.force_target.offset] = law.force_target();
       copy(force_true_, row + L.force_true.offset);
+      plant_->record(row + L.record.offset);
     }
     plant_->actuate(tau_motor_.data(), human_torque_.data());
     for (int s = 0; s < substeps_; ++s) mj_step(m, d);
-    if (row != nullptr) plant_->record(row + L.record.offset);
   }
   return n;
 }

@@ -39,14 +39,14 @@ struct PlantShape {
   int human_velocity = 1;  //!< the user's joint rates
   int human_torques = 1;   //!< the user's torques the plant applies
   int human_drives = 2;    //!< the user's neural drives (logged for the EMG; not applied)
-  int record = 0;          //!< values the plant logs at the end of a period
+  int record = 0;          //!< values the plant logs besides the loop's columns
 };
 
 //! A MuJoCo device with its user, as the loop sees it (model and data borrowed).
 //!
-//! The loop reads the true state (sense, human_state) at the start of a period, applies the
-//! torques (actuate), steps MuJoCo, and lets the plant log what it wants from the end of the
-//! period (record). A new device is a new Plant: its addresses into the model, nothing else.
+//! The loop reads the true state (sense, human_state) at the start of a period, lets the plant
+//! log what it wants besides (record, at the same instant), applies the torques (actuate) and
+//! steps MuJoCo. A new device is a new Plant: its addresses into the model, nothing else.
 class Plant {
  public:
   virtual ~Plant() = default;
@@ -63,7 +63,8 @@ class Plant {
   virtual void human_state(double *position, double *velocity) const noexcept = 0;
   //! Hold the motor torques [N m] and the user's torques over the next period.
   virtual void actuate(const double *tau, const double *human) noexcept = 0;
-  //! What the plant logs once the period's MuJoCo steps are done (shape().record values).
+  //! What the plant logs at the start of a period besides the loop's columns
+  //! (shape().record values).
   virtual void record(double * /*out*/) const noexcept {}
 
  protected:
@@ -111,10 +112,8 @@ struct ArmAddresses {
 };
 
 //! The ARMin-like plant (J): nq joints, the two cuffs' wrenches (12 channels, by the user on
-//! the robot), the user's shoulder (ball), elbow and pronation.
-//!
-//! It records, at the end of each period, the joint angles, the cuff wrenches and the upper
-//! arm's orientation: J's recordings pair a period's torque with the state it produced.
+//! the robot, in the cuff frames), the user's shoulder (ball), elbow and pronation. It records
+//! the upper arm's orientation (for the anatomical components of the user's torques).
 class ArmPlant final : public Plant {
  public:
   ArmPlant(const mjModel_ *model, mjData_ *data, const ArmAddresses &addresses);
@@ -123,7 +122,7 @@ class ArmPlant final : public Plant {
   //! the shoulder's angular velocity (3), elbow and pronation rates.
   void human_state(double *position, double *velocity) const noexcept override;
   void actuate(const double *tau, const double *human) noexcept override;
-  //! q (nq), the cuff wrenches (12), the upper arm's rotation matrix (9, row major).
+  //! The upper arm's rotation matrix in the base frame (9, row major).
   void record(double *out) const noexcept override;
 
  private:
@@ -469,7 +468,9 @@ struct Layout {
 //! Per period, at time t: measure q (encoder), dq (filtered backward difference, or the
 //! plant's), the force channels (sensor chains, or an injected reading); the law's torques;
 //! the transport delay; saturation at the plant's limits (a NaN torque becomes 0, flagged);
-//! the user's torques from its joint state; actuate and step MuJoCo `substeps` times; log.
+//! the user's torques from its joint state; log the period; actuate and step MuJoCo
+//! `substeps` times. A logged row is what held at the period's start and what was applied
+//! over the period.
 class Loop {
  public:
   Loop(Plant &plant, const Measurement &measurement, double dt, int substeps);

@@ -187,16 +187,11 @@ class _Human:
                          np.ascontiguousarray(hinges, dtype=float))  # fmt: skip
 
 
-#: Each cuff's six wrench channels as the controller's loop sees them: the true wrench (J's
-#: compensation reads no force; the recording's sensor errors are added by ``WrenchSensor``).
-_IDEAL_CHANNEL = (np.inf, 0.0, 0.0, 0.0, np.inf)
-
-
 class _Session:
     """Robot controller, user and logging around one :class:`ArmPlant`, in the native loop."""
 
-    def __init__(self, robot, participant, *, strap_pose, rate_hz, seed, kp=None, cuff=None,
-                 drive=None):  # fmt: skip
+    def __init__(self, robot, participant, *, strap_pose, rate_hz, seed, sensor=None, kp=None,
+                 cuff=None, drive=None):  # fmt: skip
         self.robot = robot
         self.plant = ArmPlant(robot, participant, strap_pose=strap_pose, cuff=cuff, drive=drive)
         steps = round(1.0 / (rate_hz * self.plant.timestep))
@@ -219,13 +214,17 @@ class _Session:
             self._controller = _core.ArmController(
                 str(robot.urdf), tuple(float(g) for g in robot.gravity), self.kp, self.kd, self.ki
             )
-            self._loop = _core.Loop(self._plant, self.dt, steps, 0, 0.0, 0.0,
-                                    [_IDEAL_CHANNEL] * self._plant.forces)  # fmt: skip
+            # Each cuff's F/T sensor: six channels of the loop's sensor chain, in SEGMENTS order.
+            channels = (sensor or WrenchSensor()).channels() * len(SEGMENTS)
+            self._loop = _core.Loop(self._plant, self.dt, steps, 0, 0.0, 0.0, channels)
         except ValueError as error:
             raise ArmweightError(str(error)) from None
         self.human = _Human(participant.tone_Nm * np.array(_TONE_SHARE),
                             np.random.default_rng([seed, 77]))  # fmt: skip
-        self._loop.start(self._controller, self.human.native, None)
+        # The sensors' tare residuals, then per stretch their noise (drift, noise per channel).
+        self._sensor_rng = np.random.default_rng([seed, 5])
+        tare = self._sensor_rng.standard_normal(self._plant.forces)
+        self._loop.start(self._controller, self.human.native, tare)
         self._layout = self._loop.layout
         self.target = np.asarray(strap_pose, dtype=float)
         self._support = None
@@ -271,9 +270,11 @@ class _Session:
             self._controller.follow(np.ascontiguousarray(path(s), dtype=float))
         self._controller.hand_over(float(blend_s))
         draws = self.human.rng.standard_normal((n, 5))
+        sensor_draws = self._sensor_rng.standard_normal((n, 2 * self._plant.forces))
         table = np.empty((n, self._loop.columns)) if log else None
         try:
-            self._loop.run(self._controller, self.human.native, n, None, draws, None, table)
+            self._loop.run(self._controller, self.human.native, n, sensor_draws, draws, None,
+                           table)  # fmt: skip
         except ValueError as error:
             raise ArmweightError(str(error)) from None
         if log:
@@ -291,8 +292,8 @@ class _Session:
         self.run(duration, path=lambda s: start + (end - start) * minimum_jerk(s)[:, None],
                  **kwargs)  # fmt: skip
 
-    def frame(self, label_names, sensor, rng) -> pd.DataFrame:
-        robot, nq = self.robot, self.robot.nq
+    def frame(self, label_names) -> pd.DataFrame:
+        robot = self.robot
         table = np.concatenate([table for table, _ in self.chunks])
         layout = self._layout
 
@@ -300,21 +301,19 @@ class _Session:
             offset, size = layout[name]
             return table[:, offset : offset + size]
 
-        # A row pairs the period's torques with the state at the period's end (the plant's
-        # record): t is stamped there too.
+        # A row: what the controller measured at a period's start, what it and the user applied
+        # over the period; t from the first logged period.
         t = section("t")[:, 0]
-        columns = {"t": t - t[0] + self.dt}
-        record = section("record")
-        q, tau = record[:, :nq], section("tau_motor")
-        wrenches = record[:, nq : nq + 12]
-        rotations = record[:, nq + 12 : nq + 21].reshape(-1, 3, 3)
+        columns = {"t": t - t[0]}
+        q, tau, wrenches = section("q"), section("tau_motor"), section("force")
+        rotations = section("record").reshape(-1, 3, 3)
         human = section("human_torque")
         for j, name in enumerate(robot.joint_names):
             columns[f"q_{name}"] = q[:, j]
         for j, name in enumerate(robot.joint_names):
             columns[f"tau_motor_{name}"] = tau[:, j]
         for index, segment in enumerate(SEGMENTS):
-            measured = sensor.measure(wrenches[:, 6 * index : 6 * index + 6], rng)
+            measured = wrenches[:, 6 * index : 6 * index + 6]
             frame = robot.cuffs[segment]
             for axis, values in zip(("fx", "fy", "fz", "tx", "ty", "tz"), measured.T,
                                     strict=True):  # fmt: skip
@@ -399,7 +398,7 @@ def simulate_arm_calibration(participant, robot=None, *, poses=J_SENSITIVITY_POS
     targets = _pose_array(poses, robot)
     labels = _hold_labels(labels, len(targets))
     session = _Session(robot, participant, strap_pose=targets[0], rate_hz=rate_hz, seed=seed,
-                       cuff=cuff, drive=drive)  # fmt: skip
+                       sensor=sensor, cuff=cuff, drive=drive)  # fmt: skip
     session.human.relax()
     session.run(settle_s, log=False)
     for k, target in enumerate(targets):
@@ -408,7 +407,7 @@ def simulate_arm_calibration(participant, robot=None, *, poses=J_SENSITIVITY_POS
         session.target = target
         session.run(settle_s, labels=(-1,))
         session.run(hold_s, labels=(labels[k],))
-    frame = session.frame(("pose",), sensor or WrenchSensor(), np.random.default_rng([seed, 5]))
+    frame = session.frame(("pose",))
     meta = RecordingMeta(
         sample_rate_hz=rate_hz,
         subject=f"virtual-{participant.seed}",
@@ -486,7 +485,7 @@ def simulate_efficacy(participant, methods, robot=None, *, poses=None, hold_s=15
     rng = np.random.default_rng([seed, 11])
     conditions = ["passive", "active", *methods]
     session = _Session(robot, participant, strap_pose=targets[0], rate_hz=rate_hz, seed=seed,
-                       cuff=cuff, drive=drive)  # fmt: skip
+                       sensor=sensor, cuff=cuff, drive=drive)  # fmt: skip
     session.human.relax()
     session.run(rest_s, log=False)
     order = rng.permutation(len(names))
@@ -512,12 +511,11 @@ def simulate_efficacy(participant, methods, robot=None, *, poses=None, hold_s=15
                 session.blend = 0.0
             session.run(hold_s, blend_s=blend_s, labels=(int(index), code, 0.0))
             table, _ = session.chunks[-1]  # t_condition counts from the condition's start
-            t_condition = np.arange(1, len(table) + 1) * session.dt
+            t_condition = np.arange(len(table)) * session.dt
             session.chunks[-1] = (table, (int(index), code, t_condition))
             session.support = None
             session.clear_integral()
-    frame = session.frame(("pose", "condition", "t_condition"), sensor or WrenchSensor(),
-                          np.random.default_rng([seed, 5]))  # fmt: skip
+    frame = session.frame(("pose", "condition", "t_condition"))
     meta = RecordingMeta(
         sample_rate_hz=rate_hz,
         subject=f"virtual-{participant.seed}",

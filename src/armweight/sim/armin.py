@@ -85,6 +85,10 @@ class ExoskeletonDrive:
 class WrenchSensor:
     """A 6-axis force/torque sensor's errors (ATI Mini45-like figures).
 
+    Each axis is one channel of the native loop's sensor chain (``cpp/src/sim.cpp``,
+    ``SensorChain``): white noise on every reading and a bias left after taring, drawn once per
+    session; no filter, no drift, no saturation.
+
     Attributes
     ----------
     force_noise_N, torque_noise_Nm : float
@@ -98,12 +102,12 @@ class WrenchSensor:
     force_bias_N: float = 0.05
     torque_bias_Nm: float = 0.003
 
-    def measure(self, wrenches, rng):
-        """Add noise and one bias draw to true wrenches of shape (n, 6)."""
-        w = np.asarray(wrenches, dtype=float)
-        scale = np.r_[np.full(3, self.force_noise_N), np.full(3, self.torque_noise_Nm)]
-        bias = np.r_[np.full(3, self.force_bias_N), np.full(3, self.torque_bias_Nm)]
-        return w + bias * rng.standard_normal(6) + scale * rng.standard_normal(w.shape)
+    def channels(self) -> list:
+        """The six channels (fx, fy, fz, tx, ty, tz) as the loop's sensor specs: (cutoff [Hz],
+        noise, bias drift, tare residual, range)."""
+        force = (np.inf, self.force_noise_N, 0.0, self.force_bias_N, np.inf)
+        torque = (np.inf, self.torque_noise_Nm, 0.0, self.torque_bias_Nm, np.inf)
+        return [force] * 3 + [torque] * 3
 
 
 def _fmt(*values):

@@ -6,7 +6,7 @@ the loop (``sim/loop.py``), the user models (``sim/human.py``) and the position 
 ``STRIDE``-th control period of each recorded column. The native loop that replaces them is
 right when it reproduces these to 1e-9 (``tests/test_loop_vectors.py``).
 
-Usage: ``python tests/data/loop_vectors/generate.py [--commit SHA]``.
+Usage: ``python tests/data/loop_vectors/generate.py [--commit SHA] [--cases NAME ...]``.
 """
 
 import argparse
@@ -150,6 +150,8 @@ def _arm_case(kind, options):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--commit", help="the commit whose src/armweight is imported")
+    parser.add_argument("--cases", nargs="+", metavar="NAME",
+                        help="rewrite only these cases (the others keep their files)")  # fmt: skip
     args = parser.parse_args(argv)
 
     commit = (
@@ -158,8 +160,19 @@ def main(argv=None) -> int:
             ["git", "rev-parse", "HEAD"], cwd=HERE, capture_output=True, text=True, check=True
         ).stdout.strip()
     )
-    manifest = {"commit": commit, "stride": STRIDE, "cases": {}}
-    for name, (kind, options) in cases().items():
+    everything = cases()
+    unknown = sorted(set(args.cases or ()) - set(everything))
+    if unknown:
+        parser.error(f"no case {unknown}; the cases are {sorted(everything)}")
+    path = HERE / "manifest.json"
+    if args.cases:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+        manifest.setdefault("regenerated", {})
+    else:
+        manifest = {"commit": commit, "stride": STRIDE, "cases": {}}
+    for name, (kind, options) in everything.items():
+        if args.cases and name not in args.cases:
+            continue
         columns, extra = run_case(kind, options)
         emg = {f"emg:{c}": v for c, v in extra.pop("emg", {}).items()}
         np.savez_compressed(HERE / f"{name}.npz", **columns, **emg)
@@ -169,8 +182,10 @@ def main(argv=None) -> int:
             "rows": len(columns["t"]),
             **extra,
         }
+        if args.cases:
+            manifest["regenerated"][name] = commit
         print(f"{name}: {len(columns['t'])} rows, columns {sorted(columns)}", file=sys.stderr)
-    (HERE / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
+    path.write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
     return 0
 
 
