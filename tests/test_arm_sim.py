@@ -1,5 +1,6 @@
 """The multi-DoF plant (robot from the URDF, human arm, cuffs, sensors) and J's protocols."""
 
+import itertools
 from dataclasses import replace
 
 import mujoco
@@ -12,6 +13,7 @@ from armweight.arm import (
     SEGMENTS,
     ArmRobot,
     SegmentWeightModel,
+    gravity_loadings,
     hold_means,
     identify_arm,
     load_arm_model,
@@ -78,10 +80,18 @@ def _robot_gravity(q):
 
 
 def test_the_j_pose_sets():
-    assert len(J_SENSITIVITY_POSES_DEG) == 27
-    # J Fig. 2: P1 and P2 are the sensitivity analysis' poses 14 and 20.
+    # J "Sensitivity analysis": 27 poses; J Fig. 2: P1 and P2 are its poses 14 and 20.
+    assert len(set(J_SENSITIVITY_POSES_DEG)) == 27
     assert J_SENSITIVITY_POSES_DEG[13] == J_EFFICACY_POSES_DEG["P1"]
     assert J_SENSITIVITY_POSES_DEG[19] == J_EFFICACY_POSES_DEG["P2"]
+    # Axis 1 turns the arm about the vertical, so the loading depends on axes 2-5 only: the
+    # grid's 9 combinations of them, and P2's.
+    q = np.array([anatomical_to_joints(pose) for pose in J_SENSITIVITY_POSES_DEG])
+    loadings = gravity_loadings(ROBOT, q)
+    assert loadings.max() + 1 == len({pose[1:] for pose in J_SENSITIVITY_POSES_DEG}) == 10
+    for a, b in itertools.combinations(range(27), 2):
+        same_but_axis_1 = J_SENSITIVITY_POSES_DEG[a][1:] == J_SENSITIVITY_POSES_DEG[b][1:]
+        assert (loadings[a] == loadings[b]) == same_but_axis_1
     lo, hi = ROBOT.model.lowerPositionLimit, ROBOT.model.upperPositionLimit
     for pose in J_SENSITIVITY_POSES_DEG:
         q = anatomical_to_joints(pose)

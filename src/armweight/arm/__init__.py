@@ -27,6 +27,7 @@ wrench_columns          -- the six wrench column names of a cuff frame
 Sensitivity, J "Sensitivity analysis" (:mod:`armweight.arm.sensitivity`)
 ------------------------------------------------------------------------
 sensitivity_analysis    -- temporal and spatial sensitivity of Equilibrium and Full estimates
+gravity_loadings        -- which poses load the arm alike (the same gravity in the cuff frames)
 select_estimation_poses -- the cohort's Equilibrium pose and Full pose pair (J's P1, P2)
 SensitivityResult       -- the tables of the analysis
 
@@ -53,6 +54,7 @@ from armweight.arm.model import (
 from armweight.arm.robot import SEGMENTS, ArmRobot, default_device
 from armweight.arm.sensitivity import (
     SensitivityResult,
+    gravity_loadings,
     select_estimation_poses,
     sensitivity_analysis,
 )
@@ -71,6 +73,7 @@ __all__ = [
     "default_device",
     "fit_equilibrium",
     "fit_full",
+    "gravity_loadings",
     "hold_means",
     "identify_arm",
     "load_arm_model",

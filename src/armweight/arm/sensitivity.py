@@ -29,7 +29,12 @@ from armweight.arm.model import trimmed_holds, wrench_columns
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError, IdentificationError
 
-__all__ = ["SensitivityResult", "select_estimation_poses", "sensitivity_analysis"]
+__all__ = [
+    "SensitivityResult",
+    "gravity_loadings",
+    "select_estimation_poses",
+    "sensitivity_analysis",
+]
 
 
 @dataclass(frozen=True)
@@ -45,7 +50,8 @@ class SensitivityResult:
         ``best``.
     summary : pandas.DataFrame
         Per method: mean temporal and spatial standard deviations per segment, number of
-        estimates and of singular ones, the best pose or pair.
+        estimates and of singular ones, the best pose or pair, and how many poses were held
+        and how many distinct gravity loadings they give (:func:`gravity_loadings`).
     """
 
     estimates: pd.DataFrame
@@ -74,6 +80,53 @@ def _windows(recording, robot, *, window_s, trim_start_s, trim_end_s):
                         for p in parts],
         })  # fmt: skip
     return holds
+
+
+def gravity_loadings(robot: ArmRobot, poses, *, tolerance=0.02) -> np.ndarray:
+    """Which poses load the arm alike: the same direction of gravity in every cuff frame.
+
+    Two poses that differ only by a rotation about the vertical (the ARMin-like robot's first
+    axis) put the same weight on the cuffs in the same cuff-frame directions: for J's methods
+    they are the same calibration pose, however different they look.
+
+    Parameters
+    ----------
+    robot : ArmRobot
+    poses : array_like, shape (n, nq)
+        Joint angles [rad].
+    tolerance : float, optional
+        Largest difference of the unit gravity direction in a cuff frame (any component) for
+        two poses to count as one loading (0.02: about 1°).
+
+    Returns
+    -------
+    numpy.ndarray of int, shape (n,)
+        Each pose's loading, numbered from 0 in the order of first appearance.
+
+    Examples
+    --------
+    >>> robot = ArmRobot()
+    >>> q = np.zeros((3, robot.nq))
+    >>> q[1, 0] = 0.5  # the first axis is vertical: the same loading
+    >>> q[2, 1] = 0.5
+    >>> gravity_loadings(robot, q).tolist()
+    [0, 0, 1]
+    """
+    poses = np.atleast_2d(np.asarray(poses, dtype=float))
+    up = np.array([0.0, 0.0, 1.0])
+    directions = np.array([
+        np.concatenate([robot.placement(q, robot.cuffs[s])[0].T @ up for s in SEGMENTS])
+        for q in poses
+    ])  # fmt: skip
+    labels = np.full(len(poses), -1)
+    for k, direction in enumerate(directions):
+        for j in range(k):
+            if np.max(np.abs(directions[j] - direction)) <= tolerance:
+                labels[k] = labels[j]
+                break
+        else:
+            labels[k] = labels.max() + 1
+    return labels
 
 
 def _measured_support(robot, q, wrenches):
@@ -120,7 +173,9 @@ def sensitivity_analysis(recording, robot: ArmRobot, *, window_s=1.0, delta_f_N=
     for column in expected:
         if column not in table:
             table[column] = np.nan
-    summaries = [_choose_best(table, method, group)
+    loadings = gravity_loadings(robot, [h["q"] for h in holds])
+    held = {"n_poses": len(holds), "n_gravity_loadings": int(loadings.max()) + 1}
+    summaries = [{**_choose_best(table, method, group), **held}
                  for method, group in table.groupby("method", sort=False)]  # fmt: skip
     table["best"] = table["best"].astype(bool)
     table["within_delta"] = table["within_delta"].astype(object).fillna(False).astype(bool)

@@ -374,17 +374,18 @@ def _sensitivity(t):
                 ax.set_title(f"{subject}: {ax.get_title()}", fontsize=9)
             else:
                 ax.set_visible(False)
-    return [
-        _figure(
-            fig,
-            ident="fig-j-sensitivity",
-            caption=(
-                "J sensitivity analysis — support forces estimated at each pose (Equilibrium) "
-                "and pose "
-                "pair (Full), with their temporal SD; filled: within δ_f of the measured force."
-            ),
+    caption = (
+        "J sensitivity analysis — support forces estimated at each pose (Equilibrium) and pose "
+        "pair (Full), with their temporal SD; filled: within δ_f of the measured force."
+    )
+    summary = t.get("sensitivity_summary")
+    if summary is not None and {"n_poses", "n_gravity_loadings"} <= set(summary.columns):
+        poses, loadings = int(summary["n_poses"].max()), int(summary["n_gravity_loadings"].max())
+        caption += (
+            f" Each arm held {poses} poses, which give {loadings} distinct gravity loadings: "
+            "poses that differ only by a turn about the vertical load the cuffs alike."
         )
-    ]
+    return [_figure(fig, ident="fig-j-sensitivity", caption=caption)]
 
 
 def _efficacy(t):
@@ -463,7 +464,22 @@ def _workspace(t):
             )
         )
     if "workspace" in t:
-        parts.append("<h3>Areas (J Table 4)</h3>" + html_table(t["workspace"]))
+        work = t["workspace"]
+        above = work[work["percent_of_reference"] > 100.0]
+        note = (
+            "<p>These areas are upper bounds. The reach model is static: the torque each "
+            "joint can hold, the flexion synergy, the trunk and the joint ranges limit it. It "
+            "has none of the limits J names: a synergy that the support changes over time, "
+            "fatigue over the trial, J's height rule."
+        )
+        if len(above):
+            note += (
+                f" {len(above)} area(s) exceed the haptic table's, by at most "
+                f"{above['percent_of_reference'].max() - 100.0:.1f} %. There the condition "
+                "reached the table's whole outline, and the hand's 4-mm tremor, drawn anew "
+                "for each condition, traced it slightly wider."
+            )
+        parts.append("<h3>Areas (J Table 4)</h3>" + note + "</p>" + html_table(work))
     return parts
 
 

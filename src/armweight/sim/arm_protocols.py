@@ -13,7 +13,8 @@ forearm across the front at shoulder level, P3 across the body) and J's chosen e
 poses well conditioned (P1 for Equilibrium; P1 and P2 turn gravity in the forearm cuff for
 Full), as J's sensitivity analysis found them. The 27 poses (:data:`J_SENSITIVITY_POSES_DEG`)
 are a 3 × 3 × 3 grid over the functional range with J's P1 and P2 placed at J's indices 14 and
-20.
+20: 27 distinct poses, but 10 distinct gravity loadings, since axis 1 is a rotation about the
+vertical.
 
 **Conditions.** The robot is position-controlled (the *passive* condition and calibrations,
 user relaxed), transparent (*active*: it carries only itself), or adds a weight-support
@@ -69,8 +70,11 @@ def _sensitivity_poses():
         for a2 in (50.0, 70.0, 90.0)
         for a3, a4 in ((30.0, 40.0), (60.0, 70.0), (90.0, 100.0))
     ]
-    # J: "P1 and P2 are the chosen estimation poses (14, 20) of the sensitivity analysis".
-    grid[J_P1_SENSITIVITY_POSE - 1] = J_EFFICACY_POSES_DEG["P1"]
+    # J: "P1 and P2 are the chosen estimation poses (14, 20) of the sensitivity analysis". P1
+    # is in the grid already (its 9th pose): it trades places with the 14th, so that the 27
+    # poses stay distinct; P2 is not, and takes the 20th's place.
+    p1 = grid.index(J_EFFICACY_POSES_DEG["P1"])
+    grid[p1], grid[J_P1_SENSITIVITY_POSE - 1] = grid[J_P1_SENSITIVITY_POSE - 1], grid[p1]
     grid[J_P2_SENSITIVITY_POSE - 1] = J_EFFICACY_POSES_DEG["P2"]
     return tuple(grid)
 
@@ -79,7 +83,10 @@ def _sensitivity_poses():
 J_P1_SENSITIVITY_POSE, J_P2_SENSITIVITY_POSE = 14, 20
 
 #: The 27 calibration poses (anatomical degrees), in J's order: J numbers them from 1, so pose
-#: ``k`` is ``J_SENSITIVITY_POSES_DEG[k - 1]``; poses 14 and 20 are J's P1 and P2.
+#: ``k`` is ``J_SENSITIVITY_POSES_DEG[k - 1]``; poses 14 and 20 are J's P1 and P2. All 27 are
+#: distinct, but axis 1 (horizontal abduction) turns the arm about the vertical: poses that
+#: differ only there load the cuffs alike, and the 27 give 10 distinct gravity loadings
+#: (:func:`armweight.arm.gravity_loadings`).
 J_SENSITIVITY_POSES_DEG = _sensitivity_poses()
 
 

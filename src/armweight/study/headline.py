@@ -253,6 +253,13 @@ def _dunnett(method):
     return compute
 
 
+#: The workspace rows are the static reach model's upper bounds (docs/workspace.md).
+_WORKSPACE_NOTE = (
+    "upper bound: static reach, without the limits J names (synergy, fatigue); above 100 %: "
+    "the haptic table's outline, traced with other tremor"
+)
+
+
 def _workspace(height, condition):
     def compute(tables):
         work = _get(tables, "workspace")
@@ -354,6 +361,7 @@ PAPER_FIGURES = (
             "J Table 4 (mean of 3)",
             value,
             _workspace(height, condition),
+            _WORKSPACE_NOTE,
         )
         for (height, condition), value in _J_TABLE_4.items()
     ),
