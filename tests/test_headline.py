@@ -120,8 +120,11 @@ def test_workspace_and_mei_rows_from_known_tables():
     table = headline_table({"workspace": work, "mei": mei})
     row = _row(table, "workspace equilibrium, shoulder height [% of haptic table]")
     assert row["study_value"] == "70.0"
-    ranking = _row(table, "MEI ranking (lowest first)")["study_value"]
+    ranking = _row(table, "MEI ranking (lowest first), cohort's poses")["study_value"]
     assert ranking == "equilibrium 0.200 (n=2) < average 0.400 (n=2)"
+    # J's protocol has no Equilibrium of its own here: its ranking holds Average alone.
+    ranking = _row(table, "MEI ranking (lowest first), J's poses (P1; P1–P2)")["study_value"]
+    assert ranking == "average 0.400 (n=2)"
 
 
 def test_minus_signs_are_one_character_and_words_keep_their_hyphens():

@@ -40,6 +40,7 @@ _STATS_TRACKING = (
     "cohen_dz",
 )
 _STATS_MEI = (
+    "protocol",
     "test",
     "Source",
     "Contrast",

@@ -1,6 +1,7 @@
 """The statistics of both papers over the analysis tables (V section 2.3.2, J(11))."""
 
 import numpy as np
+import pandas as pd
 
 from armweight.analysis._common import as_table
 from armweight.errors import ArmweightError
@@ -60,50 +61,53 @@ def _tracking_stats(tracking, static, *, min_subjects, notes):
     return as_table(records, "stats_tracking") if records else None
 
 
-def _mei_stats(mei, *, min_subjects, reference, notes):
+def _mei_stats(mei, *, min_subjects, reference, notes, protocol="all"):
     from armweight.evaluate.statistics import dunnett_contrasts, mixed_model
 
     n = mei["subject"].nunique()
     if n < min_subjects or mei["method"].nunique() < 2:
         notes.append(
-            f"stats_mei skipped: {n} subject(s), {mei['method'].nunique()} method(s); "
-            f"needs ≥ {min_subjects} subjects and ≥ 2 methods"
+            f"stats_mei ({protocol}) skipped: {n} subject(s), {mei['method'].nunique()} "
+            f"method(s); needs ≥ {min_subjects} subjects and ≥ 2 methods"
         )
         return None
     methods = sorted(mei["method"].unique())
     ref = reference if reference in methods else methods[0]
     if reference is not None and reference not in methods:
-        notes.append(f"stats_mei: no method {reference!r}; Dunnett reference {ref!r}")
+        notes.append(f"stats_mei ({protocol}): no method {reference!r}; Dunnett reference {ref!r}")
     fixed = ("method", "pose") if mei["pose"].nunique() > 1 else ("method",)
     try:
         result = mixed_model(mei, dv="mei", fixed=fixed, group="subject", reference={"method": ref})
         dunnett = dunnett_contrasts(result, factor="method", reference=ref)
     except ArmweightError as error:
-        notes.append(f"stats_mei skipped: {error}")
+        notes.append(f"stats_mei ({protocol}) skipped: {error}")
         return None
     if result.messages:
         notes.append(
-            f"stats_mei: {len(result.messages)} statsmodels warning(s) while fitting, "
+            f"stats_mei ({protocol}): {len(result.messages)} statsmodels warning(s) while fitting, "
             f"the last: {result.messages[-1]}"
         )
     if not result.converged:
-        notes.append("stats_mei: a mixed-model fit did not converge; read its p-values with care")
+        notes.append(
+            f"stats_mei ({protocol}): a mixed-model fit did not converge; read its p-values "
+            "with care"
+        )
     lr = result.lr_tests.copy()
     undefined = ~np.isfinite(lr["chi2"].to_numpy(float))
     if undefined.any():
         # An ML fit whose log-likelihood is not finite (a degenerate random-effect variance
         # with few subjects) leaves no test: say so rather than print chi2 = -inf, p = 1.
         notes.append(
-            f"stats_mei: LR test(s) of {lr.loc[undefined, 'Source'].tolist()} undefined "
-            "(an ML fit has a non-finite log-likelihood); chi2 and p_val left empty"
+            f"stats_mei ({protocol}): LR test(s) of {lr.loc[undefined, 'Source'].tolist()} "
+            "undefined (an ML fit has a non-finite log-likelihood); chi2 and p_val left empty"
         )
         lr.loc[undefined, ["chi2", "p_val"]] = np.nan
-    records = [{"test": "lr_test", **r} for r in lr.to_dict("records")]
-    records += [{"test": "dunnett", **r} for r in dunnett.to_dict("records")]
+    records = [{"protocol": protocol, "test": "lr_test", **r} for r in lr.to_dict("records")]
+    records += [{"protocol": protocol, "test": "dunnett", **r} for r in dunnett.to_dict("records")]
     return as_table(records, "stats_mei")
 
 
-def statistics_tables(tables, *, min_subjects=3, mei_reference="equilibrium"):
+def statistics_tables(tables, *, min_subjects=3, mei_reference="equilibrium", mei_protocols=None):
     """The statistics of both papers over the analysis tables, when there are enough subjects.
 
     Parameters
@@ -115,6 +119,10 @@ def statistics_tables(tables, *, min_subjects=3, mei_reference="equilibrium"):
     mei_reference : str, optional
         Method the others are compared with (J: Equilibrium); the first method in sorted order
         when absent.
+    mei_protocols : mapping, optional
+        Protocol name → (its methods, its reference): one mixed model and one set of Dunnett
+        contrasts per protocol, on its methods' rows only (the study: the cohort's poses and
+        J's). Default: one protocol, ``all``, of every method against ``mei_reference``.
 
     Returns
     -------
@@ -122,9 +130,10 @@ def statistics_tables(tables, *, min_subjects=3, mei_reference="equilibrium"):
         ``stats_tracking`` — one-way rm-ANOVA of the dynamic MAE across laws and two-way (law ×
         target) of the static MAE, Greenhouse–Geisser corrected, then Bonferroni-corrected
         paired t-tests between laws (V section 2.3.2; paired, unlike V's own analysis);
-        ``stats_mei`` — likelihood-ratio tests of ``mei ~ method (+ pose) + (1|subject)``
-        (J(11), ML fits) and Dunnett contrasts of every method against the reference
-        (simultaneous, multivariate t). A table is absent when its test could not run.
+        ``stats_mei`` — per protocol, likelihood-ratio tests of ``mei ~ method (+ pose) +
+        (1|subject)`` (J(11), ML fits) and Dunnett contrasts of every method against the
+        reference (simultaneous, multivariate t). A table is absent when its test could not
+        run.
     notes : list of str
         Why a test was skipped, subjects left out, fit warnings.
     """
@@ -138,7 +147,16 @@ def statistics_tables(tables, *, min_subjects=3, mei_reference="equilibrium"):
             stats["stats_tracking"] = table
     mei = tables.get("mei")
     if mei is not None and len(mei):
-        table = _mei_stats(mei, min_subjects=min_subjects, reference=mei_reference, notes=notes)
-        if table is not None:
-            stats["stats_mei"] = table
+        protocols = mei_protocols or {"all": (None, mei_reference)}
+        parts = []
+        for protocol, (methods, reference) in protocols.items():
+            rows = mei if methods is None else mei[mei["method"].isin(methods)]
+            if not len(rows):
+                notes.append(f"stats_mei ({protocol}) skipped: no MEI of its methods")
+                continue
+            parts.append(_mei_stats(rows, min_subjects=min_subjects, reference=reference,
+                                    notes=notes, protocol=protocol))  # fmt: skip
+        parts = [p for p in parts if p is not None]
+        if parts:
+            stats["stats_mei"] = pd.concat(parts, ignore_index=True)
     return stats, notes

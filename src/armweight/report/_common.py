@@ -12,8 +12,8 @@ __all__ = [
 
 #: V's laws in the order of the paper (transparent first: no weight support).
 LAW_ORDER = ("transparent", "bc", "fftf", "ffcm")
-#: J's methods in the order of its figures.
-METHOD_ORDER = ("average", "full", "equilibrium")
+#: J's methods in the order of its figures, then the same calibrated at J's own poses.
+METHOD_ORDER = ("average", "full", "equilibrium", "full_j", "equilibrium_j")
 
 _COLORS = {
     "transparent": "0.55",
@@ -23,6 +23,8 @@ _COLORS = {
     "average": "tab:green",
     "full": "tab:purple",
     "equilibrium": "tab:blue",
+    "full_j": "plum",
+    "equilibrium_j": "lightskyblue",
     "passive": "0.75",
     "active": "0.35",
     "jm": "tab:blue",
@@ -66,4 +68,10 @@ def label_of(name):
     name = str(name)
     if name.lower() in ("bc", "fftf", "ffcm"):
         return name.upper()
-    return {"no_jm": "without JM", "jm": "with JM"}.get(name, name.replace("_", " "))
+    named = {
+        "no_jm": "without JM",
+        "jm": "with JM",
+        "full_j": "full (J's P1–P2)",
+        "equilibrium_j": "equilibrium (J's P1)",
+    }
+    return named.get(name, name.replace("_", " "))

@@ -73,7 +73,7 @@ def plot_mei(mei, *, ax=None):
     ax.set_xlabel("pose")
     ax.set_ylabel("MEI [–]")
     ax.grid(True, axis="y", linewidth=0.4, alpha=0.5)
-    legend_below(ax, ncols=len(methods), offset=-0.16, fontsize=8)
+    legend_below(ax, ncols=min(3, len(methods)), offset=-0.16, fontsize=8)
     return ax
 
 
@@ -170,5 +170,5 @@ def plot_holding_torques(torques, *, ax=None):
     ax.set_xlabel("pose")
     ax.set_ylabel("residual holding torque ‖τ_h‖ [N·m]")
     ax.grid(True, axis="y", linewidth=0.4, alpha=0.5)
-    legend_below(ax, ncols=min(5, len(conditions)), offset=-0.16, fontsize=8)
+    legend_below(ax, ncols=min(4, len(conditions)), offset=-0.16, fontsize=8)
     return ax

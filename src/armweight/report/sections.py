@@ -514,6 +514,7 @@ def _statistics(t):
     if "stats_mei" in t:
         s = t["stats_mei"]
         cols = [
+            *(["protocol"] if "protocol" in s else []),
             "test",
             "Source",
             "A",
@@ -529,10 +530,13 @@ def _statistics(t):
             "CI95_low",
             "CI95_high",
         ]
-        parts.append(
-            "<h3>MEI: likelihood-ratio tests of the mixed model J(11) and Dunnett "
-            "contrasts against the reference method</h3>" + html_table(s[cols])
+        heading = (
+            "MEI: likelihood-ratio tests of the mixed model J(11) and Dunnett contrasts "
+            "against the reference method"
         )
+        if "protocol" in s and set(s["protocol"].astype(str)) - {"all"}:
+            heading += ", per protocol (each against its own Equilibrium)"
+        parts.append(f"<h3>{heading}</h3>" + html_table(s[cols]))
     return parts
 
 

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from armweight.study.j_tasks import PROTOCOLS
+
 __all__ = ["HEADLINE_COLUMNS", "PAPER_FIGURES", "PaperFigure", "format_headline", "headline_table"]
 
 #: Columns of :func:`headline_table`.
@@ -217,40 +219,97 @@ def _sensitivity(method, kind):
     return compute
 
 
-def _mei_ranking(tables):
-    mei = _get(tables, "mei")
-    if mei is None:
-        return None
-    means = mei.groupby("method")["mei"].mean().sort_values()
-    counts = mei.groupby("method")["subject"].nunique()
-    return " < ".join(f"{m} {v:.3f} (n={counts[m]})" for m, v in means.items())
+def _shown(method) -> str:
+    """A method's name in a row of one protocol: ``full_j`` is J's protocol's Full."""
+    return method.removesuffix("_j")
 
 
-def _holding_ranking(tables):
-    torque, mei = _get(tables, "holding_torques"), _get(tables, "mei")
-    if torque is None or mei is None:
-        return None
-    held = torque[torque["condition"].isin(set(mei["method"]))]
-    order = held.groupby("condition")["tau_h_norm_Nm"].mean().sort_values()
-    return " < ".join(f"{k} {v:.2f} N·m" for k, v in order.items())
+def _mei_ranking(methods):
+    def compute(tables):
+        mei = _get(tables, "mei")
+        if mei is None:
+            return None
+        mei = mei[mei["method"].isin(methods)]
+        if mei.empty:
+            return None
+        means = mei.groupby("method")["mei"].mean().sort_values()
+        counts = mei.groupby("method")["subject"].nunique()
+        return " < ".join(f"{_shown(m)} {v:.3f} (n={counts[m]})" for m, v in means.items())
+
+    return compute
 
 
-def _dunnett(method):
-    # The contrast of the study's statistics (stats_mei, the mixed model of MEI on method and
-    # pose with Dunnett's adjustment against Equilibrium): the headline quotes that table.
+def _holding_ranking(methods):
+    def compute(tables):
+        torque, mei = _get(tables, "holding_torques"), _get(tables, "mei")
+        if torque is None or mei is None:
+            return None
+        held = torque[torque["condition"].isin(set(mei["method"]) & set(methods))]
+        if held.empty:
+            return None
+        order = held.groupby("condition")["tau_h_norm_Nm"].mean().sort_values()
+        return " < ".join(f"{_shown(k)} {v:.2f} N·m" for k, v in order.items())
+
+    return compute
+
+
+def _dunnett(method, protocol, reference):
+    # The contrast of the study's statistics (stats_mei: per protocol, the mixed model of MEI on
+    # method and pose with Dunnett's adjustment against Equilibrium): the headline quotes it.
     def compute(tables):
         stats = _get(tables, "stats_mei")
         if stats is None:
             return None
-        for _, r in stats[stats["test"] == "dunnett"].iterrows():
-            if {r["A"], r["B"]} != {method, "equilibrium"}:
+        rows = stats[stats["test"] == "dunnett"]
+        if "protocol" in rows:
+            rows = rows[rows["protocol"] == protocol]
+        for _, r in rows.iterrows():
+            if {r["A"], r["B"]} != {method, reference}:
                 continue
-            sign = 1.0 if r["B"] == "equilibrium" else -1.0  # method − equilibrium
+            sign = 1.0 if r["B"] == reference else -1.0  # method − equilibrium
             low, high = sorted((sign * r["CI95_low"], sign * r["CI95_high"]))
             return f"{sign * r['estimate']:.3f} [{low:.3f}, {high:.3f}], {_fmt_p(r['p_adj'])}"
         return None
 
     return compute
+
+
+#: How a row names each protocol of J's efficacy study (:data:`PROTOCOLS`).
+_PROTOCOL_NAMES = {"cohort": "cohort's poses", "J": "J's poses (P1; P1–P2)"}
+
+
+def _protocol_rows(protocol) -> list:
+    """J's efficacy rows for one protocol: MEI and holding-torque rankings, Dunnett's rows."""
+    methods, reference = PROTOCOLS[protocol]
+    name = _PROTOCOL_NAMES.get(protocol, protocol)
+    rows = [
+        PaperFigure(
+            f"MEI ranking (lowest first), {name}",
+            "J Fig. 5",
+            "equilibrium < average < full",
+            _mei_ranking(methods),
+            "n: participants whose calibration for the method was accepted",
+        ),
+        PaperFigure(
+            f"residual holding torque ranking (lowest first), {name}",
+            "—",
+            "—",
+            _holding_ranking(methods),
+            "the human joint torque left to hold J's five poses (norm of shoulder and elbow)",
+        ),
+    ]
+    for method in methods:
+        if method == reference or _shown(method) not in _J_DUNNETT:
+            continue
+        rows.append(
+            PaperFigure(
+                f"MEI {_shown(method)} − equilibrium [95 % CI], {name}",
+                "J Dunnett",
+                _J_DUNNETT[_shown(method)],
+                _dunnett(method, protocol, reference),
+            )
+        )
+    return rows
 
 
 #: The workspace rows are the static reach model's upper bounds (docs/workspace.md).
@@ -337,24 +396,7 @@ PAPER_FIGURES = (
         )
         for (method, kind), value in _J_SENSITIVITY.items()
     ),
-    PaperFigure(
-        "MEI ranking (lowest first)",
-        "J Fig. 5",
-        "equilibrium < average < full",
-        _mei_ranking,
-        "n: participants whose calibration for the method was accepted",
-    ),
-    PaperFigure(
-        "residual holding torque ranking (lowest first)",
-        "—",
-        "—",
-        _holding_ranking,
-        "the human joint torque left to hold J's five poses (norm of shoulder and elbow)",
-    ),
-    *(
-        PaperFigure(f"MEI {method} − equilibrium [95 % CI]", "J Dunnett", value, _dunnett(method))
-        for method, value in _J_DUNNETT.items()
-    ),
+    *(row for protocol in PROTOCOLS for row in _protocol_rows(protocol)),
     *(
         PaperFigure(
             f"workspace {condition}, {height} height [% of haptic table]",

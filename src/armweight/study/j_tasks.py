@@ -21,10 +21,13 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from armweight.sim.arm_protocols import J_P1_SENSITIVITY_POSE, J_P2_SENSITIVITY_POSE
 from armweight.study._common import simulated_seconds, subject_label
 
 __all__ = [
     "ARM_PARAMETER_COLUMNS",
+    "J_PROTOCOL_POSES",
+    "PROTOCOLS",
     "EfficacyItem",
     "EfficacyResult",
     "SensitivityItem",
@@ -42,6 +45,20 @@ ARM_PARAMETER_COLUMNS = ("subject", "method", "segment", "mass_kg", "support_N",
 
 #: Equilibrium calibrations tried per participant: the cohort's three best poses, in order.
 EQUILIBRIUM_ATTEMPTS = 3
+
+#: J's own calibration poses (J "Sensitivity analysis": "P1 and P2 are the chosen estimation
+#: poses"; Equilibrium at P1, Full at P1 and P2), J's numbers among the 27 sensitivity poses.
+J_PROTOCOL_POSES = {
+    "equilibrium": J_P1_SENSITIVITY_POSE,
+    "full": (J_P1_SENSITIVITY_POSE, J_P2_SENSITIVITY_POSE),
+}
+
+#: The efficacy conditions of each protocol and its reference for Dunnett's contrasts (J:
+#: Equilibrium): the cohort's choice of poses, and J's own.
+PROTOCOLS = {
+    "cohort": (("average", "full", "equilibrium"), "equilibrium"),
+    "J": (("average", "full_j", "equilibrium_j"), "equilibrium_j"),
+}
 
 
 def _robot(urdf, device):
@@ -156,12 +173,15 @@ class EfficacyResult:
 
 
 def _identify_methods(calib, robot, participant, attempts, seed):
-    """Average, Full and Equilibrium from one calibration; a refused attempt tries the next."""
+    """Each condition's model from one calibration; a refused attempt tries the next.
+
+    ``attempts`` maps a condition's name to its method (``average``, ``full``,
+    ``equilibrium``) and the pose labels of each attempt."""
     from armweight.arm import identify_arm, load_arm_model
     from armweight.errors import IdentificationError
 
     models, refused, parameters = {}, [], []
-    for method, tries in attempts.items():
+    for name, (method, tries) in attempts.items():
         for k, poses in enumerate(tries):
             try:
                 fit = identify_arm(
@@ -177,25 +197,25 @@ def _identify_methods(calib, robot, participant, attempts, seed):
                 refused.append(
                     {
                         "subject": subject_label(seed),
-                        "method": method,
+                        "method": name,
                         "attempt": k + 1,
                         "reason": str(error),
                     }
                 )
                 continue
-            models[method] = load_arm_model(fit.to_params(), robot=robot).torque
-            parameters += _parameter_rows(fit, participant, seed)
+            models[name] = load_arm_model(fit.to_params(), robot=robot).torque
+            parameters += _parameter_rows(name, fit, participant, seed)
             break
     return models, refused, parameters
 
 
-def _parameter_rows(fit, participant, seed):
+def _parameter_rows(name, fit, participant, seed):
     """One row per segment of an accepted fit: its mass [kg] or its support force [N]."""
     masses, forces = fit.mass_kg or {}, fit.support_N or {}
     return [
         {
             "subject": subject_label(seed),
-            "method": fit.method,
+            "method": name,
             "segment": segment,
             "mass_kg": masses.get(segment),
             "support_N": forces.get(segment),
@@ -208,7 +228,15 @@ def _parameter_rows(fit, participant, seed):
 
 
 def efficacy_task(item: EfficacyItem) -> EfficacyResult:
-    """Calibration at the cohort's poses, the three methods, J's efficacy protocol, MEI.
+    """Calibration, the methods of both protocols, J's efficacy protocol, MEI.
+
+    Two protocols choose the calibration poses. The cohort's: Full at the pair and Equilibrium at
+    the poses :func:`armweight.arm.select_estimation_poses` chose on the study's own sensitivity
+    cohort with J's rule (a refused Equilibrium calibration is repeated at the next pose, as a
+    therapist would). J's: Equilibrium at P1 and Full at P1 and P2 (J's choice from its own
+    cohort, :data:`J_PROTOCOL_POSES`), once. One calibration holds every pose either needs; the
+    efficacy session then runs Average and both protocols' Full and Equilibrium (``full_j``,
+    ``equilibrium_j``: J's poses), in random order per pose.
 
     Parameters
     ----------
@@ -231,11 +259,10 @@ def efficacy_task(item: EfficacyItem) -> EfficacyResult:
     robot = _robot(item.urdf, item.device)
     participant = sample_arm_participant(item.seed)
     chosen = item.chosen
-    # The calibration holds the cohort's pair for Full and its best Equilibrium poses: a refused
-    # Equilibrium calibration is repeated at the next one, as a therapist would.
     ranked = chosen.get("equilibrium_ranked", (chosen["equilibrium"],))
     backups = [c[0] for c in ranked[:EQUILIBRIUM_ATTEMPTS]]
-    labels = sorted(set(backups) | set(chosen["full"]))
+    j_full, j_equilibrium = J_PROTOCOL_POSES["full"], J_PROTOCOL_POSES["equilibrium"]
+    labels = sorted(set(backups) | set(chosen["full"]) | set(j_full) | {j_equilibrium})
     calib = simulate_arm_calibration(
         participant,
         robot,
@@ -244,9 +271,11 @@ def efficacy_task(item: EfficacyItem) -> EfficacyResult:
         labels=labels,
     )
     attempts = {
-        "average": [None],
-        "full": [list(chosen["full"])],
-        "equilibrium": [[k] for k in backups],
+        "average": ("average", [None]),
+        "full": ("full", [list(chosen["full"])]),
+        "equilibrium": ("equilibrium", [[k] for k in backups]),
+        "full_j": ("full", [list(j_full)]),
+        "equilibrium_j": ("equilibrium", [[j_equilibrium]]),
     }
     models, refused, parameters = _identify_methods(calib, robot, participant, attempts, item.seed)
     rec = simulate_efficacy(

@@ -17,6 +17,7 @@ from armweight.io.atomic import write_text_atomic
 from armweight.study.config import StudyConfig
 from armweight.study.headline import headline_table
 from armweight.study.j_tasks import (
+    PROTOCOLS,
     EfficacyItem,
     SensitivityItem,
     WorkspaceItem,
@@ -380,8 +381,9 @@ def _write(out, config, tables, own, headline, summary) -> None:
         write_text_atomic(folder / f"{name}.csv", table.to_csv(index=False))
     write_text_atomic(out / "headline.csv", headline.to_csv(index=False))
     write_text_atomic(folder / "analysis.json", json.dumps(summary, indent=2, default=str) + "\n")
+    # The sensitivity summary is the study's own table; the report quotes its pose counts.
     page = render_report(
-        tables,
+        {**tables, "sensitivity_summary": own["sensitivity_summary"]},
         headline=headline,
         summary=summary,
         title=f"armweight study: {_participants_line(config)}",
@@ -418,7 +420,7 @@ def run_study(out, config: StudyConfig, executor, *, log=print) -> dict:
     v, j = _run_v_and_j(config, executor, stages)
     tables = _analysis_tables(v, j)
     own = _study_tables(v, j, tables)
-    stats, notes = statistics_tables(tables)
+    stats, notes = statistics_tables(tables, mei_protocols=PROTOCOLS)
     tables.update(stats)
     headline = headline_table({**tables, **own})
     by_plant = _simulated_seconds(v, j)
