@@ -460,3 +460,31 @@ def test_analyze_that_fails_leaves_no_empty_folder(tmp_path, capsys):
     assert main(["analyze", str(empty), "--out", str(out)]) == 2
     assert "empty" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_mei_statistics_per_protocol_recover_each_protocols_own_contrasts():
+    from armweight.analysis import statistics_tables
+    from armweight.study.j_tasks import PROTOCOLS
+
+    # Seeded MEI with known method offsets: each protocol's Dunnett contrasts are estimated on
+    # its own methods only, against its own Equilibrium.
+    offsets = {"average": 0.05, "full": 0.10, "equilibrium": 0.0, "full_j": -0.04,
+               "equilibrium_j": 0.02}  # fmt: skip
+    rng = np.random.default_rng(4)
+    rows = [
+        {"subject": f"s{k}", "method": m, "pose": f"P{p}",
+         "mei": 0.6 + 0.03 * k + 0.01 * p + offset + rng.normal(0.0, 0.005)}
+        for k in range(8) for p in range(1, 6) for m, offset in offsets.items()
+    ]  # fmt: skip
+    stats, _ = statistics_tables({"mei": pd.DataFrame(rows)}, mei_protocols=PROTOCOLS)
+    dunnett = stats["stats_mei"][stats["stats_mei"]["test"] == "dunnett"]
+    assert set(dunnett["protocol"]) == {"cohort", "J"}
+    for protocol, (methods, reference) in PROTOCOLS.items():
+        rows = dunnett[dunnett["protocol"] == protocol]
+        assert set(rows["A"]) | set(rows["B"]) == set(methods)
+        for _, r in rows.iterrows():
+            method = r["A"] if r["B"] == reference else r["B"]
+            sign = 1.0 if r["B"] == reference else -1.0
+            # 40 observations per method, noise 0.005: the estimate is within 0.005 of truth.
+            expected = offsets[method] - offsets[reference]
+            assert sign * r["estimate"] == pytest.approx(expected, abs=0.005)
