@@ -343,3 +343,16 @@ def test_efficacy_emg_and_holding_torques_have_one_row_per_pose_and_condition():
     active = emg.data[emg.data["condition"] == 1]["emg_anterior_deltoid"].std()
     passive = emg.data[emg.data["condition"] == 0]["emg_anterior_deltoid"].std()
     assert active > 3 * passive
+
+
+def test_the_sensitivity_summary_counts_poses_and_gravity_loadings():
+    from armweight.analysis import analyze_arm_calibration
+
+    # Three holds, two of which differ only by axis 1 (a turn about the vertical).
+    p1 = J_EFFICACY_POSES_DEG["P1"]
+    poses = [p1, (p1[0] + 30.0, *p1[1:]), J_EFFICACY_POSES_DEG["P2"]]
+    rec = simulate_arm_calibration(sample_arm_participant(3), poses=poses, hold_s=2.0,
+                                   move_s=1.0, seed=2)  # fmt: skip
+    summary = analyze_arm_calibration(rec, ROBOT)["sensitivity_summary"]
+    assert summary["n_poses"].tolist() == [3, 3]
+    assert summary["n_gravity_loadings"].tolist() == [2, 2]

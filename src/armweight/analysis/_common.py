@@ -120,6 +120,8 @@ TABLE_COLUMNS = MappingProxyType(
             "spatial_sd_forearm_N",
             "n_within_delta",
             "best_poses",
+            "n_poses",
+            "n_gravity_loadings",
         ),
         "holding_torques": ("subject", "pose", "condition", *HUMAN_TORQUE_COLUMNS, "tau_h_norm_Nm"),
         "mei": ("subject", "pose", "method", "mei", "n_muscles", "sum_weights"),

@@ -30,7 +30,7 @@ SECTIONS = {
     "tracking": ("Force tracking", ("tracking", "static", "tracking_samples")),
     "movements": ("Pointing movements", ("movements", "traces")),
     "emg": ("Muscle activity (V)", ("emg_static", "emg_dynamic")),
-    "sensitivity": ("Sensitivity analysis (J)", ("sensitivity",)),
+    "sensitivity": ("Sensitivity analysis (J)", ("sensitivity", "sensitivity_summary")),
     "efficacy": ("Efficacy of the weight compensation methods (J)", ("mei", "holding_torques")),
     "workspace": ("Horizontal workspace (J)", ("workspace", "workspace_outlines")),
     "statistics": ("Statistics", ("stats_tracking", "stats_mei")),
