@@ -233,3 +233,26 @@ def test_the_force_tracking_legends_are_outside_the_data():
         fig.canvas.draw()
         legend = ax.get_legend().get_window_extent()
         assert legend.y1 <= ax.get_window_extent().y0, x
+
+
+def test_long_per_participant_tables_are_folded_under_their_summary():
+    from armweight.report.html import render_report
+
+    def identification(n):
+        rng = np.random.default_rng(n)
+        return pd.DataFrame(
+            [
+                {"subject": f"virtual-{k}", "model": model, "m_eq_kg": 1.9 + rng.normal(0, 0.2),
+                 "m_eq_ci95_low_kg": 1.8, "m_eq_ci95_high_kg": 2.0, "phi_rad": 0.2,
+                 "mae_N": 0.5, "n_poses": 20}
+                for k in range(n) for model in ("jm", "no_jm")
+            ]
+        )  # fmt: skip
+
+    # 19 participants and two models: 38 rows, folded; the summary (2 rows) comes first.
+    page = render_report({"identification": identification(19)})
+    section = page[page.index('id="identification"') :]
+    assert section.index("m_eq_mean_kg") < section.index('<details class="rows">')
+    assert "Per participant: 38 rows" in section and "tables/identification.csv" in section
+    # 3 participants: 6 rows, shown as they are.
+    assert '<details class="rows">' not in render_report({"identification": identification(3)})

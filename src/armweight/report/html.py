@@ -44,6 +44,7 @@ table.data th, table.data td { border-bottom: 1px solid #ddd; padding: .2em .6em
 table.data th { background: #f3f3f3; } table.data td.num { text-align: right; }
 .box { background: #f7f7f2; border: 1px solid #ddd8c0; padding: .5em 1em; font-size: .9em; }
 .missing { color: #8a5a00; } code { font-size: .95em; }
+details.rows > summary { cursor: pointer; color: #245; font-size: .9em; margin: .3em 0; }
 """
 
 

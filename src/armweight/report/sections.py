@@ -109,6 +109,33 @@ def html_table(frame, *, digits=4) -> str:
     return f'<table class="data"><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>'
 
 
+#: Tables longer than this are folded under a one-line summary (a click opens them).
+FOLD_ROWS = 20
+
+
+def folded_table(frame, what, *, csv=None, digits=4) -> str:
+    """:func:`html_table`, folded under a summary line when it has more than :data:`FOLD_ROWS`
+    rows, so that a study's per-participant tables do not push the rest of the page down.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+    what : str
+        What the rows are ("per participant"), for the summary line.
+    csv : str, optional
+        The table's file, named in the summary line (``tables/identification.csv``).
+    digits : int, optional
+    """
+    table = html_table(frame, digits=digits)
+    if len(frame) <= FOLD_ROWS:
+        return table
+    where = f"; also in <code>{html.escape(csv)}</code>" if csv else ""
+    return (
+        f'<details class="rows"><summary>{html.escape(what)}: {len(frame)} rows (click to '
+        f"show){where}</summary>{table}</details>"
+    )
+
+
 def _mean_sd(frame, by, columns) -> pd.DataFrame:
     grouped = frame.groupby(by, sort=False)[list(columns)]
     mean, sd = grouped.mean(), grouped.std(ddof=1)
@@ -219,7 +246,25 @@ def _identification(t):
                 f"<p>MAE without JM / with JM: mean {np.mean(r):.2f} over {r.size} "
                 "subject(s) (V Table 3: 1.9 N / 0.62 N ≈ 3.1).</p>"
             )
-        parts.append("<h3>Identified parameters (V Tables 3–4)</h3>" + html_table(show) + ratio)
+        summary = (
+            show.groupby("model", sort=False)
+            .agg(
+                subjects=("subject", "nunique"),
+                m_eq_mean_kg=("m_eq_kg", "mean"),
+                m_eq_sd_kg=("m_eq_kg", "std"),
+                phi_mean_deg=("phi_deg", "mean"),
+                phi_sd_deg=("phi_deg", "std"),
+                mae_mean_N=("mae_N", "mean"),
+                mae_sd_N=("mae_N", "std"),
+            )
+            .reset_index()
+        )
+        parts.append(
+            "<h3>Identified parameters (V Tables 3–4)</h3>"
+            + html_table(summary)
+            + ratio
+            + folded_table(show, "Per participant", csv="tables/identification.csv")
+        )
     return parts
 
 
@@ -479,7 +524,11 @@ def _workspace(t):
                 "reached the table's whole outline, and the hand's 4-mm tremor, drawn anew "
                 "for each condition, traced it slightly wider."
             )
-        parts.append("<h3>Areas (J Table 4)</h3>" + note + "</p>" + html_table(work))
+        parts.append(
+            "<h3>Areas (J Table 4)</h3>" + note + "</p>"
+            + folded_table(work, "Per participant, height and condition",
+                           csv="tables/workspace.csv")
+        )  # fmt: skip
     return parts
 
 
