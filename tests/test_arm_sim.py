@@ -356,3 +356,16 @@ def test_the_sensitivity_summary_counts_poses_and_gravity_loadings():
     summary = analyze_arm_calibration(rec, ROBOT)["sensitivity_summary"]
     assert summary["n_poses"].tolist() == [3, 3]
     assert summary["n_gravity_loadings"].tolist() == [2, 2]
+
+
+def test_a_hand_over_starts_from_the_position_mode():
+    from armweight import _core
+
+    limits = np.asarray(ROBOT.model.effortLimit, dtype=float)
+    controller = _core.ArmController(str(ROBOT.urdf), tuple(float(g) for g in ROBOT.gravity),
+                                     10 * limits, 0.5 * limits, 40 * limits)  # fmt: skip
+    assert controller.blend == 1.0
+    controller.hand_over(0.0)  # at once: nothing to blend from
+    assert controller.blend == 1.0
+    controller.hand_over(0.5)  # its first period runs the position mode's PID too
+    assert controller.blend == 0.0

@@ -482,3 +482,34 @@ def test_the_native_users_refuse_bad_parameters_in_one_line():
         RelaxedUser(sway_Nm=-1.0)
     with pytest.raises(ArmweightError, match=r"model of armweight\.sim\.human .*got object"):
         ClosedLoop(AblePlant(ROBOT, None), _StepLaw(), object())
+
+
+def test_the_native_loop_guards_its_borrowed_memory_and_its_arrays():
+    import gc
+
+    from armweight import _core
+
+    plant = AblePlant(ROBOT, sample_participant(2))
+    native = _core.AblePlant(plant.model, plant.data, plant.native_addresses())
+    sensor = ROBOT.sensor
+    spec = (sensor.cutoff_hz, sensor.noise_N, sensor.bias_drift_N_sqrt_s, sensor.tare_error_N,
+            sensor.range_N)  # fmt: skip
+    loop = _core.Loop(native, 1e-3, 4, 1, 0.0, 50.0, [spec])
+    law = TransparentLaw(nominal_compensation(ROBOT))
+    user = PointingUser(sample_participant(2), 0.0, seed=1)
+    # The native plant keeps MuJoCo's model and data alive once the Python plant is gone.
+    del plant
+    gc.collect()
+    n = 50
+    log = np.empty((n, loop.columns))
+    # Run without start(): the user's buffers are sized all the same (no out-of-bounds write).
+    assert loop.run(law, user, n, np.zeros((n, 2)), None, None, log) == n
+    assert np.isfinite(log[:, loop.layout["q"][0]]).all()
+    # Arrays are borrowed, never converted (a copy would die before the loop reads it).
+    for draws, what in ((np.zeros((n, 2), dtype=np.float32), "float64"),
+                        (np.zeros((2, n)).T, "C-contiguous"),
+                        (np.zeros((2, n)), "shape")):  # fmt: skip
+        with pytest.raises(ValueError, match=what):
+            loop.run(law, user, n, draws, None, None, log)
+    with pytest.raises(ValueError, match=r"loop\.columns"):
+        loop.run(law, user, n, np.zeros((n, 2)), None, None, np.empty((loop.columns, n)).T)

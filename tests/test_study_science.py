@@ -83,7 +83,8 @@ def test_the_headline_has_every_figure_the_tables_allow(study):
     for needed in (
         "calibration MAE with JM [N]",
         "rm-ANOVA dynamic MAE ~ law",
-        "MEI ranking (lowest first)",
+        "MEI ranking (lowest first), cohort's poses",
+        "MEI ranking (lowest first), J's poses (P1; P1–P2)",
         "workspace equilibrium, chest height [% of haptic table]",
         "static flexor EMG ~ law (rm-ANOVA)",
     ):

@@ -131,11 +131,20 @@ void require_built_mujoco() {
   }
 }
 
+// The C structures behind Python's mujoco.MjModel and MjData (their `_address`).
 template <class T>
-T *pointer_of(std::uintptr_t address, const char *what) {
-  if (address == 0) throw std::invalid_argument(std::string("plant: no MuJoCo ") + what);
+T *pointer_of(nb::handle object, const char *what) {
+  if (!nb::hasattr(object, "_address")) {
+    throw std::invalid_argument(std::string("plant: expected a mujoco.") + what);
+  }
+  const auto address = nb::cast<std::uintptr_t>(object.attr("_address"));
+  if (address == 0) throw std::invalid_argument(std::string("plant: an empty mujoco.") + what);
   return reinterpret_cast<T *>(address);
 }
+const mjModel_ *model_of(nb::handle model) {
+  return pointer_of<const mjModel_>(model, "MjModel");
+}
+mjData_ *data_of(nb::handle data) { return pointer_of<mjData_>(data, "MjData"); }
 
 using IntVector = nb::ndarray<const std::int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using AnyArray = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
@@ -274,13 +283,22 @@ sim::Human &human_of(nb::handle human) {
   return *nb::cast<sim::Human *>(human);
 }
 
-// An optional array argument: its data, after checking it holds `size` values.
-const double *optional_data(nb::handle array, std::size_t size, const char *what) {
+// An optional (n, width) array argument: its data, borrowed from the caller's array. No
+// conversion (a converted copy would die before the loop reads it): float64, C-contiguous, the
+// exact shape; a 1-D (n,) array stands for (n, 1).
+const double *optional_data(nb::handle array, std::size_t n, std::size_t width,
+                            const char *what) {
   if (array.is_none()) return nullptr;
-  AnyArray values = nb::cast<AnyArray>(array);
-  if (values.size() != size) {
-    throw std::invalid_argument(std::string("run: ") + what + " needs " + std::to_string(size) +
-                                " values, got " + std::to_string(values.size()));
+  AnyArray values;
+  if (!nb::try_cast<AnyArray>(array, values, /*convert=*/false)) {
+    throw std::invalid_argument(std::string("run: ") + what +
+                                " must be a C-contiguous float64 numpy array");
+  }
+  const bool matches = (values.ndim() == 2 && values.shape(0) == n && values.shape(1) == width) ||
+                       (values.ndim() == 1 && width == 1 && values.shape(0) == n);
+  if (!matches) {
+    throw std::invalid_argument(std::string("run: ") + what + " needs shape (" +
+                                std::to_string(n) + ", " + std::to_string(width) + ")");
   }
   return values.data();
 }
@@ -322,25 +340,26 @@ void bind_sim(nb::module_ &m) {
       .def_prop_ro("joints", [](const sim::Plant &p) { return p.shape().joints; })
       .def_prop_ro("forces", [](const sim::Plant &p) { return p.shape().forces; })
       .def_prop_ro("torque_limits", &sim::Plant::torque_limits, "Per joint [N m].");
+  // The plants borrow MuJoCo's model and data: they take Python's mujoco.MjModel and MjData
+  // and keep them alive (keep_alive), so the memory they step cannot be freed under them.
   nb::class_<sim::AblePlant, sim::Plant>(m, "AblePlant", "The ABLE-like 1-DoF plant (V).")
       .def("__init__",
-           [](sim::AblePlant *self, std::uintptr_t model, std::uintptr_t data,
+           [](sim::AblePlant *self, nb::handle model, nb::handle data,
               const std::tuple<int, int, int, int, int, int, int, double> &addresses) {
              require_built_mujoco();
              sim::AbleAddresses a;
              std::tie(a.q_qpos, a.q_dof, a.elbow_qpos, a.elbow_dof, a.force_adr, a.motor_ctrl,
                       a.muscle_ctrl, a.torque_limit_Nm) = addresses;
-             new (self) sim::AblePlant(pointer_of<const mjModel_>(model, "model"),
-                                       pointer_of<mjData_>(data, "data"), a);
+             new (self) sim::AblePlant(model_of(model), data_of(data), a);
            },
-           "model"_a, "data"_a, "addresses"_a,
-           "addresses: (q qpos, q dof, elbow qpos, elbow dof, force sensor adr, motor ctrl, "
-           "muscle ctrl, torque limit [N m]).");
+           "model"_a, "data"_a, "addresses"_a, nb::keep_alive<1, 2>(), nb::keep_alive<1, 3>(),
+           "model, data: mujoco.MjModel and MjData; addresses: (q qpos, q dof, elbow qpos, "
+           "elbow dof, force sensor adr, motor ctrl, muscle ctrl, torque limit [N m]).");
   nb::class_<sim::ArmPlant, sim::Plant>(m, "ArmPlant", "The ARMin-like plant (J).")
       .def("__init__",
-           [](sim::ArmPlant *self, std::uintptr_t model, std::uintptr_t data,
-              IntVector robot_qpos, IntVector robot_dof, IntVector actuators, Vector limits,
-              int ball_qpos, IntVector human_dof, IntVector hinge_qpos, IntVector sensor_index,
+           [](sim::ArmPlant *self, nb::handle model, nb::handle data, IntVector robot_qpos,
+              IntVector robot_dof, IntVector actuators, Vector limits, int ball_qpos,
+              IntVector human_dof, IntVector hinge_qpos, IntVector sensor_index,
               int upper_arm_body) {
              require_built_mujoco();
              sim::ArmAddresses a;
@@ -353,11 +372,11 @@ void bind_sim(nb::module_ &m) {
              a.hinge_qpos = fixed<2>(ints(hinge_qpos), "two human hinges");
              a.sensor_index = fixed<12>(ints(sensor_index), "twelve cuff sensor values");
              a.upper_arm_body = upper_arm_body;
-             new (self) sim::ArmPlant(pointer_of<const mjModel_>(model, "model"),
-                                      pointer_of<mjData_>(data, "data"), a);
+             new (self) sim::ArmPlant(model_of(model), data_of(data), a);
            },
            "model"_a, "data"_a, "robot_qpos"_a, "robot_dof"_a, "actuators"_a, "limits"_a,
-           "ball_qpos"_a, "human_dof"_a, "hinge_qpos"_a, "sensor_index"_a, "upper_arm_body"_a);
+           "ball_qpos"_a, "human_dof"_a, "hinge_qpos"_a, "sensor_index"_a, "upper_arm_body"_a,
+           nb::keep_alive<1, 2>(), nb::keep_alive<1, 3>());
 
   // --- Laws ---
   nb::class_<sim::Law>(m, "SimLaw", "A law the native loop can drive.")
@@ -531,7 +550,8 @@ void bind_sim(nb::module_ &m) {
             loop.check(*handle.native, user);
             user.prepare(loop.dt());
             const double *tare = optional_data(
-                tare_draws, static_cast<std::size_t>(loop.plant().shape().forces), "tare_draws");
+                tare_draws, static_cast<std::size_t>(loop.plant().shape().forces), 1,
+                "tare_draws");
             loop.start(*handle.native, user, tare);
             handle.raise_if_failed();
           },
@@ -546,23 +566,26 @@ void bind_sim(nb::module_ &m) {
             LawHandle handle(law);
             sim::Human &user = human_of(human);
             loop.check(*handle.native, user);
-            const double *sensor = optional_data(sensor_draws, 2 * forces * n, "sensor_draws");
+            // Idempotent: sizes the user's buffers for this period if start() did not.
+            user.prepare(loop.dt());
+            const double *sensor = optional_data(sensor_draws, n, 2 * forces, "sensor_draws");
             const std::size_t per_step = static_cast<std::size_t>(user.draws_per_step());
             const double *draws = nullptr;
             if (per_step > 0) {
               if (human_draws.is_none()) {
                 throw std::invalid_argument("run: this user needs human_draws");
               }
-              draws = optional_data(human_draws, per_step * n, "human_draws");
+              draws = optional_data(human_draws, n, per_step, "human_draws");
             }
-            const double *override_data = optional_data(force_override, forces * n,
-                                                         "force_override");
+            const double *override_data =
+                optional_data(force_override, n, forces, "force_override");
             double *log_data = nullptr;
             if (!log.is_none()) {
-              Log array = nb::cast<Log>(log);
-              if (array.shape(0) != n ||
+              Log array;
+              if (!nb::try_cast<Log>(log, array, /*convert=*/false) || array.shape(0) != n ||
                   array.shape(1) != static_cast<std::size_t>(loop.layout().columns)) {
-                throw std::invalid_argument("run: the log needs shape (n, loop.columns)");
+                throw std::invalid_argument(
+                    "run: the log needs a C-contiguous float64 array of shape (n, loop.columns)");
               }
               log_data = array.data();
             }
@@ -571,7 +594,9 @@ void bind_sim(nb::module_ &m) {
               rows = loop.run(*handle.native, user, n, sensor, draws, override_data, log_data);
               handle.raise_if_failed();
             } else {
-              // Nothing in the stretch touches Python: let other threads run.
+              // Nothing in the stretch touches Python: let other threads run. (A native arm
+              // support uses its ArmModel's own scratch memory: the model must not be used
+              // from another thread meanwhile, as arm.hpp says of ArmData.)
               nb::gil_scoped_release release;
               rows = loop.run(*handle.native, user, n, sensor, draws, override_data, log_data);
             }

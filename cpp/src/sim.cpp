@@ -266,6 +266,8 @@ ArmController::ArmController(RobotGravity gravity, std::vector<double> kp, std::
 void ArmController::hand_over(double blend_s) noexcept {
   blend_s_ = blend_s;
   blend_step_ = 0;
+  // A hand-over starts from the position mode: its PID runs in the first period too.
+  if (blend_s > 0) blend_ = 0.0;
 }
 
 void ArmController::set_target(const double *q) noexcept {

@@ -283,7 +283,8 @@ class ArmController final : public Law {
   bool has_support() const noexcept { return support_ != nullptr; }
   double blend() const noexcept { return blend_; }
   void set_blend(double blend) noexcept { blend_ = blend; }
-  //! The hand-over of the next stretch [s] (0: at once); its clock starts at the next step.
+  //! The hand-over of the next stretch [s] (0: at once); its clock starts at the next step,
+  //! from the position mode (blend 0) when blend_s > 0.
   void hand_over(double blend_s) noexcept;
   //! The position mode's target [rad] (nq values).
   void set_target(const double *q) noexcept;

@@ -154,6 +154,12 @@ def statistics_tables(tables, *, min_subjects=3, mei_reference="equilibrium", me
             if not len(rows):
                 notes.append(f"stats_mei ({protocol}) skipped: no MEI of its methods")
                 continue
+            if methods is not None and reference not in set(rows["method"]):
+                # A protocol is compared with its own reference or not at all (e.g. every
+                # calibration of its Equilibrium refused).
+                notes.append(f"stats_mei ({protocol}) skipped: no MEI of its reference "
+                             f"{reference!r}")  # fmt: skip
+                continue
             parts.append(_mei_stats(rows, min_subjects=min_subjects, reference=reference,
                                     notes=notes, protocol=protocol))  # fmt: skip
         parts = [p for p in parts if p is not None]

@@ -214,7 +214,7 @@ class _Session:
         ints = [np.asarray(a, dtype=np.int64) for a in (qpos, dof, actuators)]
         try:
             self._plant = _core.ArmPlant(
-                plant.model._address, plant.data._address, *ints, limits, ball,
+                plant.model, plant.data, *ints, limits, ball,
                 np.asarray(human_dof, dtype=np.int64), np.asarray(hinges, dtype=np.int64),
                 np.asarray(sensors, dtype=np.int64), upper_arm,
             )  # fmt: skip

@@ -164,10 +164,9 @@ class ClosedLoop:
         self.encoder_resolution_rad = float(encoder_resolution_rad)
         sensor = plant.robot.sensor
         try:
-            # The loop borrows the native plant, which borrows MuJoCo's model and data: the
-            # Python plant (kept as self.plant) owns them.
-            native_plant = _core.AblePlant(plant.model._address, plant.data._address,
-                                           plant.native_addresses())  # fmt: skip
+            # The loop keeps the native plant alive, and the native plant MuJoCo's model and
+            # data.
+            native_plant = _core.AblePlant(plant.model, plant.data, plant.native_addresses())
             self._native = _core.Loop(
                 native_plant,
                 self.dt,
