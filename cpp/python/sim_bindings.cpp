@@ -160,7 +160,7 @@ std::vector<double> doubles(Vector v) { return {v.data(), v.data() + v.shape(0)}
 
 template <std::size_t N, class T>
 std::array<T, N> fixed(const std::vector<T> &v, const char *what) {
-  if (v.size() != N) throw std::invalid_argument(std::string("arm plant: ") + what);
+  if (v.size() != N) throw std::invalid_argument(what);
   std::array<T, N> out{};
   for (std::size_t k = 0; k < N; ++k) out[k] = v[k];
   return out;
@@ -368,9 +368,9 @@ void bind_sim(nb::module_ &m) {
              a.actuators = ints(actuators);
              a.torque_limits = doubles(limits);
              a.ball_qpos = ball_qpos;
-             a.human_dof = fixed<5>(ints(human_dof), "five human dofs");
-             a.hinge_qpos = fixed<2>(ints(hinge_qpos), "two human hinges");
-             a.sensor_index = fixed<12>(ints(sensor_index), "twelve cuff sensor values");
+             a.human_dof = fixed<5>(ints(human_dof), "arm plant: five human dofs");
+             a.hinge_qpos = fixed<2>(ints(hinge_qpos), "arm plant: two human hinges");
+             a.sensor_index = fixed<12>(ints(sensor_index), "arm plant: twelve cuff sensor values");
              a.upper_arm_body = upper_arm_body;
              new (self) sim::ArmPlant(model_of(model), data_of(data), a);
            },
@@ -500,10 +500,10 @@ void bind_sim(nb::module_ &m) {
            [](sim::PostureUser *self, Vector kp, Vector kd, Vector ki, Vector tone_scale,
               double tone_time_constant_s) {
              sim::PostureGains g;
-             g.kp = fixed<5>(doubles(kp), "five posture kp");
-             g.kd = fixed<5>(doubles(kd), "five posture kd");
-             g.ki = fixed<5>(doubles(ki), "five posture ki");
-             g.tone_scale = fixed<5>(doubles(tone_scale), "five tone scales");
+             g.kp = fixed<5>(doubles(kp), "posture user: five kp");
+             g.kd = fixed<5>(doubles(kd), "posture user: five kd");
+             g.ki = fixed<5>(doubles(ki), "posture user: five ki");
+             g.tone_scale = fixed<5>(doubles(tone_scale), "posture user: five tone scales");
              g.tone_time_constant_s = tone_time_constant_s;
              new (self) sim::PostureUser(g);
            },

@@ -130,22 +130,17 @@ ArmPlant::ArmPlant(const mjModel_ *model, mjData_ *data, const ArmAddresses &add
           "arm plant: the upper arm's body is outside the model");
 }
 
-void ArmPlant::wrenches(double *out) const noexcept {
-  // The sensors give what the robot's link exerts on the (massless) cuff body: the user's
-  // wrench on the robot is its opposite.
-  const mjData *d = data();
-  for (std::size_t c = 0; c < a_.sensor_index.size(); ++c) {
-    out[c] = -d->sensordata[a_.sensor_index[c]];
-  }
-}
-
 void ArmPlant::sense(double *q, double *dq, double *force) const noexcept {
   const mjData *d = data();
   for (std::size_t j = 0; j < a_.robot_qpos.size(); ++j) {
     q[j] = d->qpos[a_.robot_qpos[j]];
     dq[j] = d->qvel[a_.robot_dof[j]];
   }
-  wrenches(force);
+  // The sensors give what the robot's link exerts on the (massless) cuff body: the user's
+  // wrench on the robot is its opposite.
+  for (std::size_t c = 0; c < a_.sensor_index.size(); ++c) {
+    force[c] = -d->sensordata[a_.sensor_index[c]];
+  }
 }
 
 void ArmPlant::human_state(double *position, double *velocity) const noexcept {

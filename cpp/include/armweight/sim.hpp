@@ -126,7 +126,6 @@ class ArmPlant final : public Plant {
   void record(double *out) const noexcept override;
 
  private:
-  void wrenches(double *out) const noexcept;
   ArmAddresses a_;
 };
 
