@@ -256,3 +256,20 @@ def test_long_per_participant_tables_are_folded_under_their_summary():
     assert "Per participant: 38 rows" in section and "tables/identification.csv" in section
     # 3 participants: 6 rows, shown as they are.
     assert '<details class="rows">' not in render_report({"identification": identification(3)})
+
+
+def test_the_upper_bound_caveat_is_for_simulated_workspaces_only():
+    from armweight.report.html import render_report
+
+    def areas(subject):
+        return pd.DataFrame(
+            {"subject": subject, "height": "chest", "condition": ["equilibrium", "haptic_table"],
+             "n_points": 400, "area_m2": [0.2702, 0.2692],
+             "percent_of_reference": [100.4, 100.0]}
+        )  # fmt: skip
+
+    simulated = render_report({"workspace": areas("virtual-6001")})
+    assert "upper bounds" in simulated and "by at most 0.4 %" in simulated
+    # A recorded patient's paths: the areas as measured, no claim about a model.
+    recorded = render_report({"workspace": areas("P03")})
+    assert "upper bounds" not in recorded and "100.4" in recorded

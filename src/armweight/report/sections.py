@@ -511,13 +511,18 @@ def _workspace(t):
     if "workspace" in t:
         work = t["workspace"]
         above = work[work["percent_of_reference"] > 100.0]
+        # The caveat is the simulator's (its participants are virtual-<seed>), not a
+        # recording's: real paths get the table alone.
+        simulated = work["subject"].astype(str).str.startswith("virtual-").all()
         note = (
-            "<p>These areas are upper bounds. The reach model is static: the torque each "
-            "joint can hold, the flexion synergy, the trunk and the joint ranges limit it. It "
-            "has none of the limits J names: a synergy that the support changes over time, "
-            "fatigue over the trial, J's height rule."
+            "<p>These areas are upper bounds. The simulator's reach model is static: the "
+            "torque each joint can hold, the flexion synergy, the trunk and the joint ranges "
+            "limit it. It has none of the limits J names: a synergy that the support changes "
+            "over time, fatigue over the trial, J's height rule."
+            if simulated
+            else "<p>"
         )
-        if len(above):
+        if simulated and len(above):
             note += (
                 f" {len(above)} area(s) exceed the haptic table's, by at most "
                 f"{above['percent_of_reference'].max() - 100.0:.1f} %. There the condition "
