@@ -85,7 +85,7 @@ target_link_libraries(armweight_sim PUBLIC armweight_core mujoco::mujoco)
 target_compile_options(armweight_sim PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
 
 # The C ABI of armweight.h, for any host.
-add_library(armweight SHARED cpp/src/c_api.cpp)
+add_library(armweight SHARED cpp/src/c_api_law.cpp cpp/src/c_api_arm.cpp)
 target_link_libraries(armweight PRIVATE armweight_core)
 target_include_directories(armweight PUBLIC cpp/include)
 target_compile_options(armweight PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
