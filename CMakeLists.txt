@@ -70,7 +70,13 @@ if(ARMWEIGHT_SANITIZE)
                            -fno-sanitize-recover=all -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
-add_library(armweight_core STATIC cpp/src/law.cpp cpp/src/params.cpp cpp/src/arm.cpp
+if(ARMWEIGHT_TESTS)
+  # Eigen's run-time check that the real-time path allocates nothing (the tests switch it on
+  # around every step with Eigen::internal::set_is_malloc_allowed): in every target alike.
+  add_compile_definitions(EIGEN_RUNTIME_NO_MALLOC)
+endif()
+
+add_library(armweight_core STATIC cpp/src/law.cpp cpp/src/params.cpp cpp/src/supervisor.cpp cpp/src/arm.cpp
             cpp/src/arm_law.cpp)
 target_include_directories(armweight_core PUBLIC cpp/include)
 target_link_libraries(armweight_core PUBLIC pinocchio::pinocchio)
@@ -117,6 +123,9 @@ if(ARMWEIGHT_TESTS)
   target_compile_options(test_law PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
   add_test(NAME test_law COMMAND test_law "${CMAKE_SOURCE_DIR}/tests/data/law_vectors"
                                  "${CMAKE_SOURCE_DIR}/src/armweight/data/armin5.urdf" ua_cuff fa_cuff)
+  add_executable(test_safety cpp/tests/test_safety.cpp)
+  target_link_libraries(test_safety PRIVATE armweight_core)
+  target_compile_options(test_safety PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
   add_executable(test_sim cpp/tests/test_sim.cpp)
   target_link_libraries(test_sim PRIVATE armweight_sim)
   target_compile_options(test_sim PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})

@@ -29,11 +29,12 @@ struct ArmModelImpl {
 struct ArmDataImpl {
   explicit ArmDataImpl(const pinocchio::Model &model)
       : data(model), q(Eigen::VectorXd::Zero(model.nq)), tau(Eigen::VectorXd::Zero(model.nv)),
-        J(pinocchio::Data::Matrix6x::Zero(6, model.nv)) {}
+        J(pinocchio::Data::Matrix6x::Zero(6, model.nv)), up_row(Eigen::RowVectorXd::Zero(model.nv)) {}
   pinocchio::Data data;
   Eigen::VectorXd q;
   Eigen::VectorXd tau;
   pinocchio::Data::Matrix6x J;
+  Eigen::RowVectorXd up_row;  // e_z^T R J_lin of one cuff (Equilibrium), preallocated
 };
 
 namespace {
@@ -71,6 +72,10 @@ std::array<SegmentLoad, 2> read_loads(const json &p, ArmMethod method) {
         throw std::invalid_argument("the arm_weight file has no support_N for " + segment);
       }
       load.support_N = number(forces, segment.c_str(), "support_N");
+      if (load.support_N < 0) {
+        throw std::invalid_argument("support_N." + segment + " = " + shortest(load.support_N) +
+                                    ": a support force must be >= 0 N (upward)");
+      }
       continue;
     }
     const json segments = p.value("segments", json::object());
@@ -79,6 +84,10 @@ std::array<SegmentLoad, 2> read_loads(const json &p, ArmMethod method) {
     }
     const json &seg = segments[segment];
     load.mass_kg = number(seg, "mass_kg", "segments." + segment);
+    if (load.mass_kg < 0) {
+      throw std::invalid_argument("segments." + segment + ".mass_kg = " + shortest(load.mass_kg) +
+                                  ": a segment's mass must be >= 0 kg");
+    }
     const auto com = seg.find("com_cuff_m");
     if (com == seg.end() || !com->is_array() || com->size() != 3) {
       throw std::invalid_argument("segments." + segment + ".com_cuff_m must hold 3 numbers [m]");
@@ -153,6 +162,9 @@ ArmModel::~ArmModel() = default;
 ArmModel::ArmModel(ArmModel &&) noexcept = default;
 ArmModel &ArmModel::operator=(ArmModel &&) noexcept = default;
 int ArmModel::nq() const noexcept { return impl_->model.nq; }
+double ArmModel::effort_limit(int j) const noexcept { return impl_->model.effortLimit[j]; }
+double ArmModel::lower_limit(int j) const noexcept { return impl_->model.lowerPositionLimit[j]; }
+double ArmModel::upper_limit(int j) const noexcept { return impl_->model.upperPositionLimit[j]; }
 ArmMethod ArmModel::method() const noexcept { return impl_->method; }
 const SegmentLoad &ArmModel::load(int segment) const noexcept {
   return impl_->loads[static_cast<std::size_t>(segment)];
@@ -206,8 +218,11 @@ void arm_and_cuff_torque(const ArmModel &model, ArmData &data, const double *q,
     const Eigen::Matrix3d &R = d.data.oMf[m.cuffs[s]].rotation();
     if (m.method == ArmMethod::equilibrium) {
       // J(5): a vertical force at the cuff; row z of the base-aligned linear Jacobian.
+      // Into preallocated scratch: the product of a fixed row and a dynamic block would
+      // otherwise be a heap temporary.
       const Eigen::RowVector3d up = R.row(2);
-      arm.noalias() += (load.support * load.support_N) * (up * d.J.topRows<3>()).transpose();
+      d.up_row.noalias() = up * d.J.topRows<3>();
+      arm.noalias() += (load.support * load.support_N) * d.up_row.transpose();
       continue;
     }
     // J(1)-J(2): the segment's weight wrench at its cuff, in the cuff frame.
@@ -215,7 +230,8 @@ void arm_and_cuff_torque(const ArmModel &model, ArmData &data, const double *q,
     const Eigen::Vector3d r(load.com_cuff_m[0], load.com_cuff_m[1], load.com_cuff_m[2]);
     Eigen::Matrix<double, 6, 1> wrench;
     wrench << force, r.cross(force);
-    arm.noalias() -= load.support * (d.J.transpose() * wrench);
+    wrench *= load.support;
+    arm.noalias() -= d.J.transpose() * wrench;  // a product straight into the caller's array
   }
 }
 

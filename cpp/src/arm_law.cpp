@@ -1,19 +1,59 @@
-// V's force feedback per joint toward J's compensation; see ArmLaw in arm.hpp. The structure
-// follows ForceLaw (law.cpp): input checks, a hold then a fallback, limits and anti-windup.
+// V's force feedback per joint toward J's compensation; see ArmLaw in arm.hpp. Its safety is
+// the Supervisor's (supervisor.hpp), the one every law uses.
+#include <algorithm>
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 #include <string>
 
 #include "armweight/arm.hpp"
 
 namespace armweight {
+
+SafetySettings ArmLawSettings::safety() const noexcept {
+  SafetySettings s;
+  s.period_s = period_s;
+  s.period_ratio = period_ratio;
+  s.rate_limit = rate_limit;
+  s.max_speed = max_speed;
+  s.stuck_samples = stuck_samples;
+  s.hold_samples = hold_samples;
+  s.fallback = Fallback::zero;
+  return s;
+}
+
+void validate(const ArmLawSettings &s) {
+  const char *w = "arm settings";
+  require(0.0 <= s.alpha && s.alpha <= 1.0, w, "alpha", s.alpha,
+          "in [0, 1] (1 = full weight support)");
+  require(std::isfinite(s.kp) && s.kp >= 0, w, "kp", s.kp, "a finite gain >= 0 [N m/N m]");
+  require(std::isfinite(s.ki) && s.ki >= 0, w, "ki", s.ki, "a finite gain >= 0 [1/s]");
+  require(std::isfinite(s.torque_limit) && s.torque_limit > 0, w, "torque_limit",
+          s.torque_limit, "a finite number > 0 [N m]");
+  require(std::isfinite(s.force_range) && s.force_range > 0, w, "force_range", s.force_range,
+          "a finite number > 0 [N]");
+  require(std::isfinite(s.range_margin_rad) && s.range_margin_rad >= 0, w, "range_margin_rad",
+          s.range_margin_rad, "a finite angle >= 0 [rad]");
+  validate(s.safety(), w);
+}
+
 namespace {
 
-constexpr double kFaultLeak = 0.1;  // as ForceLaw's: one good sample removes a tenth of a fault
-
-inline double clamp(double x, double low, double high) noexcept {
-  return x < low ? low : (x > high ? high : x);
+// Joint j's limits from the URDF and the settings: the lower of the cap and the URDF's effort
+// (when it gives one), and the URDF's range widened by the margin.
+void urdf_limits(const ArmModel &model, const ArmLawSettings &s, double *torque, double *low,
+                 double *high) {
+  for (int j = 0; j < model.nq(); ++j) {
+    const double effort = model.effort_limit(j);
+    torque[j] = std::isfinite(effort) && effort > 0 ? std::min(s.torque_limit, effort)
+                                                    : s.torque_limit;
+    low[j] = model.lower_limit(j) - s.range_margin_rad;
+    high[j] = model.upper_limit(j) + s.range_margin_rad;
+    if (!(std::isfinite(low[j]) && std::isfinite(high[j]) && low[j] < high[j])) {
+      throw std::invalid_argument("joint " + std::to_string(j) +
+                                  " of the URDF has no finite <limit lower upper>: give its "
+                                  "range with set_joint_limits");
+    }
+  }
 }
 
 }  // namespace
@@ -21,144 +61,133 @@ inline double clamp(double x, double low, double high) noexcept {
 ArmLaw::ArmLaw(const std::string &urdf_path, const std::array<std::string, 2> &cuff_frames,
                const std::string &arm_json, const ArmLawSettings &settings)
     : model_(urdf_path, cuff_frames, arm_json), data_(model_), settings_(settings) {
-  const ArmLawSettings &s = settings;
-  if (!(std::isfinite(s.alpha) && 0.0 <= s.alpha && s.alpha <= 1.0)) {
-    throw std::invalid_argument("alpha must be in [0, 1] (1 = full weight support)");
-  }
-  const bool finite = std::isfinite(s.kp) && std::isfinite(s.ki) &&
-                      std::isfinite(s.torque_limit) && std::isfinite(s.rate_limit) &&
-                      std::isfinite(s.force_range) && std::isfinite(s.max_speed);
-  if (!finite || s.kp < 0 || s.ki < 0 || !(s.torque_limit > 0) || !(s.rate_limit > 0) ||
-      !(s.force_range > 0) || !(s.max_speed > 0)) {
-    throw std::invalid_argument("arm law: gains must be finite and >= 0, limits finite and > 0");
-  }
-  if (s.stuck_samples < 0 || s.hold_samples < 0) {
-    throw std::invalid_argument("arm law: stuck_samples and hold_samples must be >= 0");
-  }
+  validate(settings);
   nq_ = model_.nq();
   const std::size_t n = static_cast<std::size_t>(nq_);
   target_.assign(n, 0.0);
   carried_.assign(n, 0.0);
   integral_.assign(n, 0.0);
-  last_.assign(n, 0.0);
   wanted_.assign(n, 0.0);
-  q_prev_.assign(n, 0.0);
-  w_prev_.assign(12, 0.0);
+  scratch_.assign(n, 0.0);
+  std::vector<double> torque(n), low(n), high(n);
+  try {
+    urdf_limits(model_, settings, torque.data(), low.data(), high.data());
+  } catch (const std::invalid_argument &e) {
+    throw std::invalid_argument(urdf_path + ": " + e.what());
+  }
+  supervisor_.configure(nq_, settings.safety(), torque.data(), low.data(), high.data(),
+                        "arm settings");
+  alpha_ = settings.alpha;
   reset();
 }
 
 void ArmLaw::reset() noexcept {
+  supervisor_.reset(false);
   for (double &v : integral_) v = 0.0;
-  for (double &v : last_) v = 0.0;
-  mode_ = Mode::normal;
-  reason_ = Reason::none;
-  saturated_ = false;
-  has_prev_ = false;
-  faulty_ = 0.0;
-  same_ = 0;
 }
 
-void ArmLaw::limit(const double *wanted, double dt, double *tau) noexcept {
-  const double bound = settings_.torque_limit;
-  // A period that is not finite and > 0 allows no change (as ForceLaw's limit).
-  const double step = (std::isfinite(dt) && dt > 0) ? settings_.rate_limit * dt : 0.0;
-  saturated_ = false;
+void ArmLaw::reset_bumpless() noexcept {
+  supervisor_.reset(true);
+  for (double &v : integral_) v = 0.0;
+}
+
+void ArmLaw::set_alpha(double alpha, double ramp_s) {
+  require(0.0 <= alpha && alpha <= 1.0, "set_alpha", "alpha", alpha, "in [0, 1]");
+  require(std::isfinite(ramp_s) && ramp_s >= 0, "set_alpha", "ramp_s", ramp_s,
+          "a finite duration >= 0 [s]");
+  settings_.alpha = alpha;
+  alpha_rate_ = ramp_s > 0 ? std::fabs(alpha - alpha_) / ramp_s : 0.0;
+  if (ramp_s == 0) alpha_ = alpha;
+}
+
+void ArmLaw::set_settings(const ArmLawSettings &settings) {
+  validate(settings);
+  if (settings.feedback != settings_.feedback) {
+    throw std::invalid_argument("arm settings.feedback cannot change: build another law");
+  }
+  const std::size_t n = static_cast<std::size_t>(nq_);
+  std::vector<double> torque(n), low(n), high(n);
+  urdf_limits(model_, settings, torque.data(), low.data(), high.data());
+  supervisor_.configure(nq_, settings.safety(), torque.data(), low.data(), high.data(),
+                        "arm settings");
+  if (settings.alpha != settings_.alpha) {
+    alpha_ = settings.alpha;
+    alpha_rate_ = 0.0;
+  }
+  settings_ = settings;
+}
+
+void ArmLaw::set_joint_limits(const double *torque_limit, const double *q_min,
+                              const double *q_max) {
+  const std::size_t n = static_cast<std::size_t>(nq_);
+  std::vector<double> torque(n), low(n), high(n);
   for (int j = 0; j < nq_; ++j) {
-    const std::size_t k = static_cast<std::size_t>(j);
-    double value = clamp(wanted[j], -bound, bound);
-    value = clamp(value, last_[k] - step, last_[k] + step);
-    saturated_ = saturated_ || value != wanted[j];
-    last_[k] = value;
-    tau[j] = value;
+    torque[static_cast<std::size_t>(j)] = torque_limit ? torque_limit[j] : supervisor_.torque_limit(j);
+    low[static_cast<std::size_t>(j)] = q_min ? q_min[j] : supervisor_.q_min(j);
+    high[static_cast<std::size_t>(j)] = q_max ? q_max[j] : supervisor_.q_max(j);
   }
+  supervisor_.configure(nq_, settings_.safety(), torque.data(), low.data(), high.data(),
+                        "joint limits");
 }
 
-void ArmLaw::hold_or_zero(Reason why, double dt, double *tau) noexcept {
-  faulty_ += 1.0;
-  reason_ = why;
-  if (faulty_ <= settings_.hold_samples) {
-    mode_ = Mode::holding;
-    saturated_ = false;
-    for (int j = 0; j < nq_; ++j) tau[j] = last_[static_cast<std::size_t>(j)];
-    return;
-  }
-  mode_ = Mode::fallback;
-  for (double &v : wanted_) v = 0.0;
-  limit(wanted_.data(), dt, tau);
+void ArmLaw::fault(Reason why, double dt, double *tau) noexcept {
+  supervisor_.fault(why, nullptr, dt, tau);
 }
 
 void ArmLaw::step(const double *q, const double *dq, const double *wrenches, double dt,
                   double *tau) noexcept {
-  if (mode_ == Mode::fallback) {
-    for (double &v : wanted_) v = 0.0;
-    limit(wanted_.data(), dt, tau);
-    return;
-  }
-  bool finite = true, jump = false, fast = false;
-  for (int j = 0; j < nq_; ++j) {
-    const std::size_t k = static_cast<std::size_t>(j);
-    finite = finite && std::isfinite(q[j]) && std::isfinite(dq[j]);
-    fast = fast || std::fabs(dq[j]) > settings_.max_speed;
-    if (std::isfinite(q[j])) {
-      jump = jump || (has_prev_ && std::isfinite(dt) &&
-                      std::fabs(q[j] - q_prev_[k]) > settings_.max_speed * dt);
-      q_prev_[k] = q[j];
-    }
-  }
-  has_prev_ = has_prev_ || finite;
+  double *out = tau != nullptr ? tau : scratch_.data();
+  if (supervisor_.mode() == Mode::fallback) return supervisor_.fall_back(nullptr, dt, out);
+  const MotionCheck check = supervisor_.inspect(q, dq, dt);
   // The wrenches matter to bc only: J's feedforward runs without live cuff sensors.
-  bool in_range = true, same = true;
-  if (settings_.feedback) {
+  const bool feedback = settings_.feedback;
+  if (q == nullptr || dq == nullptr || (feedback && wrenches == nullptr)) {
+    return fault(Reason::missing_input, dt, out);
+  }
+  bool finite = check.finite, in_range = true;
+  if (feedback) {
     for (std::size_t c = 0; c < 12; ++c) {
       finite = finite && std::isfinite(wrenches[c]);
       const bool force = (c % 6) < 3;
       in_range = in_range && !(force && std::fabs(wrenches[c]) >= settings_.force_range);
-      same = same && wrenches[c] == w_prev_[c];
-      w_prev_[c] = wrenches[c];
     }
   }
-  if (!finite) return hold_or_zero(Reason::non_finite_input, dt, tau);
-  if (!(std::isfinite(dt) && dt > 0)) return hold_or_zero(Reason::invalid_period, dt, tau);
-  if (!in_range) return hold_or_zero(Reason::force_range, dt, tau);
-  if (jump) return hold_or_zero(Reason::angle_jump, dt, tau);
-  if (fast) return hold_or_zero(Reason::speed_range, dt, tau);
-  same_ = settings_.feedback && same ? same_ + 1 : 0;
-  if (settings_.stuck_samples && same_ >= settings_.stuck_samples) {
-    return hold_or_zero(Reason::force_frozen, dt, tau);
-  }
+  if (!finite) return fault(Reason::non_finite_input, dt, out);
+  if (!check.period) return fault(Reason::invalid_period, dt, out);
+  if (!in_range) return fault(Reason::force_range, dt, out);
+  if (!check.in_range) return fault(Reason::joint_range, dt, out);
+  if (check.jump) return fault(Reason::angle_jump, dt, out);
+  if (check.fast) return fault(Reason::speed_range, dt, out);
+  if (feedback && supervisor_.frozen(wrenches, 12)) return fault(Reason::force_frozen, dt, out);
 
+  if (alpha_ != settings_.alpha) {  // a set_alpha ramp, on normal periods
+    const double move = alpha_rate_ * dt;
+    alpha_ = settings_.alpha > alpha_ ? std::min(settings_.alpha, alpha_ + move)
+                                      : std::max(settings_.alpha, alpha_ - move);
+  }
   // J's torque and, for bc, J(6) of the wrenches, from one pass of the kinematics.
   arm_and_cuff_torque(model_, data_, q, wrenches, target_.data(),
-                      settings_.feedback ? carried_.data() : nullptr);
-  for (double &v : target_) v *= settings_.alpha;
+                      feedback ? carried_.data() : nullptr);
+  for (double &v : target_) v *= alpha_;
   bool wanted_finite = true;
-  if (settings_.feedback) {
+  if (feedback) {
     for (double &v : carried_) v = -v;  // the torques that carry the measured load
   }
-  for (int j = 0; j < nq_; ++j) {
-    const std::size_t k = static_cast<std::size_t>(j);
+  for (std::size_t k = 0; k < static_cast<std::size_t>(nq_); ++k) {
     double wanted = target_[k];
-    if (settings_.feedback) {
+    if (feedback) {
       const double error = target_[k] - carried_[k];
       wanted += settings_.kp * error + settings_.ki * (integral_[k] + error * dt);
     }
     wanted_[k] = wanted;
     wanted_finite = wanted_finite && std::isfinite(wanted);
   }
-  if (!wanted_finite) return hold_or_zero(Reason::non_finite_output, dt, tau);
-  faulty_ = faulty_ > kFaultLeak ? faulty_ - kFaultLeak : 0.0;
-  mode_ = Mode::normal;
-  reason_ = Reason::none;
-  limit(wanted_.data(), dt, tau);
-  if (settings_.feedback) {
-    // Anti-windup per joint: keep the increment only if the output followed it, or if it
-    // pulls the output back from the limit it is pressed against.
-    for (int j = 0; j < nq_; ++j) {
-      const std::size_t k = static_cast<std::size_t>(j);
+  if (!wanted_finite) return fault(Reason::non_finite_output, dt, out);
+  supervisor_.pass(wanted_.data(), dt, out);
+  if (feedback) {
+    for (std::size_t k = 0; k < static_cast<std::size_t>(nq_); ++k) {
       const double increment = (target_[k] - carried_[k]) * dt;
-      if (tau[j] == wanted_[k] || (wanted_[k] - tau[j]) * increment < 0) {
-        integral_[k] += increment;
-      }
+      if (Supervisor::keep_increment(wanted_[k], out[k], increment)) integral_[k] += increment;
     }
   }
 }

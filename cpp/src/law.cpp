@@ -2,7 +2,7 @@
 // the operations of the Python reference (tests/data/law_vectors) so that both agree to 1e-12.
 #include "armweight/law.hpp"
 
-#include <charconv>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -12,22 +12,7 @@ namespace armweight {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-// How much of the fault count one good sample removes: faults more frequent than about one in
-// eleven periods, sustained, lead to the fallback.
-constexpr double kFaultLeak = 0.1;
 constexpr double kPi = 3.14159265358979323846;
-
-// Python's min and max: the first argument unless the second is strictly smaller (larger).
-inline double py_min(double a, double b) noexcept { return b < a ? b : a; }
-inline double py_max(double a, double b) noexcept { return b > a ? b : a; }
-
-std::string shortest(double value) {
-  if (std::isnan(value)) return "nan";
-  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
-  char buffer[32];
-  auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
-  return std::string(buffer, result.ptr);
-}
 
 void require_finite(const char *what, const char *name, double value) {
   if (!std::isfinite(value)) {
@@ -37,29 +22,6 @@ void require_finite(const char *what, const char *name, double value) {
 }
 
 }  // namespace
-
-const char *reason_text(Reason reason) noexcept {
-  switch (reason) {
-    case Reason::none: return "";
-    case Reason::non_finite_input: return "non-finite input";
-    case Reason::force_range: return "force at or beyond the sensor range";
-    case Reason::angle_jump: return "angle jump beyond the joint's speed";
-    case Reason::force_frozen: return "force reading frozen";
-    case Reason::non_finite_output: return "non-finite output";
-    case Reason::invalid_period: return "control period not finite and > 0";
-    case Reason::speed_range: return "velocity beyond the joint's speed";
-  }
-  return "";
-}
-
-const char *mode_text(Mode mode) noexcept {
-  switch (mode) {
-    case Mode::normal: return "normal";
-    case Mode::holding: return "holding";
-    case Mode::fallback: return "fallback";
-  }
-  return "normal";
-}
 
 double SupportModel::phi(double q) const noexcept {
   double value = 0.0;
@@ -99,29 +61,49 @@ void SmoothDerivative::reset() noexcept {
 
 void SmoothDerivative::restart() noexcept { has_previous_ = false; }
 
+SafetySettings LawSettings::safety() const noexcept {
+  SafetySettings s;
+  s.period_s = period_s;
+  s.period_ratio = period_ratio;
+  s.rate_limit = rate_limit;
+  s.max_speed = max_speed;
+  s.stuck_samples = stuck_samples;
+  s.hold_samples = hold_samples;
+  s.fallback = fallback;
+  return s;
+}
+
+void validate(const LawSettings &s) {
+  const char *w = "settings";
+  require(0.0 <= s.alpha && s.alpha <= 1.0, w, "alpha", s.alpha,
+          "in [0, 1] (the support level of V(12); 1 = full weight support)");
+  require(std::isfinite(s.lever_m) && s.lever_m <= 2.0, w, "lever_m", s.lever_m,
+          "a lever arm in [0, 2] m, or < 0 for the weight model's l_m");
+  require(std::isfinite(s.kp) && s.kp >= 0, w, "kp", s.kp, "a finite gain >= 0 [N m/N]");
+  require(std::isfinite(s.ki) && s.ki >= 0, w, "ki", s.ki, "a finite gain >= 0 [N m/(N s)]");
+  require(std::isfinite(s.torque_limit) && s.torque_limit > 0, w, "torque_limit",
+          s.torque_limit, "a finite number > 0 [N m]");
+  require(std::isfinite(s.force_range) && s.force_range > 0, w, "force_range", s.force_range,
+          "a finite number > 0 [N]");
+  validate(s.safety(), w);
+  require(std::isfinite(s.q_min_rad) && s.q_min_rad >= -kPi, w, "q_min_rad", s.q_min_rad,
+          "a finite angle >= -pi [rad]");
+  require(std::isfinite(s.q_max_rad) && s.q_max_rad <= kPi && s.q_max_rad > s.q_min_rad, w,
+          "q_max_rad", s.q_max_rad, "a finite angle <= pi, above q_min_rad [rad]");
+  if (s.partial) {
+    require(std::isfinite(s.partial_speed_rad_s) && s.partial_speed_rad_s > 0, w,
+            "partial_speed_rad_s", s.partial_speed_rad_s, "a finite speed > 0 [rad/s]");
+    require(0.0 <= s.partial_floor && s.partial_floor <= 1.0, w, "partial_floor",
+            s.partial_floor, "a share in [0, 1]");
+    require(std::isfinite(s.partial_time_s) && s.partial_time_s >= 0, w, "partial_time_s",
+            s.partial_time_s, "a finite time >= 0 [s]");
+  }
+}
+
 ForceLaw::ForceLaw(const RobotCompensation &robot, const SupportModel *support,
                    const Feedforward *feedforward, const LawSettings &settings)
-    : robot_(robot), settings_(settings) {
-  const LawSettings &s = settings;
-  if (!(std::isfinite(s.alpha) && 0.0 <= s.alpha && s.alpha <= 1.0)) {
-    throw std::invalid_argument("alpha must be in [0, 1] (1 = full weight support), got " +
-                                shortest(s.alpha));
-  }
-  if (py_min(py_min(py_min(s.torque_limit, s.rate_limit), s.force_range), s.max_speed) <= 0 ||
-      s.kp < 0 || s.ki < 0) {
-    throw std::invalid_argument("gains must be >= 0 and limits > 0");
-  }
-  if (s.stuck_samples < 0 || s.hold_samples < 0) {
-    throw std::invalid_argument("stuck_samples and hold_samples must be >= 0");
-  }
-  if (s.partial && !(std::isfinite(s.partial_speed_rad_s) && s.partial_speed_rad_s > 0 &&
-                     std::isfinite(s.partial_floor) && 0.0 <= s.partial_floor &&
-                     s.partial_floor <= 1.0 && std::isfinite(s.partial_time_s) &&
-                     s.partial_time_s >= 0)) {
-    throw std::invalid_argument(
-        "partial support needs partial_speed_rad_s > 0, partial_floor in [0, 1] and "
-        "partial_time_s >= 0");
-  }
+    : robot_(robot) {
+  validate(settings);
   if (feedforward != nullptr && support == nullptr) {
     throw std::invalid_argument("feedforward terms need a weight model (PARAMS.json)");
   }
@@ -172,28 +154,52 @@ ForceLaw::ForceLaw(const RobotCompensation &robot, const SupportModel *support,
     feedforward_ = *feedforward;
     has_feedforward_ = true;
   }
-  lever_ = s.lever_m >= 0 ? s.lever_m : (has_support_ ? support_.lever_m : 0.0);
-  require_finite("law", "lever_m", lever_);
-  if (has_feedforward_ && feedforward_.has_ffdyn()) {
-    if (!(lever_ > 0)) throw std::invalid_argument("FFDYN needs a lever arm lever_m > 0");
-    acceleration_ = SmoothDerivative(feedforward_.ffdyn_cutoff_hz);
-    target_rate_ = SmoothDerivative(feedforward_.ffdyn_cutoff_hz);
-    ffdyn_gain_ = 1.0 + feedforward_.ffdyn_kp / lever_;
-  }
+  apply(settings);
+  alpha_ = settings.alpha;
   reset();
 }
 
+// The settings and what derives from them (the lever, FFDYN's gain, the supervisor's limits);
+// validated before.
+void ForceLaw::apply(const LawSettings &s) {
+  const double lever = s.lever_m >= 0 ? s.lever_m : (has_support_ ? support_.lever_m : 0.0);
+  const bool ffdyn = has_feedforward_ && feedforward_.has_ffdyn();
+  if (ffdyn && !(lever > 0)) throw std::invalid_argument("FFDYN needs a lever arm lever_m > 0");
+  supervisor_.configure(1, s.safety(), &s.torque_limit, &s.q_min_rad, &s.q_max_rad, "settings");
+  settings_ = s;
+  lever_ = lever;
+  if (ffdyn) ffdyn_gain_ = 1.0 + feedforward_.ffdyn_kp / lever_;
+}
+
+void ForceLaw::set_settings(const LawSettings &settings) {
+  validate(settings);
+  const bool new_alpha = settings.alpha != settings_.alpha;
+  apply(settings);
+  if (new_alpha) {
+    alpha_ = settings.alpha;
+    alpha_rate_ = 0.0;
+  }
+}
+
+void ForceLaw::set_alpha(double alpha, double ramp_s) {
+  require(0.0 <= alpha && alpha <= 1.0, "set_alpha", "alpha", alpha,
+          "in [0, 1] (the support level of V(12))");
+  require(std::isfinite(ramp_s) && ramp_s >= 0, "set_alpha", "ramp_s", ramp_s,
+          "a finite duration >= 0 [s]");
+  settings_.alpha = alpha;
+  alpha_rate_ = ramp_s > 0 ? std::fabs(alpha - alpha_) / ramp_s : 0.0;
+  if (ramp_s == 0) alpha_ = alpha;
+}
+
 void ForceLaw::reset() noexcept {
+  reset_bumpless();
+  supervisor_.reset(false);
+}
+
+void ForceLaw::reset_bumpless() noexcept {
+  supervisor_.reset(true);
   integral_ = 0.0;
-  last_torque_ = 0.0;
-  mode_ = Mode::normal;
-  reason_ = Reason::none;
-  saturated_ = false;
   last_target_ = kNaN;
-  faulty_ = 0.0;
-  q_prev_ = kNaN;
-  F_prev_ = kNaN;
-  same_ = 0;
   share_ = 1.0;
   moving_down_ = false;
   acceleration_.reset();
@@ -201,64 +207,52 @@ void ForceLaw::reset() noexcept {
 }
 
 double ForceLaw::target_force(double q) const noexcept {
-  return has_support_ ? settings_.alpha * support_.force(q) : 0.0;
+  return has_support_ ? alpha_ * support_.force(q) : 0.0;
 }
 
-double ForceLaw::limit(double torque, double dt) noexcept {
-  const double bound = settings_.torque_limit;
-  double limited = py_min(py_max(torque, -bound), bound);
-  // A period that is not finite and > 0 allows no change: the rate limit must never open the
-  // magnitude limit (a negative or infinite dt would).
-  const double step = (std::isfinite(dt) && dt > 0) ? settings_.rate_limit * dt : 0.0;
-  limited = py_min(py_max(limited, last_torque_ - step), last_torque_ + step);
-  saturated_ = limited != torque;
-  last_torque_ = limited;
-  return limited;
+double ForceLaw::fallback_target(double q, double dq) const noexcept {
+  // The transparent fallback keeps the robot's own gravity compensation (V(14) at rest): it
+  // neither drops nor pushes. Bounded by |a| + |b| at any finite angle; zero without one.
+  if (settings_.fallback == Fallback::zero || !(std::isfinite(q) && std::isfinite(dq))) {
+    return 0.0;
+  }
+  return robot_.torque(q, 0.0);
 }
 
 double ForceLaw::fault(Reason why, double q, double dq, double dt) noexcept {
-  faulty_ += 1.0;
   // FFDYN's derivatives start afresh after a fault: a faulty sample must leave nothing in
   // their state (a glitch of dq would otherwise drive the torque for seconds).
   acceleration_.reset();
   target_rate_.reset();
-  saturated_ = false;
-  reason_ = why;
-  if (faulty_ <= settings_.hold_samples) {
-    mode_ = Mode::holding;
-    return last_torque_;
-  }
-  mode_ = Mode::fallback;
-  return fallback_torque(q, dq, dt);
-}
-
-double ForceLaw::fallback_torque(double q, double dq, double dt) noexcept {
-  if (settings_.fallback == Fallback::zero || !(std::isfinite(q) && std::isfinite(dq))) {
-    return limit(0.0, dt);
-  }
-  return limit(robot_.torque(q, 0.0), dt);
+  const double target = fallback_target(q, dq);
+  double tau = 0.0;
+  supervisor_.fault(why, &target, dt, &tau);
+  return tau;
 }
 
 double ForceLaw::step(double q, double dq, double F, double dt) noexcept {
-  if (mode_ == Mode::fallback) return fallback_torque(q, dq, dt);
-  const bool q_ok = std::isfinite(q);
-  const double jump = (q_ok && q_prev_ == q_prev_) ? std::fabs(q - q_prev_) : 0.0;
-  if (q_ok) q_prev_ = q;  // the reference for the next jump test, whatever else failed
-  if (!(q_ok && std::isfinite(dq) && std::isfinite(F))) {
-    return fault(Reason::non_finite_input, q, dq, dt);
+  double tau = 0.0;
+  if (supervisor_.mode() == Mode::fallback) {
+    const double target = fallback_target(q, dq);
+    supervisor_.fall_back(&target, dt, &tau);
+    return tau;
   }
-  if (!(std::isfinite(dt) && dt > 0)) return fault(Reason::invalid_period, q, dq, dt);
+  const MotionCheck check = supervisor_.inspect(&q, &dq, dt);
+  if (!(check.finite && std::isfinite(F))) return fault(Reason::non_finite_input, q, dq, dt);
+  if (!check.period) return fault(Reason::invalid_period, q, dq, dt);
   if (std::fabs(F) >= settings_.force_range) {  // a saturated sensor reads exactly its range
     return fault(Reason::force_range, q, dq, dt);
   }
-  if (jump > settings_.max_speed * dt) return fault(Reason::angle_jump, q, dq, dt);
-  if (std::fabs(dq) > settings_.max_speed) return fault(Reason::speed_range, q, dq, dt);
-  same_ = F_prev_ == F ? same_ + 1 : 0;
-  F_prev_ = F;
-  if (settings_.stuck_samples && same_ >= settings_.stuck_samples) {
-    return fault(Reason::force_frozen, q, dq, dt);
-  }
+  if (!check.in_range) return fault(Reason::joint_range, q, dq, dt);
+  if (check.jump) return fault(Reason::angle_jump, q, dq, dt);
+  if (check.fast) return fault(Reason::speed_range, q, dq, dt);
+  if (supervisor_.frozen(&F, 1)) return fault(Reason::force_frozen, q, dq, dt);
 
+  if (alpha_ != settings_.alpha) {  // a set_alpha ramp, on normal periods
+    const double move = alpha_rate_ * dt;
+    alpha_ = settings_.alpha > alpha_ ? std::min(settings_.alpha, alpha_ + move)
+                                      : std::max(settings_.alpha, alpha_ - move);
+  }
   if (settings_.partial) {
     // Hysteresis on the measured speed (the acceleration is too noisy to use, V): down below
     // -v, back up above -v/2; then a first-order lag towards the wanted share.
@@ -294,17 +288,10 @@ double ForceLaw::step(double q, double dq, double F, double dt) noexcept {
   const double increment = error * dt;
   const double wanted = torque + settings_.ki * (integral_ + increment);
   if (!std::isfinite(wanted)) return fault(Reason::non_finite_output, q, dq, dt);
-  // Faults leak away slowly: an intermittent fault (every other sample, say) still accumulates
-  // towards the fallback, a rare glitch does not.
-  faulty_ = py_max(0.0, faulty_ - kFaultLeak);
-  mode_ = Mode::normal;
-  reason_ = Reason::none;
   last_target_ = F_hat;
-  const double output = limit(wanted, dt);
-  // Anti-windup: keep the increment only if the output could follow it, or if it pulls the
-  // output back from the limit (magnitude or rate) it is pressed against.
-  if (output == wanted || (wanted - output) * increment < 0) integral_ += increment;
-  return output;
+  supervisor_.pass(&wanted, dt, &tau);
+  if (Supervisor::keep_increment(wanted, tau, increment)) integral_ += increment;
+  return tau;
 }
 
 bool is_law_name(const std::string &name) noexcept {

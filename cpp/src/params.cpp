@@ -7,11 +7,18 @@
 #include <string>
 
 #include "armweight/law.hpp"
+#include "armweight/supervisor.hpp"
 
 namespace armweight {
 namespace {
 
 using nlohmann::json;
+
+// The parameter files' schema this core reads, armweight.io.params.SCHEMA_VERSION.
+constexpr long kSchemaVersion = 1;
+// The longest plausible lever arm [m], as the recordings' sidecars are checked
+// (armweight.io.recording): 180 is a lever in millimetres, not a 180-m one.
+constexpr double kMaxLever_m = 2.0;
 
 json parse(const std::string &text, const char *kind) {
   json j;
@@ -26,6 +33,16 @@ json parse(const std::string &text, const char *kind) {
     const std::string got = found == j.end() ? "none" : found->dump();
     throw std::invalid_argument(std::string("expected a '") + kind + "' parameter file, got kind " +
                                 got);
+  }
+  // The files armweight writes carry schema_version (armweight.io.params.SCHEMA_VERSION); a
+  // dict written by hand may leave it out. A version this core does not know is refused: its
+  // fields may mean something else.
+  const auto version = j.find("schema_version");
+  if (version != j.end() && !(version->is_number_integer() && version->get<long>() >= 1 &&
+                              version->get<long>() <= kSchemaVersion)) {
+    throw std::invalid_argument("schema_version " + version->dump() +
+                                " is not readable by this armweight (reads 1 to " +
+                                std::to_string(kSchemaVersion) + "); upgrade armweight");
   }
   return j;
 }
@@ -74,6 +91,10 @@ SupportModel read_support(const std::string &params_json, double lever_m) {
           "(metres)");
     }
     lever_m = number(p, "l_m", kind);
+    if (!(lever_m > 0 && lever_m <= kMaxLever_m)) {
+      throw std::invalid_argument("l_m = " + shortest(lever_m) +
+                                  " m is not a lever arm; give it in metres (0 to 2 m)");
+    }
   }
   model.lever_m = lever_m;
   model.g = number_or(p, "g_m_s2", kStandardGravity, kind);
@@ -173,13 +194,27 @@ ForceLaw make_law(const std::string &name, const std::string &params_json,
         "a robot-dynamics file is required (the file of `armweight identify-robot`)");
   }
   const RobotCompensation robot = read_robot(robot_json);
-  if (name == "transparent") return ForceLaw(robot, nullptr, nullptr, settings);
+  if (name == "transparent") {
+    if (!params_json.empty() || !ff_json.empty()) {
+      throw std::invalid_argument(
+          "law 'transparent' takes no weight parameters and no feedforward file (F^ = 0): "
+          "leave them out, or choose bc, fftf, ffcm or ffdyn");
+    }
+    return ForceLaw(robot, nullptr, nullptr, settings);
+  }
   if (params_json.empty()) {
     throw std::invalid_argument("law '" + name +
                                 "' needs the weight parameters (the file of `armweight identify`)");
   }
   const SupportModel support = read_support(params_json, settings.lever_m);
-  if (name == "bc") return ForceLaw(robot, &support, nullptr, settings);
+  if (name == "bc") {
+    if (!ff_json.empty()) {
+      throw std::invalid_argument(
+          "law 'bc' takes no feedforward file (V(13) alone): leave it out, or choose fftf, "
+          "ffcm or ffdyn to use its terms");
+    }
+    return ForceLaw(robot, &support, nullptr, settings);
+  }
   if (ff_json.empty()) {
     throw std::invalid_argument("law '" + name +
                                 "' needs the feedforward terms (the file of `armweight learn-ff`)");

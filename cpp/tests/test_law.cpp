@@ -24,7 +24,7 @@
 #include "armweight/arm.hpp"
 #include "armweight/law.hpp"
 
-#include "counting_new.hpp"
+#include "counting_alloc.hpp"
 
 namespace {
 
@@ -54,6 +54,10 @@ armweight::LawSettings settings_of(const json &c) {
   s.max_speed = gains.value("max_speed", s.max_speed);
   s.stuck_samples = gains.value("stuck_samples", s.stuck_samples);
   s.hold_samples = gains.value("hold_samples", s.hold_samples);
+  s.q_min_rad = gains.value("q_min_rad", s.q_min_rad);
+  s.q_max_rad = gains.value("q_max_rad", s.q_max_rad);
+  s.period_s = gains.value("period_s", s.period_s);
+  s.period_ratio = gains.value("period_ratio", s.period_ratio);
   if (gains.contains("lever_m") && !gains["lever_m"].is_null()) s.lever_m = gains["lever_m"];
   s.fallback = gains.value("fallback", std::string("zero")) == "transparent"
                    ? armweight::Fallback::transparent
@@ -65,6 +69,12 @@ std::string text_of(const json &c, const char *key) {
   return c.contains(key) && !c[key].is_null() ? c[key].dump() : std::string();
 }
 
+// The period a law's limiter runs on: dt within the accepted ratio of the nominal period,
+// else the nominal period (an independent statement of Supervisor::ramp_period's rule).
+double ramp_period(double nominal, double ratio, double dt) {
+  return std::isfinite(dt) && dt >= nominal / ratio && dt <= nominal * ratio ? dt : nominal;
+}
+
 bool same(double a, double b) {
   if (std::isnan(a) || std::isnan(b)) return std::isnan(a) && std::isnan(b);
   return std::fabs(a - b) <= 1e-12 + 1e-12 * std::fabs(b);
@@ -73,9 +83,12 @@ bool same(double a, double b) {
 // Replay one case; returns the number of steps compared.
 long replay(const std::string &dir, const std::string &name) {
   const json c = json::parse(read(dir + "/" + name + ".json"));
-  armweight::ForceLaw law = armweight::make_law(c["law"].get<std::string>(), text_of(c, "params"),
-                                                text_of(c, "robot"), text_of(c, "ff"),
-                                                settings_of(c));
+  // The files the law reads: some cases carry one it ignored when they were frozen (ff for bc,
+  // params for transparent), which the law now refuses.
+  const std::string law_name = c["law"].get<std::string>();
+  armweight::ForceLaw law = armweight::make_law(
+      law_name, law_name == "transparent" ? "" : text_of(c, "params"), text_of(c, "robot"),
+      law_name == "transparent" || law_name == "bc" ? "" : text_of(c, "ff"), settings_of(c));
   std::ifstream csv(dir + "/" + name + ".csv");
   std::string line;
   std::getline(csv, line);  // header: q,dq,F,dt,tau,mode,saturated,target,integral
@@ -125,6 +138,8 @@ void random_inputs() {
     armweight::LawSettings s;
     s.torque_limit = 8.0;
     s.rate_limit = 500.0;
+    s.q_min_rad = -3.1;  // the wild inputs' angles in [-3, 3] rad: keep them in range
+    s.q_max_rad = 3.1;
     s.fallback = fallback ? armweight::Fallback::transparent : armweight::Fallback::zero;
     const armweight::Feedforward &terms = variant < 2 ? ff : dyn;
     double q_walk = -0.3;
@@ -147,8 +162,9 @@ void random_inputs() {
       if (walk && unit(rng) < 0.0005) in[1] = 1e300;  // a finite, absurd velocity
       if (unit(rng) < 0.001) law.reset(), last = 0.0;
       const double tau = law.step(in[0], in[1], in[2], in[3]);
-      // A period that is not finite and > 0 allows no change at all.
-      const double dt = std::isfinite(in[3]) && in[3] > 0 ? in[3] : 0.0;
+      // A period the law refuses counts as the nominal one: it must neither open the rate
+      // limit nor freeze the fallback's ramp.
+      const double dt = ramp_period(s.period_s, s.period_ratio, in[3]);
       if (!std::isfinite(tau)) fail("random inputs: non-finite torque");
       if (std::fabs(tau) > s.torque_limit) fail("random inputs: torque beyond the limit");
       if (law.mode() != armweight::Mode::holding &&
@@ -356,8 +372,12 @@ void ffdyn_checks() {
   if (!refused) fail("ffdyn without FFDYN terms must be refused");
 }
 
-// A random walk of the angles kept within the shipped robot's range [rad].
-double clamp_walk(double q) { return q < -1.2 ? -1.2 : (q > 1.2 ? 1.2 : q); }
+// A random walk of joint j's angle kept within the shipped robot's range (armin5.urdf: every
+// joint in [-1.6, 1.6] rad but the elbow, joint 3, in [0, 2.4]) [rad].
+double clamp_walk(double q, std::size_t j) {
+  const double low = j == 3 ? 0.1 : -1.2, high = j == 3 ? 2.2 : 1.2;
+  return q < low ? low : (q > high ? high : q);
+}
 
 // J(6) by virtual work: cuff_torque equals the cuffs' wrenches times their velocities by
 // central differences of Pinocchio's forward kinematics (translation and rotation, in the cuff
@@ -425,6 +445,7 @@ void arm_law_checks(const std::string &urdf, const std::array<std::string, 2> &c
   double worst_ff = 0.0, worst_bc = 0.0;
   for (int k = 0; k < 50; ++k) {
     for (double &x : q) x = angle(rng);
+    q[3] = std::fabs(q[3]) + 0.05;  // the elbow (joint 3) within its URDF range [0, 2.4] rad
     armweight::arm_torque(model, data, q.data(), target.data());
     Eigen::VectorXd qv = Eigen::Map<Eigen::VectorXd>(q.data(), nq);
     pinocchio::framesForwardKinematics(robot, kin, qv);
@@ -464,13 +485,14 @@ void arm_law_checks(const std::string &urdf, const std::array<std::string, 2> &c
   bool fell_back = false;
   long normal = 0;
   std::vector<double> walk(n, 0.0);
+  walk[3] = 1.0;
   counting = true;
   for (int k = 0; k < 20000; ++k) {
     // Half the time wild inputs, half a plausible random walk with sparse glitches (then the
     // law must come back to its normal mode after a reset).
     const bool wild = (k / 2000) % 2 == 0;
     for (std::size_t j = 0; j < n; ++j) {
-      walk[j] = clamp_walk(walk[j] + 0.01 * (unit(rng) - 0.5));
+      walk[j] = clamp_walk(walk[j] + 0.01 * (unit(rng) - 0.5), j);
       q[j] = wild ? -3 + 6 * unit(rng) : walk[j];
       dq[j] = wild ? -30 + 60 * unit(rng) : 2.0 * (unit(rng) - 0.5);
     }
@@ -484,7 +506,7 @@ void arm_law_checks(const std::string &urdf, const std::array<std::string, 2> &c
     if (k % 2000 == 0) law.reset(), std::fill(last.begin(), last.end(), 0.0);
     law.step(q.data(), dq.data(), w.data(), period, out.data());
     normal += !wild && law.mode() == armweight::Mode::normal;
-    const double allowed = std::isfinite(period) && period > 0 ? tight.rate_limit * period : 0.0;
+    const double allowed = tight.rate_limit * ramp_period(tight.period_s, tight.period_ratio, period);
     for (std::size_t j = 0; j < n; ++j) {
       if (!std::isfinite(out[j]) || std::fabs(out[j]) > tight.torque_limit) {
         fail("ArmLaw random inputs: a torque not finite or beyond the limit");

@@ -22,7 +22,7 @@
 #include "armweight/law.hpp"
 #include "armweight/sim.hpp"
 
-#include "counting_new.hpp"
+#include "counting_alloc.hpp"
 
 namespace {
 

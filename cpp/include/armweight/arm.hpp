@@ -45,6 +45,11 @@ class ArmModel {
   ArmModel &operator=(ArmModel &&) noexcept;
 
   int nq() const noexcept;
+  //! The URDF's limits of joint j: effort [N m], lower and upper position [rad] (as Pinocchio
+  //! reads them: a joint without a <limit> has an unbounded range and effort).
+  double effort_limit(int j) const noexcept;
+  double lower_limit(int j) const noexcept;
+  double upper_limit(int j) const noexcept;
   ArmMethod method() const noexcept;
   const SegmentLoad &load(int segment) const noexcept;
   const ArmModelImpl &impl() const noexcept { return *impl_; }
@@ -104,29 +109,47 @@ void arm_and_cuff_torque(const ArmModel &model, ArmData &data, const double *q,
                          const double *wrenches, double *tau_arm, double *tau_cuff) noexcept;
 
 //! Gains, limits and safety of an ArmLaw: V's, per joint. The gains are on a torque error, in
-//! N m per N m: V's k_p = 0.3 N m/N and k_i = 0.005 N m/(N s) over its 0.15 m lever.
+//! N m per N m: V's k_p = 0.3 N m/N and k_i = 0.005 N m/(N s) over its 0.15 m lever. Every
+//! field is checked by validate(ArmLawSettings).
 struct ArmLawSettings {
   double alpha = 1.0;         //!< support level in [0, 1], times the arm file's own
   bool feedback = true;       //!< false: J's compensation alone ("feedforward"); true: "bc"
   double kp = 2.0;            //!< proportional gain on the torque error [N m/N m]
   double ki = 0.033;          //!< integral gain [1/s]
-  double torque_limit = 30.0;  //!< |tau_j| limit [N m]
+  //! |tau_j| limit [N m]: a cap over every joint; joint j's limit is the lower of it and the
+  //! URDF's effort limit of that joint.
+  double torque_limit = 30.0;
   double rate_limit = 2000.0;  //!< |d tau_j / dt| limit [N m/s]
   double force_range = 150.0;  //!< largest plausible |force| component at a cuff [N]
   double max_speed = 20.0;     //!< largest plausible |dq_j| between samples [rad/s]
   int stuck_samples = 250;     //!< identical wrench readings meaning a frozen sensor (0: off)
   int hold_samples = 50;       //!< periods the last safe torques are held after a fault
+  double period_s = 1e-3;      //!< nominal control period [s]
+  //! dt outside [period_s / period_ratio, period_s * period_ratio] is a fault [-]
+  double period_ratio = 4.0;
+  //! Joint j's range is the URDF's [lower_j - margin, upper_j + margin] [rad]: an encoder at a
+  //! hard stop reads a little beyond it.
+  double range_margin_rad = 0.05;
+
+  //! The part the supervisor enforces (the fallback: zero added torque, which leaves the
+  //! robot's own gravity compensation: the arm law's "transparent").
+  SafetySettings safety() const noexcept;
 };
+
+//! Throws std::invalid_argument ("arm settings.<field> = <value>: must be ...") unless every
+//! field is finite and in its range.
+void validate(const ArmLawSettings &settings);
 
 //! V's laws on a multi-DoF robot (issue 16): J's compensation as the target, with V(13)'s PI
 //! per joint toward it. With tau^ = alpha tau_arm(q) (J(2), J(4), J(5)) and tau_c =
 //! -sum_c cJ_c^T cw_c the torques the cuffs carry now (J(6)), the error e = tau^ - tau_c and
 //!   feedforward: tau = tau^,    bc: tau = tau^ + k_p e + k_i int e dt  (J's feedforward plus
 //!   V(13)'s PI on the torque error; the wrench checks below apply to bc only).
-//! tau is what the robot adds to its own gravity compensation. The safety is ForceLaw's per
-//! joint: anti-windup, magnitude and rate limits, a hold then zero torque after a sustained
-//! fault (non-finite input, a force at the sensor's range, an angle jump, frozen wrenches),
-//! kept until reset(). step() allocates nothing and throws nothing.
+//! tau is what the robot adds to its own gravity compensation. The safety is the Supervisor's,
+//! per joint, as ForceLaw's: anti-windup, magnitude and rate limits, a hold then zero torque
+//! after a sustained fault (non-finite or missing input, a bad period, a force at the sensor's
+//! range, a joint outside its range, an angle jump, a velocity beyond the joint's speed, frozen
+//! wrenches), kept until reset(). step() allocates nothing and throws nothing.
 class ArmLaw {
  public:
   //! Throws std::invalid_argument (one line) for files or settings that cannot work.
@@ -135,38 +158,45 @@ class ArmLaw {
   ArmLaw(ArmLaw &&) noexcept = default;
 
   //! One period: q [rad], dq [rad/s] (nq each), the 12 cuff wrench values (cuff_torque's
-  //! order), the period dt [s]; writes nq torques [N m] to tau.
+  //! order; bc only, may be null for feedforward), the period dt [s]; writes nq torques [N m]
+  //! to tau (when tau is not null). A null q or dq, or null wrenches for bc, is a fault.
   void step(const double *q, const double *dq, const double *wrenches, double dt,
             double *tau) noexcept;
+  //! Clear the integrals, the fault state and the input history; the rate limiter starts from
+  //! zero (reset) or from the torques commanded last (reset_bumpless).
   void reset() noexcept;
+  void reset_bumpless() noexcept;
+  //! alpha to a new level in [0, 1], linearly over ramp_s [s] of normal periods.
+  void set_alpha(double alpha, double ramp_s);
+  //! New settings, validated (the law unchanged on error), the state kept; feedback cannot
+  //! change. Per-joint limits set by set_joint_limits are recomputed from the URDF.
+  void set_settings(const ArmLawSettings &settings);
+  //! Per-joint torque limits [N m] and ranges [rad] (nq values each; null keeps that kind).
+  void set_joint_limits(const double *torque_limit, const double *q_min, const double *q_max);
 
   int nq() const noexcept { return nq_; }
   const ArmModel &model() const noexcept { return model_; }
   const ArmLawSettings &settings() const noexcept { return settings_; }
-  Mode mode() const noexcept { return mode_; }
-  Reason reason() const noexcept { return reason_; }
-  bool saturated() const noexcept { return saturated_; }
+  double alpha() const noexcept { return alpha_; }
+  const Supervisor &supervisor() const noexcept { return supervisor_; }
+  Mode mode() const noexcept { return supervisor_.mode(); }
+  Reason reason() const noexcept { return supervisor_.reason(); }
+  bool saturated() const noexcept { return supervisor_.saturated(); }
   //! tau^ and tau_c of the last normal step [N m].
   const std::vector<double> &target() const noexcept { return target_; }
   const std::vector<double> &carried() const noexcept { return carried_; }
   const std::vector<double> &integral() const noexcept { return integral_; }
-  const std::vector<double> &last_torque() const noexcept { return last_; }
 
  private:
-  void hold_or_zero(Reason why, double dt, double *tau) noexcept;
-  void limit(const double *wanted, double dt, double *tau) noexcept;
+  void fault(Reason why, double dt, double *tau) noexcept;
 
   ArmModel model_;
   ArmData data_;
   ArmLawSettings settings_;
+  Supervisor supervisor_;
   int nq_ = 0;
-  std::vector<double> target_, carried_, integral_, last_, wanted_, q_prev_, w_prev_;
-  Mode mode_ = Mode::normal;
-  Reason reason_ = Reason::none;
-  bool saturated_ = false;
-  bool has_prev_ = false;
-  double faulty_ = 0.0;
-  long same_ = 0;
+  double alpha_ = 1.0, alpha_rate_ = 0.0;
+  std::vector<double> target_, carried_, integral_, wanted_, scratch_;
 };
 
 //! The cuff frames of a device file (the TOML subset armweight's device files use: a [cuffs]

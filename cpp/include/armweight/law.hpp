@@ -13,6 +13,8 @@
 #include <cstddef>
 #include <string>
 
+#include "armweight/supervisor.hpp"
+
 namespace armweight {
 
 //! Standard gravity [m/s^2], as armweight.models.sagittal.STANDARD_GRAVITY.
@@ -95,27 +97,8 @@ class SmoothDerivative {
   bool has_previous_ = false;
 };
 
-//! What a law does after a sustained fault.
-enum class Fallback { zero = 0, transparent = 1 };
-//! The law's mode after a step.
-enum class Mode { normal = 0, holding = 1, fallback = 2 };
-//! Why the law left its normal mode (kNone in normal mode).
-enum class Reason {
-  none = 0,
-  non_finite_input,
-  force_range,
-  angle_jump,
-  force_frozen,
-  non_finite_output,
-  invalid_period,
-  speed_range,
-};
-//! A reason as the one line the Python API shows ("" for Reason::none).
-const char *reason_text(Reason reason) noexcept;
-//! A mode as "normal", "holding" or "fallback".
-const char *mode_text(Mode mode) noexcept;
-
-//! Gains, limits and safety settings of a law (defaults: the Python ForceLaw's).
+//! Gains, limits and safety settings of a law (defaults: armweight.control's). Every field is
+//! checked by validate(LawSettings) at construction and by ForceLaw::set_settings.
 struct LawSettings {
   double alpha = 1.0;            //!< support level of V(12) in [0, 1]
   double lever_m = -1.0;         //!< lever of the feedforward torque [m]; < 0: the model's
@@ -137,7 +120,22 @@ struct LawSettings {
   double partial_speed_rad_s = 0.3;  //!< downward speed that reduces the support [rad/s]
   double partial_floor = 0.25;       //!< share of the support kept while moving down, [0, 1]
   double partial_time_s = 0.08;      //!< time constant of the switch [s], >= 0
+  double period_s = 1e-3;        //!< nominal control period [s] (1 kHz, V's loop)
+  //! dt outside [period_s / period_ratio, period_s * period_ratio] is a fault [-]
+  double period_ratio = 4.0;
+  //! The joint's range [rad]: an angle outside it is a fault. The default is the sagittal
+  //! elbow's whole half-plane, q from the horizontal (V(2)): the forearm hanging straight down
+  //! (-pi/2) to pointing straight up (+pi/2); ABLE's own range is [-1.50, 0.69] rad.
+  double q_min_rad = -1.5707963267948966;
+  double q_max_rad = 1.5707963267948966;
+
+  //! The part the supervisor enforces.
+  SafetySettings safety() const noexcept;
 };
+
+//! Throws std::invalid_argument ("settings.<field> = <value>: must be ...", one line) unless
+//! every field is finite and in its range.
+void validate(const LawSettings &settings);
 
 //! V(17) with the weight model, the feedforward terms and the safety of armweight.control.laws.
 //!
@@ -153,18 +151,30 @@ class ForceLaw {
 
   //! One control period: motor torque [N m] from q [rad], dq [rad/s], F [N], period dt [s].
   double step(double q, double dq, double F, double dt) noexcept;
-  //! Clear the integral, the fault state, the rate limiter and the input history.
+  //! Clear the integral, the fault state, the input history and the partial share. The rate
+  //! limiter starts from zero (a fresh block); reset_bumpless() from the torque commanded last.
   void reset() noexcept;
-  //! F^(q) = alpha V(7) [N]; 0 in transparent mode (without the partial share).
+  void reset_bumpless() noexcept;
+  //! Move alpha to a new support level in [0, 1], linearly over ramp_s [s] of normal periods
+  //! (0: at the next period; the torque stays rate-limited). Throws std::invalid_argument.
+  void set_alpha(double alpha, double ramp_s);
+  //! New gains, limits and safety, validated (std::invalid_argument, the law unchanged), taking
+  //! effect at the next period with the state kept (integral, torque, mode). A changed alpha
+  //! applies at once; use set_alpha for a ramp.
+  void set_settings(const LawSettings &settings);
+  //! F^(q) = alpha V(7) [N] at the current alpha; 0 in transparent mode (without the partial
+  //! share).
   double target_force(double q) const noexcept;
+  //! The support level applied now (moving during a set_alpha ramp).
+  double alpha() const noexcept { return alpha_; }
   //! The share of the target the partial support applies now (1 without partial support).
   double share() const noexcept { return share_; }
 
-  Mode mode() const noexcept { return mode_; }
-  Reason reason() const noexcept { return reason_; }
-  bool saturated() const noexcept { return saturated_; }
+  Mode mode() const noexcept { return supervisor_.mode(); }
+  Reason reason() const noexcept { return supervisor_.reason(); }
+  bool saturated() const noexcept { return supervisor_.saturated(); }
   double integral() const noexcept { return integral_; }
-  double last_torque() const noexcept { return last_torque_; }
+  double last_torque() const noexcept { return supervisor_.last(0); }
   double last_target() const noexcept { return last_target_; }
   bool has_support() const noexcept { return has_support_; }
   bool has_feedforward() const noexcept { return has_feedforward_; }
@@ -175,9 +185,9 @@ class ForceLaw {
   double lever_m() const noexcept { return lever_; }
 
  private:
-  double limit(double torque, double dt) noexcept;
+  void apply(const LawSettings &settings);
   double fault(Reason why, double q, double dq, double dt) noexcept;
-  double fallback_torque(double q, double dq, double dt) noexcept;
+  double fallback_target(double q, double dq) const noexcept;
 
   RobotCompensation robot_;
   SupportModel support_;
@@ -186,17 +196,12 @@ class ForceLaw {
   bool has_support_ = false;
   bool has_feedforward_ = false;
   double lever_ = 0.0;
+  Supervisor supervisor_;
   // State.
   double integral_ = 0.0;
-  double last_torque_ = 0.0;
-  Mode mode_ = Mode::normal;
-  Reason reason_ = Reason::none;
-  bool saturated_ = false;
   double last_target_ = 0.0;
-  double faulty_ = 0.0;
-  double q_prev_ = 0.0;
-  double F_prev_ = 0.0;
-  long same_ = 0;
+  double alpha_ = 1.0;       // applied now
+  double alpha_rate_ = 0.0;  // of the ramp towards settings_.alpha [1/s]
   double share_ = 1.0;
   bool moving_down_ = false;
   SmoothDerivative acceleration_;  // of dq (FFDYN)
