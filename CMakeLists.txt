@@ -80,6 +80,12 @@ add_library(armweight_core STATIC cpp/src/law.cpp cpp/src/params.cpp cpp/src/sup
             cpp/src/arm_law.cpp)
 target_include_directories(armweight_core PUBLIC cpp/include)
 target_link_libraries(armweight_core PUBLIC pinocchio::pinocchio)
+# urdfdom's messages go through console_bridge (arm.cpp keeps them off stderr).
+find_library(ARMWEIGHT_CONSOLE_BRIDGE console_bridge PATHS "${ARMWEIGHT_CMEEL_PREFIX}/lib" NO_DEFAULT_PATH)
+if(NOT ARMWEIGHT_CONSOLE_BRIDGE)
+  find_library(ARMWEIGHT_CONSOLE_BRIDGE console_bridge REQUIRED)
+endif()
+target_link_libraries(armweight_core PUBLIC "${ARMWEIGHT_CONSOLE_BRIDGE}")
 target_include_directories(armweight_core SYSTEM PRIVATE "${ARMWEIGHT_JSON_INCLUDE}")
 target_compile_definitions(armweight_core PRIVATE ARMWEIGHT_VERSION="${PROJECT_VERSION}")
 target_compile_options(armweight_core PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})

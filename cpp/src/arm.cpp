@@ -10,6 +10,8 @@
 #include <pinocchio/multibody/model.hpp>
 #include <pinocchio/parsers/urdf.hpp>
 
+#include <console_bridge/console.h>
+
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -118,17 +120,43 @@ std::string strip(const std::string &text) {
   return text.substr(begin, end - begin + 1);
 }
 
+// urdfdom reports through console_bridge, which prints to stderr by default: while a URDF is
+// parsed, its lines are kept (the first error goes into armweight's one-line message) and
+// nothing is printed. console_bridge's handler is process-wide: the previous one is restored
+// on the way out, whatever happens (construction only, never on a control path).
+class UrdfMessages final : public console_bridge::OutputHandler {
+ public:
+  UrdfMessages() { console_bridge::useOutputHandler(this); }
+  ~UrdfMessages() override { console_bridge::restorePreviousOutputHandler(); }
+  UrdfMessages(const UrdfMessages &) = delete;
+  UrdfMessages &operator=(const UrdfMessages &) = delete;
+  void log(const std::string &text, console_bridge::LogLevel level, const char *, int) override {
+    if (first_error.empty() && level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) {
+      first_error = text.substr(0, text.find('\n'));
+    }
+  }
+  std::string first_error;
+};
+
 // The robot of a URDF file, with a one-line error for a file Pinocchio cannot read.
 void load_urdf(const std::string &urdf_path, pinocchio::Model &model) {
-  try {
-    pinocchio::urdf::buildModel(urdf_path, model);
-  } catch (const std::exception &e) {
-    std::string first = e.what();
-    first = first.substr(0, first.find('\n'));
-    throw std::invalid_argument(urdf_path + ": not a readable URDF (" + first + ")");
+  std::string why;
+  {
+    UrdfMessages messages;
+    try {
+      pinocchio::urdf::buildModel(urdf_path, model);
+    } catch (const std::exception &e) {
+      why = e.what();
+      why = why.substr(0, why.find('\n'));
+      if (!messages.first_error.empty()) why += ": " + messages.first_error;
+    }
+  }
+  if (!why.empty()) {
+    throw ArmFileError(ArmFileError::File::urdf, urdf_path + ": not a readable URDF (" + why + ")");
   }
   if (model.nq != model.nv) {
-    throw std::invalid_argument(urdf_path + ": only revolute and prismatic joints are supported");
+    throw ArmFileError(ArmFileError::File::urdf,
+                       urdf_path + ": only revolute and prismatic joints are supported");
   }
 }
 
@@ -137,22 +165,36 @@ void load_urdf(const std::string &urdf_path, pinocchio::Model &model) {
 ArmModel::ArmModel(const std::string &urdf_path, const std::array<std::string, 2> &cuff_frames,
                    const std::string &arm_json)
     : impl_(std::make_unique<ArmModelImpl>()) {
-  json p;
   try {
-    p = json::parse(arm_json);
-  } catch (const json::exception &) {
-    throw std::invalid_argument("not a JSON 'arm_weight' file");
+    json p;
+    try {
+      p = json::parse(arm_json);
+    } catch (const json::exception &) {
+      throw std::invalid_argument("not a JSON 'arm_weight' file");
+    }
+    if (!p.is_object() || p.value("kind", std::string()) != "arm_weight") {
+      throw std::invalid_argument(
+          "not an 'arm_weight' parameter file (its kind is not arm_weight)");
+    }
+    const auto version = p.find("schema_version");
+    if (version != p.end() && !(version->is_number_integer() && version->get<long>() == 1)) {
+      throw std::invalid_argument("schema_version " + version->dump() +
+                                  " is not readable by this armweight (reads 1); upgrade "
+                                  "armweight");
+    }
+    impl_->method = read_method(p);
+    impl_->loads = read_loads(p, impl_->method);
+  } catch (const ArmFileError &) {
+    throw;
+  } catch (const std::invalid_argument &e) {
+    throw ArmFileError(ArmFileError::File::arm, e.what());
   }
-  if (!p.is_object() || p.value("kind", std::string()) != "arm_weight") {
-    throw std::invalid_argument("not an 'arm_weight' parameter file (its kind is not arm_weight)");
-  }
-  impl_->method = read_method(p);
-  impl_->loads = read_loads(p, impl_->method);
   load_urdf(urdf_path, impl_->model);
   for (std::size_t s = 0; s < 2; ++s) {
     if (!impl_->model.existFrame(cuff_frames[s])) {
-      throw std::invalid_argument("the cuff frame '" + cuff_frames[s] + "' is not a frame of " +
-                                  urdf_path);
+      throw ArmFileError(ArmFileError::File::device,
+                         std::string("[cuffs] ") + kSegments[s] + " = '" + cuff_frames[s] +
+                             "' is not a frame of " + urdf_path + "; name one of its frames");
     }
     impl_->cuffs[s] = impl_->model.getFrameId(cuff_frames[s]);
   }

@@ -1,6 +1,7 @@
 // V's force feedback per joint toward J's compensation; see ArmLaw in arm.hpp. Its safety is
 // the Supervisor's (supervisor.hpp), the one every law uses.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -69,7 +70,12 @@ ArmLaw::ArmLaw(const std::string &urdf_path, const std::array<std::string, 2> &c
   integral_.assign(n, 0.0);
   wanted_.assign(n, 0.0);
   scratch_.assign(n, 0.0);
-  std::vector<double> torque(n), low(n), high(n);
+  if (nq_ > kMaxJoints) {
+    throw std::invalid_argument(urdf_path + ": " + std::to_string(nq_) +
+                                " joints; the arm law supervises at most " +
+                                std::to_string(kMaxJoints));
+  }
+  std::array<double, kMaxJoints> torque{}, low{}, high{};
   try {
     urdf_limits(model_, settings, torque.data(), low.data(), high.data());
   } catch (const std::invalid_argument &e) {
@@ -105,8 +111,8 @@ void ArmLaw::set_settings(const ArmLawSettings &settings) {
   if (settings.feedback != settings_.feedback) {
     throw std::invalid_argument("arm settings.feedback cannot change: build another law");
   }
-  const std::size_t n = static_cast<std::size_t>(nq_);
-  std::vector<double> torque(n), low(n), high(n);
+  // Fixed arrays: a change of settings between periods allocates nothing.
+  std::array<double, kMaxJoints> torque{}, low{}, high{};
   urdf_limits(model_, settings, torque.data(), low.data(), high.data());
   supervisor_.configure(nq_, settings.safety(), torque.data(), low.data(), high.data(),
                         "arm settings");
@@ -119,8 +125,7 @@ void ArmLaw::set_settings(const ArmLawSettings &settings) {
 
 void ArmLaw::set_joint_limits(const double *torque_limit, const double *q_min,
                               const double *q_max) {
-  const std::size_t n = static_cast<std::size_t>(nq_);
-  std::vector<double> torque(n), low(n), high(n);
+  std::array<double, kMaxJoints> torque{}, low{}, high{};
   for (int j = 0; j < nq_; ++j) {
     torque[static_cast<std::size_t>(j)] = torque_limit ? torque_limit[j] : supervisor_.torque_limit(j);
     low[static_cast<std::size_t>(j)] = q_min ? q_min[j] : supervisor_.q_min(j);

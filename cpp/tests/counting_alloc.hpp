@@ -15,7 +15,11 @@ static volatile bool counting = false;
 static volatile long allocations = 0;
 
 #if defined(__SANITIZE_ADDRESS__)
-#include <sanitizer/allocator_interface.h>
+// From <sanitizer/allocator_interface.h>, which not every compiler installation ships: the
+// function is part of the sanitizer runtime's public interface.
+extern "C" int __sanitizer_install_malloc_and_free_hooks(
+    void (*malloc_hook)(const volatile void *, std::size_t),
+    void (*free_hook)(const volatile void *));
 
 namespace counting_alloc {
 inline void on_malloc(const volatile void *, std::size_t) {

@@ -8,6 +8,7 @@
 
 #include <array>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,20 @@ struct SegmentLoad {
   std::array<double, 3> com_cuff_m{};      //!< Average, Full: CoM in the cuff frame [m]
   double support_N = 0.0;                  //!< Equilibrium: vertical support force [N]
   double support = 1.0;                    //!< support level in [0, 1]
+};
+
+//! An error of one of the files an arm model is built from, saying which: the arm_weight file,
+//! the URDF (whose path the message starts with) or the device file (its [cuffs] frames), so
+//! that a caller who knows the paths can name the file at fault.
+class ArmFileError : public std::invalid_argument {
+ public:
+  enum class File { arm = 0, urdf = 1, device = 2 };
+  ArmFileError(File file, const std::string &message)
+      : std::invalid_argument(message), file_(file) {}
+  File file() const noexcept { return file_; }
+
+ private:
+  File file_;
 };
 
 struct ArmModelImpl;
