@@ -62,6 +62,29 @@ def test_the_core_replays_the_reference_under_the_sanitizers(sanitized):
     assert "runtime error" not in result.stderr  # UBSan reports without stopping otherwise
 
 
+def test_the_supervisor_holds_every_law_safe_under_the_sanitizers(sanitized):
+    # cpp/tests/test_safety.cpp: issue 25's rows on the C++ laws (settings, periods, the joint
+    # range, run-time control, NULL inputs, files) and no allocation on any step path, counted
+    # at malloc and by Eigen's EIGEN_RUNTIME_NO_MALLOC.
+    urdf = ROOT / "src" / "armweight" / "data" / "armin5.urdf"
+    result = _run([str(sanitized / "test_safety"), str(urdf), "ua_cuff", "fa_cuff"])
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert " 0 failures" in result.stdout
+    assert "runtime error" not in result.stderr
+
+
+def test_the_c_abi_meets_a_controllers_program_safely(sanitized, tmp_path):
+    # cpp/tests/test_abi.c, a C99 program: the same rows through armweight.h, and the ABI's
+    # versioning (struct_size, AW_VERSION_*). Nothing on stderr: urdfdom's own lines about the
+    # broken URDF it is given are kept inside armweight's one-line error.
+    data = ROOT / "src" / "armweight" / "data"
+    result = _run([str(sanitized / "test_abi"), str(tmp_path), str(data / "armin5.urdf"),
+                   str(data / "armin5.toml")])  # fmt: skip
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert " 0 failures" in result.stdout
+    assert result.stderr == ""
+
+
 def test_the_simulator_loops_run_without_allocating_under_the_sanitizers(sanitized, tmp_path):
     # The MuJoCo models the simulator writes: the ABLE-like plant and the ARMin-like one, each
     # with a virtual user.

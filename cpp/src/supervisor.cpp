@@ -102,6 +102,8 @@ void Supervisor::configure(int joints, const SafetySettings &settings,
     limit_[j] = torque_limit[j];
     q_min_[j] = q_min[j];
     q_max_[j] = q_max[j];
+    // A limit lowered at run time holds at once, for a held torque too.
+    last_[j] = py_min(py_max(last_[j], -limit_[j]), limit_[j]);
   }
   if (first) reset(false);
 }

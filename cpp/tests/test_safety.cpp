@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <limits>
 #include <stdexcept>
@@ -241,6 +242,14 @@ void run_time_checks() {
   const double tau = limited.step(-0.3, 0.0, 15.0, 1e-3);
   expect(std::fabs(tau) <= tighter.torque_limit, "a lowered torque limit holds at once");
   expect(limited.saturated(), "and says so (saturated)");
+  // A torque held after a fault obeys a limit lowered meanwhile.
+  for (int k = 0; k < 300; ++k) limited.step(-0.3, 0.0, 15.0, 1e-3);  // a frozen reading
+  expect(limited.mode() != Mode::normal, "a frozen reading is a fault");
+  LawSettings tiny = limited.settings();
+  tiny.torque_limit = 0.1;
+  limited.set_settings(tiny);
+  expect(std::fabs(limited.step(-0.3, 0.0, 15.0, 1e-3)) <= 0.1,
+         "a held torque obeys a lowered limit");
 }
 
 // Allocation: every 1-DoF law's step, counted (malloc) and with Eigen's run-time check.
@@ -406,6 +415,16 @@ int main(int argc, char **argv) {
     std::fprintf(stderr, "usage: %s URDF CUFF_UA CUFF_FA\n", argv[0]);
     return 2;
   }
+  // The counting allocator sees a malloc (Eigen's way) and an operator new: the checks below
+  // that find none are not vacuous.
+  const long before = allocations;
+  counting = true;
+  void *block = std::malloc(64);
+  std::vector<double> *vector = new std::vector<double>(8, 1.0);
+  counting = false;
+  expect(allocations - before >= 3, "the counting allocator counts malloc and new");
+  delete vector;
+  std::free(block);
   settings_checks();
   period_checks();
   joint_range_checks();
