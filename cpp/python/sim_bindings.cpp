@@ -4,12 +4,14 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/array.h>
+#include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <optional>
 #include <stdexcept>
@@ -35,6 +37,30 @@ using Log = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using RobotTuple = std::tuple<double, double, double, double, double, double>;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// A MuJoCo error inside the native loop (armweight._core.MujocoError, a RuntimeError): one
+// line, "MuJoCo error at t = ... s: <MuJoCo's message>".
+class MujocoError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+void raise_if_mujoco_failed(const sim::Loop &loop) {
+  if (!loop.mujoco_failed()) return;
+  char time[64];
+  std::snprintf(time, sizeof time, "%.4f", loop.mujoco_error_time());
+  throw MujocoError(std::string("MuJoCo error at t = ") + time + " s: " + loop.mujoco_error());
+}
+
+// The warnings a loop counted, by mjtWarning name, the non-zero ones only.
+nb::dict mujoco_warnings(const sim::Loop &loop) {
+  nb::dict out;
+  for (int k = 0; k < sim::kMujocoWarnings; ++k) {
+    const long long count = loop.mujoco_warnings()[static_cast<std::size_t>(k)];
+    if (count != 0) out[sim::mujoco_warning_name(k)] = count;
+  }
+  return out;
+}
 
 // What a Python callback inside the native loop does with an exception: the loop cannot
 // throw, so the error is kept, the loop ends its stretch, and the binding raises it again.
@@ -340,6 +366,7 @@ nb::dict sections(const sim::Layout &l) {
 }  // namespace
 
 void bind_sim(nb::module_ &m) {
+  nb::exception<MujocoError>(m, "MujocoError", PyExc_RuntimeError);
   m.def("mujoco_header_version", &sim::mujoco_header_version,
         "MuJoCo's version this core was compiled against (mjVERSION_HEADER).");
   m.def("mujoco_library_version", &sim::mujoco_library_version,
@@ -632,10 +659,23 @@ void bind_sim(nb::module_ &m) {
               nb::gil_scoped_release release;
               rows = loop.run(*handle.native, user, n, sensor, draws, override_data, log_data);
             }
+            raise_if_mujoco_failed(loop);
             return rows;
           },
           "law"_a, "human"_a, "n"_a, "sensor_draws"_a.none() = nb::none(),
           "human_draws"_a.none() = nb::none(), "force_override"_a.none() = nb::none(),
           "log"_a.none() = nb::none(),
-          "Run n periods, writing one row per period into log (n x columns) when given.");
+          "Run n periods, writing one row per period into log (n x columns) when given. A "
+          "MuJoCo error raises MujocoError (the rows before it are written); reset the "
+          "plant's data and call start() before running again.")
+      .def_prop_ro("mujoco_warnings", &mujoco_warnings,
+                   "MuJoCo's warnings while this loop stepped: mjtWarning name -> count, the "
+                   "non-zero ones.")
+      .def_prop_ro(
+          "mujoco_error",
+          [](const sim::Loop &loop) -> std::optional<std::string> {
+            if (!loop.mujoco_failed()) return std::nullopt;
+            return std::string(loop.mujoco_error());
+          },
+          "MuJoCo's message if it raised an error in the last run, else None.");
 }

@@ -14,6 +14,12 @@
 // Structure (as the laws): parameters are validated at construction, which may throw
 // std::invalid_argument; the per-period path (Loop::run and what it calls) allocates nothing,
 // throws nothing and is noexcept.
+//
+// MuJoCo's errors and warnings (issue 25): while Loop::run steps MuJoCo, a MuJoCo error
+// (mju_error: an arena overflow, an invalid option) ends the stretch instead of exiting the
+// process; Loop::mujoco_error() then gives MuJoCo's message and mujoco_error_time() the
+// simulated time. Every MuJoCo warning (mjData.warning) is counted, per kind, in
+// Loop::mujoco_warnings(). How the error is caught, and why it is safe: sim.cpp.
 #ifndef ARMWEIGHT_SIM_HPP
 #define ARMWEIGHT_SIM_HPP
 
@@ -519,6 +525,13 @@ class PostureUser final : public Human {
 
 // --- The loop --------------------------------------------------------------------------------
 
+//! MuJoCo's warning kinds (mjtWarning: mjWARN_INERTIA ... mjWARN_BADCTRL).
+constexpr int kMujocoWarnings = 7;
+//! The name of warning kind `kind` in MuJoCo's mjtWarning ("mjWARN_BADQACC"); "" outside.
+const char *mujoco_warning_name(int kind) noexcept;
+//! Longest MuJoCo error message kept, with its terminating zero.
+constexpr std::size_t kMujocoMessage = 1100;
+
 //! Where each quantity sits in a logged row: [offset, offset + size).
 struct Section {
   int offset = 0, size = 0;
@@ -554,14 +567,32 @@ class Loop {
   //! channel and period; null: none), `human_draws` n x human.draws_per_step();
   //! `force_override`, when not null, n x forces readings that replace the sensors' where
   //! they are not NaN (an injected sensor fault). Writes n rows of layout().columns into
-  //! `log` (row major) when it is not null. Returns the periods run (fewer than n only when
-  //! the law failed).
+  //! `log` (row major) when it is not null. Returns the periods run: fewer than n only when
+  //! the law failed or MuJoCo raised an error (mujoco_failed()). After a MuJoCo error the
+  //! plant's mjData is left as MuJoCo left it: run() runs nothing until the caller resets
+  //! the data (mj_resetData) and calls start() again.
   std::size_t run(Law &law, Human &human, std::size_t n, const double *sensor_draws,
                   const double *human_draws, const double *force_override,
                   double *log) noexcept;
   double encoder(double q) const noexcept;
+  //! MuJoCo raised an error in the last run() (cleared by start()).
+  bool mujoco_failed() const noexcept { return mujoco_failed_; }
+  //! MuJoCo's message, on one line ("" when none).
+  const char *mujoco_error() const noexcept { return error_.data(); }
+  //! The simulated time of the error [s] (NaN when none).
+  double mujoco_error_time() const noexcept { return error_time_; }
+  //! MuJoCo's warnings raised while this loop stepped, per kind (mjtWarning order), since
+  //! the loop was made.
+  const std::array<long long, kMujocoWarnings> &mujoco_warnings() const noexcept {
+    return warnings_;
+  }
 
  private:
+  std::size_t run_periods(Law &law, Human &human, std::size_t n, const double *sensor_draws,
+                          const double *human_draws, const double *force_override,
+                          double *log) noexcept;
+  void count_warnings() noexcept;
+
   Plant *plant_;
   Measurement measurement_;
   std::vector<SensorChain> sensors_;
@@ -574,6 +605,13 @@ class Loop {
       tau_motor_, human_position_, human_velocity_, human_torque_, human_drive_;
   std::vector<double> pending_;  // ring of the delayed torques, delay_samples x joints
   std::size_t pending_head_ = 0;
+  // MuJoCo's errors and warnings (members, not locals: run() reads them after a longjmp).
+  std::size_t periods_ = 0;                                  // periods done in this run()
+  bool mujoco_failed_ = false;
+  std::array<char, kMujocoMessage> error_{};                 // the last error's message
+  double error_time_ = std::numeric_limits<double>::quiet_NaN();
+  std::array<long long, kMujocoWarnings> warnings_{};        // counted per kind
+  std::array<int, kMujocoWarnings> seen_{};                  // mjData.warning[k].number seen
 };
 
 //! MuJoCo's library version this core was compiled against (mjVERSION_HEADER).
