@@ -367,6 +367,8 @@ nb::dict sections(const sim::Layout &l) {
 
 void bind_sim(nb::module_ &m) {
   nb::exception<MujocoError>(m, "MujocoError", PyExc_RuntimeError);
+  m.def("mujoco_warning_name", &sim::mujoco_warning_name, "kind"_a,
+        "The name of MuJoCo's warning kind (mjtWarning), '' outside.");
   m.def("mujoco_header_version", &sim::mujoco_header_version,
         "MuJoCo's version this core was compiled against (mjVERSION_HEADER).");
   m.def("mujoco_library_version", &sim::mujoco_library_version,

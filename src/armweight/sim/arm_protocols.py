@@ -43,6 +43,7 @@ from armweight.executor import report_progress
 from armweight.io.protocol import HUMAN_TORQUE_COLUMNS, SHOULDER_TORQUE_COLUMNS, Protocol
 from armweight.io.recording import Recording, RecordingMeta, validate_recording
 from armweight.sim.armin import ArmPlant, WrenchSensor
+from armweight.sim.loop import mujoco_warnings, run_native
 from armweight.sim.synthetic import minimum_jerk
 
 __all__ = [
@@ -395,15 +396,17 @@ class _Session:
         draws = self.human.rng.standard_normal((n, 5))
         sensor_draws = self._sensor_rng.standard_normal((n, 2 * self._plant.forces))
         table = np.empty((n, self._loop.columns)) if log else None
-        try:
-            self._loop.run(self._controller, self.human.native, n, sensor_draws, draws, None,
-                           table)  # fmt: skip
-        except ValueError as error:
-            raise ArmweightError(str(error)) from None
+        run_native(self._loop, self._controller, self.human.native, n, sensor_draws, draws,
+                   None, table)  # fmt: skip
         if log:
             self.chunks.append((table, tuple(labels)))
         # The study's progress bar counts simulated seconds (a no-op outside an executor).
         report_progress(n * self.dt)
+
+    @property
+    def mujoco_warnings(self) -> dict:
+        """MuJoCo's warnings so far: mjtWarning name → count (non-zero only)."""
+        return mujoco_warnings(self._loop)
 
     def rows(self) -> int:
         """Rows logged so far."""
@@ -545,6 +548,7 @@ def simulate_arm_calibration(participant, robot=None, *, poses=J_SENSITIVITY_POS
             "truth": _truth(participant),
             "poses_rad": targets.tolist(),
             "pose_reading": reading,
+            "mujoco_warnings": session.mujoco_warnings,
         },
     )
     data = validate_recording(frame, name="simulation", required=("t",))
@@ -686,6 +690,7 @@ def simulate_efficacy(participant, methods, robot=None, *, poses=None, hold_s=15
             "truth": _truth(participant),
             "poses_rad": targets.tolist(),
             "pose_reading": reading,
+            "mujoco_warnings": session.mujoco_warnings,
         },
     )
     data = validate_recording(frame, name="simulation", required=("t",))

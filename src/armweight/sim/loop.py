@@ -22,6 +22,12 @@ MuJoCo through its C API with no return to Python per period: a law built by
 :func:`armweight.control.make_law` and the device's position mode are native too. Any other
 object with ``step(q=, dq=, F=, dt=)`` also works, called back once per period (slower). The
 sensor's noise, drift and tare residual are drawn here from the seeded generator, per stretch.
+
+A MuJoCo error inside the loop (an arena overflow, an invalid option) raises
+:class:`~armweight.errors.ArmweightError` with one line, ``MuJoCo error at t = … s: <MuJoCo's
+message>``; the process goes on, and the plant runs again after :meth:`ClosedLoop.start`.
+MuJoCo's warnings (``mjData.warning``) are counted per kind: :attr:`ClosedLoop.mujoco_warnings`,
+which the protocols write in the recording's sidecar.
 """
 
 from dataclasses import dataclass, field
@@ -33,7 +39,7 @@ from armweight import _core
 from armweight.errors import ArmweightError, check_seed
 from armweight.executor import report_progress
 
-__all__ = ["ClosedLoop", "SimulationLog"]
+__all__ = ["ClosedLoop", "SimulationLog", "mujoco_warnings"]
 
 _COLUMNS = (
     "t",
@@ -73,6 +79,35 @@ def _column_index(layout) -> dict:
     index = {name: layout[section][0] for name, section in sections.items()}
     index["extensor_drive"] = layout["human_drive"][0] + 1
     return {column: index[column] for column in _COLUMNS}
+
+
+def mujoco_warnings(*loops) -> dict:
+    """MuJoCo's warnings counted by native loops, summed: mjtWarning name → count.
+
+    Parameters
+    ----------
+    *loops : armweight._core.Loop
+        The loops of a recording (usually one).
+
+    Returns
+    -------
+    dict
+        The non-zero counts only, e.g. ``{"mjWARN_BADQACC": 3}``; ``{}`` when MuJoCo warned of
+        nothing. Names from MuJoCo's ``mjtWarning``.
+    """
+    total: dict = {}
+    for loop in loops:
+        for name, count in loop.mujoco_warnings.items():
+            total[name] = total.get(name, 0) + int(count)
+    return dict(sorted(total.items()))
+
+
+def run_native(loop, *args):
+    """``loop.run(*args)`` with its errors as :class:`ArmweightError` (one line)."""
+    try:
+        return loop.run(*args)
+    except (ValueError, _core.MujocoError) as error:
+        raise ArmweightError(str(error)) from None
 
 
 @dataclass
@@ -244,11 +279,8 @@ class ClosedLoop:
         table = np.empty((n, self._native.columns))
         sensor_draws = self._sensor_rng.standard_normal((n, 2))
         human_draws = self.human.draws(n)
-        try:
-            self._native.run(self.law, self.human, n, sensor_draws, human_draws,
-                             self._override(n), table)  # fmt: skip
-        except ValueError as error:
-            raise ArmweightError(str(error)) from None
+        run_native(self._native, self.law, self.human, n, sensor_draws, human_draws,
+                   self._override(n), table)  # fmt: skip
         self._period += n
         for column, j in self._column_index.items():
             self.log.columns[column].append(table[:, j])
@@ -263,6 +295,15 @@ class ClosedLoop:
             self._label_values[name].append(np.full(n, value, dtype=object))
         # The study's progress bar counts simulated seconds (a no-op outside an executor).
         report_progress(n / self.rate_hz)
+
+    @property
+    def mujoco_warnings(self) -> dict:
+        """MuJoCo's warnings since the loop was made: mjtWarning name → count (non-zero only).
+
+        A warning does not stop the run (MuJoCo prints the first of each kind); these counts
+        go into the recording's sidecar, so that none is lost.
+        """
+        return mujoco_warnings(self._native)
 
     def result(self) -> SimulationLog:
         """The whole log so far, concatenated."""

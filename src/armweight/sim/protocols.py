@@ -12,7 +12,8 @@
 
 Every recording's sidecar carries the ground truth under ``truth``, computed from the plant's
 exact statics in closed form (:func:`ground_truth`), never by the estimators under test; no
-identification reads it.
+identification reads it. Its ``mujoco_warnings`` counts MuJoCo's warnings over the run, by
+``mjtWarning`` name (``{}``: none).
 """
 
 from dataclasses import asdict, replace
@@ -287,7 +288,7 @@ def simulate_calibration(
         device="armweight.sim ABLE-like elbow (MuJoCo)",
         notes="calibration: V section 2.1, robot position-controlled, user relaxed",
         protocol=Protocol("calibration"),
-        extra={"truth": ground_truth(participant, robot)},
+        extra={"truth": ground_truth(participant, robot), "mujoco_warnings": loop.mujoco_warnings},
     )
     return _recording(loop.result(), columns=("t", "q", "dq", "F", "tau_motor", "pose"), meta=meta)
 
@@ -407,7 +408,7 @@ def simulate_block(
         k: None if isinstance(v, float) and not np.isfinite(v) else v
         for k, v in asdict(motor).items()
     }
-    extra = {"truth": truth}
+    extra = {"truth": truth, "mujoco_warnings": loop.mujoco_warnings}
     offset = float(getattr(getattr(law, "support", None), "offset_N", 0.0) or 0.0)
     if offset:
         # The law read F − offset (an untared sensor, identify --offset): the log's F is the
@@ -501,7 +502,7 @@ def simulate_robot_excitation(
         device="armweight.sim ABLE-like elbow (MuJoCo), no user",
         notes="robot excitation: multi-sine in position mode, for V(14)",
         protocol=Protocol("robot-excitation"),
-        extra={"truth": {"robot": _robot_dict(robot)}},
+        extra={"truth": {"robot": _robot_dict(robot)}, "mujoco_warnings": loop.mujoco_warnings},
     )
     return _recording(
         loop.result(),
