@@ -7,15 +7,19 @@
 // runs a block of V's task under BC and J's holding condition under an arm model without one
 // allocation, every logged value is finite, the motor torques stay within their limits, and a
 // rerun from the same state gives the same log (nothing in the loop depends on anything else);
-// the pointing user's motor noise has the sd and autocorrelation of its process.
+// the pointing user's motor noise has the sd and autocorrelation of its process; a MuJoCo error
+// inside the loop ends the stretch with MuJoCo's message instead of exiting, in two threads at
+// once, a warning is counted and forwarded, and the thread's log handler is restored after.
 #include <mujoco/mujoco.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <new>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "armweight/arm.hpp"
@@ -23,6 +27,12 @@
 #include "armweight/sim.hpp"
 
 #include "counting_new.hpp"
+
+// MuJoCo's thread-local log handler (exported by libmujoco for its Python bindings), to check
+// that the loop restores it.
+extern "C" {
+MJAPI mjfLogHandler _mjPRIVATE_setTlsLogHandler(mjfLogHandler handler);
+}
 
 namespace {
 
@@ -305,6 +315,94 @@ void pointing_noise() {
   }
 }
 
+// The warnings a handler of this thread received (the loop forwards them).
+thread_local int forwarded_warnings = 0;
+void count_forwarded(const mjLogMessage *msg) {
+  if (msg->level == mjLOG_WARNING) ++forwarded_warnings;
+}
+
+// A held robot (ABLE-like model, the user relaxed) on its own copy of the model: a bad
+// velocity (a warning), then an invalid integrator (a MuJoCo error, mj_step's own check), then
+// a reset and a clean run. Returns what failed, "" when nothing did (threads cannot call fail).
+std::string mujoco_errors(const mjModel *model) {
+  mjModel *m = mj_copyModel(nullptr, model);
+  mjData *d = mj_makeData(m);
+  std::string failed;
+  auto check = [&failed](bool ok, const char *what) {
+    if (!ok && failed.empty()) failed = what;
+  };
+  sim::AbleAddresses a;
+  a.q_qpos = m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "q")];
+  a.q_dof = m->jnt_dofadr[mj_name2id(m, mjOBJ_JOINT, "q")];
+  a.elbow_qpos = m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "elbow")];
+  a.elbow_dof = m->jnt_dofadr[mj_name2id(m, mjOBJ_JOINT, "elbow")];
+  a.force_adr = m->sensor_adr[mj_name2id(m, mjOBJ_SENSOR, "cuff_force")];
+  a.motor_ctrl = mj_name2id(m, mjOBJ_ACTUATOR, "motor");
+  a.muscle_ctrl = mj_name2id(m, mjOBJ_ACTUATOR, "muscle");
+  sim::AblePlant plant(m, d, a);
+  sim::Measurement measurement;
+  measurement.forces = {sim::ForceSensorSpec{}};
+  const double dt = 1e-3;
+  sim::Loop loop(plant, measurement, dt, static_cast<int>(std::lround(dt / m->opt.timestep)));
+  armweight::RobotCompensation robot;
+  robot.gravity_cos_Nm = 1.8;
+  sim::PositionLaw law(robot, 300.0, 6.0, 600.0);
+  sim::RelaxedUser user(0.0, 1.0);
+  user.prepare(dt);
+  const std::size_t n = 20;
+  std::vector<double> log(n * static_cast<std::size_t>(loop.layout().columns));
+
+  // The thread's own handler before the loop: the loop forwards warnings to it, restores it.
+  const mjfLogHandler before = _mjPRIVATE_setTlsLogHandler(&count_forwarded);
+  mj_resetDataKeyframe(m, d, 0);
+  mj_forward(m, d);
+  loop.start(law, user, nullptr);
+  check(loop.run(law, user, n, nullptr, nullptr, nullptr, log.data()) == n, "a clean run");
+  d->qvel[a.q_dof] = 1e11;  // beyond mjMAXVAL: MuJoCo warns mjWARN_BADQVEL and resets its data
+  check(loop.run(law, user, n, nullptr, nullptr, nullptr, log.data()) == n,
+        "a warning stopped the run");
+  check(loop.mujoco_warnings()[mjWARN_BADQVEL] == 1, "the bad velocity was not counted once");
+  check(forwarded_warnings == 1, "the warning was not forwarded to the thread's handler");
+  check(!loop.mujoco_failed() && loop.mujoco_error()[0] == '\0', "a warning made an error");
+
+  m->opt.integrator = 7;  // not an integrator: mj_step raises mju_error
+  mj_resetDataKeyframe(m, d, 0);
+  mj_forward(m, d);
+  loop.start(law, user, nullptr);
+  check(loop.run(law, user, n, nullptr, nullptr, nullptr, log.data()) == 0,
+        "the run went on after MuJoCo's error");
+  check(loop.mujoco_failed(), "MuJoCo's error was not reported");
+  check(std::strcmp(loop.mujoco_error(), "mj_step: invalid integrator") == 0,
+        "the error is not MuJoCo's message");
+  check(loop.mujoco_error_time() == d->time, "the error's time is not MuJoCo's");
+  check(loop.run(law, user, n, nullptr, nullptr, nullptr, log.data()) == 0,
+        "the loop ran on MuJoCo's data after an error, without start()");
+
+  m->opt.integrator = model->opt.integrator;
+  mj_resetDataKeyframe(m, d, 0);
+  mj_forward(m, d);
+  loop.start(law, user, nullptr);
+  check(!loop.mujoco_failed(), "start() did not clear the error");
+  check(loop.run(law, user, n, nullptr, nullptr, nullptr, log.data()) == n,
+        "the loop did not run again after a reset");
+  check(_mjPRIVATE_setTlsLogHandler(before) == &count_forwarded,
+        "the loop did not restore the thread's log handler");
+  mj_deleteData(d);
+  mj_deleteModel(m);
+  return failed;
+}
+
+// The same in two threads at once: each thread's handler and trap are its own.
+void mujoco_errors_in_threads(const mjModel *model) {
+  std::string first, second;
+  std::thread one([&] { first = mujoco_errors(model); });
+  std::thread two([&] { second = mujoco_errors(model); });
+  one.join();
+  two.join();
+  if (!first.empty()) fail("MuJoCo errors (thread 1): " + first);
+  if (!second.empty()) fail("MuJoCo errors (thread 2): " + second);
+}
+
 // Two logs hold the same values (NaN where the other has NaN: a law without a force target).
 bool same(const std::vector<double> &a, const std::vector<double> &b) {
   if (a.size() != b.size()) return false;
@@ -328,6 +426,9 @@ int main(int argc, char **argv) {
   mjData *able_data = mj_makeData(able);
   mjData *arm_data = mj_makeData(arm);
   pointing_noise();
+  const std::string errors = mujoco_errors(able);
+  if (!errors.empty()) fail("MuJoCo errors: " + errors);
+  mujoco_errors_in_threads(able);
   const std::vector<double> first = able_block(able, able_data);
   if (!same(able_block(able, able_data), first)) fail("the ABLE loop is not deterministic");
   const std::vector<double> held = arm_hold(arm, arm_data, argv[3]);
