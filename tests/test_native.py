@@ -8,6 +8,7 @@
   :func:`armweight.get_library` and must command exactly the Python binding's torques.
 """
 
+import io
 import json
 import shutil
 import subprocess
@@ -130,6 +131,31 @@ def example(tmp_path_factory):
     ])  # fmt: skip
     assert compiled.returncode == 0, compiled.stderr
     return out
+
+
+def test_the_session_control_example_ramps_limits_and_resets(tmp_path):
+    # examples/session_control.c, compiled as a user would: alpha ramps linearly (0.8 halfway
+    # through 1 -> 0.6 over 0.5 s), a lowered limit holds at once, the reset is bumpless, a bad
+    # period holds and then ends at zero torque.
+    library = Path(armweight.get_library())
+    program = tmp_path / "session_control"
+    compiled = _run([
+        _tool("cc"), "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
+        str(ROOT / "examples" / "session_control.c"), "-I", armweight.get_include(),
+        str(library), f"-Wl,-rpath,{library.parent}", "-lm", "-o", str(program),
+    ])  # fmt: skip
+    assert compiled.returncode == 0, compiled.stderr
+    case = json.loads((VECTORS / "ffcm.json").read_text())
+    run = _run([str(program), *_files(case, tmp_path)])
+    assert run.returncode == 0, run.stderr
+    rows = pd.read_csv(io.StringIO(run.stdout), keep_default_na=False).set_index("phase")
+    assert rows.loc["ramp_half", "alpha"] == pytest.approx(0.8, abs=1e-12)
+    assert rows.loc["ramp_done", "alpha"] == 0.6
+    assert abs(rows.loc["limited", "tau_Nm"]) <= 1.0 and rows.loc["limited", "saturated"] == 1
+    before, after = rows.loc["before_reset", "tau_Nm"], rows.loc["after_reset", "tau_Nm"]
+    assert abs(after - before) < 0.1  # no restart from zero
+    assert rows.loc["bad_period", "mode"] == 1 and rows.loc["bad_period", "tau_Nm"] == after
+    assert rows.loc["fallback", "mode"] == 2 and rows.loc["fallback", "tau_Nm"] == 0.0
 
 
 def _files(case, folder):
