@@ -18,20 +18,9 @@ set(CMAKE_C_VISIBILITY_PRESET hidden)
 
 find_package(Python 3.11 COMPONENTS Interpreter REQUIRED)
 
-# nlohmann/json (header only) from its PyPI wheel, a build requirement: parameter files are read
-# at construction only.
-if(NOT ARMWEIGHT_JSON_INCLUDE)
-  execute_process(
-    COMMAND "${Python_EXECUTABLE}" -c
-            "import nlohmann_json, pathlib; print(pathlib.Path(nlohmann_json.__file__).parent / 'include')"
-    OUTPUT_VARIABLE ARMWEIGHT_JSON_INCLUDE OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE found)
-  if(NOT found EQUAL 0)
-    message(FATAL_ERROR "nlohmann-json is missing: pip install nlohmann-json (a build requirement)")
-  endif()
-endif()
-
 # Pinocchio's C++ library from the `pin` wheel, with Eigen's and urdfdom's headers from their cmeel
-# wheels (build requirements): all install into <site-packages>/cmeel.prefix.
+# wheels (build requirements): all install into <site-packages>/cmeel.prefix. The Python module
+# needs it (cpp/ makes it optional for its own libarmweight_arm).
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -c
           "import pathlib, sysconfig; print(pathlib.Path(sysconfig.get_paths()['purelib']) / 'cmeel.prefix')"
@@ -60,35 +49,17 @@ set_target_properties(mujoco::mujoco PROPERTIES
   IMPORTED_NO_SONAME FALSE
   INTERFACE_INCLUDE_DIRECTORIES "${ARMWEIGHT_MUJOCO_DIR}/include")
 
-set(ARMWEIGHT_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
-set(ARMWEIGHT_SANITIZERS)
-if(ARMWEIGHT_SANITIZE)
-  # Eigen switches to its own aligned allocator under AddressSanitizer (Memory.h tests
-  # __SANITIZE_ADDRESS__), while the uninstrumented Pinocchio library uses glibc's malloc:
-  # memory allocated by one and freed by the other would be a false heap error. Keep glibc's.
-  set(ARMWEIGHT_SANITIZERS -fsanitize=address,undefined -fno-omit-frame-pointer
-                           -fno-sanitize-recover=all -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
-endif()
-
-add_library(armweight_core STATIC cpp/src/law.cpp cpp/src/params.cpp cpp/src/arm.cpp
-            cpp/src/arm_law.cpp)
-target_include_directories(armweight_core PUBLIC cpp/include)
-target_link_libraries(armweight_core PUBLIC pinocchio::pinocchio)
-target_include_directories(armweight_core SYSTEM PRIVATE "${ARMWEIGHT_JSON_INCLUDE}")
-target_compile_definitions(armweight_core PRIVATE ARMWEIGHT_VERSION="${PROJECT_VERSION}")
-target_compile_options(armweight_core PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
-target_link_options(armweight_core PUBLIC ${ARMWEIGHT_SANITIZERS})
+# The cores (armweight_law_core, armweight_arm_core), the C ABI's libarmweight and
+# libarmweight_arm, nlohmann/json (armweight_json: from its PyPI wheel, a build requirement), and
+# ARMWEIGHT_WARNINGS / ARMWEIGHT_SANITIZERS for the targets below. Its own install rules (a
+# controller PC's prefix, ARMWEIGHT_INSTALL) are off in a subdirectory: the wheel installs the
+# libraries itself.
+add_subdirectory(cpp)
 
 # The simulator's closed loop (armweight.sim) over MuJoCo's C API.
 add_library(armweight_sim STATIC cpp/src/sim.cpp)
-target_link_libraries(armweight_sim PUBLIC armweight_core mujoco::mujoco)
+target_link_libraries(armweight_sim PUBLIC armweight_arm_core mujoco::mujoco)
 target_compile_options(armweight_sim PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
-
-# The C ABI of armweight.h, for any host.
-add_library(armweight SHARED cpp/src/c_api_law.cpp cpp/src/c_api_arm.cpp)
-target_link_libraries(armweight PRIVATE armweight_core)
-target_include_directories(armweight PUBLIC cpp/include)
-target_compile_options(armweight PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
 
 if(ARMWEIGHT_PYTHON)
   find_package(Python 3.11 COMPONENTS Interpreter Development.Module REQUIRED)
@@ -97,23 +68,27 @@ if(ARMWEIGHT_PYTHON)
     OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
   find_package(nanobind CONFIG REQUIRED)
   nanobind_add_module(_core NB_STATIC cpp/python/bindings.cpp cpp/python/sim_bindings.cpp)
-  target_link_libraries(_core PRIVATE armweight_core armweight_sim)
+  target_link_libraries(_core PRIVATE armweight_law_core armweight_arm_core armweight_sim)
   # nanobind's own headers are not -Wshadow/-Wconversion clean: the strict set is for our code.
   target_compile_options(_core PRIVATE -Wall -Wextra -Werror)
   # At run time Pinocchio's and MuJoCo's libraries are those of the installed `pin` and `mujoco`
   # wheels (the same file Python's mujoco module loads: one MuJoCo in the process).
   set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib;$ORIGIN/../mujoco")
-  set_target_properties(armweight PROPERTIES INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib")
+  # The C ABI's libraries in armweight/lib, one file each, named by its SONAME (a wheel would
+  # hold a symlink as a second copy): libarmweight.so.0 needs only the C++ runtime,
+  # libarmweight_arm.so.0 finds Pinocchio in the `pin` wheel.
+  set_target_properties(armweight armweight_arm PROPERTIES VERSION ${PROJECT_VERSION_MAJOR})
+  set_target_properties(armweight_arm PROPERTIES INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib"
+                                                 INSTALL_RPATH_USE_LINK_PATH OFF)
   install(TARGETS _core LIBRARY DESTINATION armweight)
-  install(TARGETS armweight LIBRARY DESTINATION armweight/lib)
+  install(TARGETS armweight armweight_arm LIBRARY DESTINATION armweight/lib NAMELINK_SKIP)
   install(FILES cpp/include/armweight/armweight.h DESTINATION armweight/include/armweight)
 endif()
 
 if(ARMWEIGHT_TESTS)
   enable_testing()
   add_executable(test_law cpp/tests/test_law.cpp)
-  target_link_libraries(test_law PRIVATE armweight_core)
-  target_include_directories(test_law SYSTEM PRIVATE "${ARMWEIGHT_JSON_INCLUDE}")
+  target_link_libraries(test_law PRIVATE armweight_arm_core armweight_json)
   target_compile_options(test_law PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
   add_test(NAME test_law COMMAND test_law "${CMAKE_SOURCE_DIR}/tests/data/law_vectors"
                                  "${CMAKE_SOURCE_DIR}/src/armweight/data/armin5.urdf" ua_cuff fa_cuff)
@@ -132,6 +107,6 @@ endif()
 option(ARMWEIGHT_BENCH "Build the C++ benchmark of the law's step (bench_law)" OFF)
 if(ARMWEIGHT_BENCH)
   add_executable(bench_law cpp/bench/bench_law.cpp)
-  target_link_libraries(bench_law PRIVATE armweight_core)
+  target_link_libraries(bench_law PRIVATE armweight_arm_core)
   target_compile_options(bench_law PRIVATE ${ARMWEIGHT_WARNINGS})
 endif()

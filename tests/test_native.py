@@ -5,7 +5,8 @@
   (``tests/data/law_vectors``), then 100 000 random inputs (NaN, ±inf, huge values, bad periods)
   against the law's invariants: a finite torque within the torque and rate limits.
 - ``examples/law_example.c`` is compiled against :func:`armweight.get_include` and
-  :func:`armweight.get_library` and must command exactly the Python binding's torques.
+  :func:`armweight.get_library` and must command exactly the Python binding's torques; the arm
+  half of the ABI (``get_library("arm")``) must give the arm model's and arm law's torques.
 """
 
 import json
@@ -183,7 +184,7 @@ def test_the_library_reports_its_version():
 def _arm_library():
     import ctypes
 
-    library = ctypes.CDLL(armweight.get_library())
+    library = ctypes.CDLL(armweight.get_library("arm"))
     library.aw_arm_create.restype = ctypes.c_void_p
     library.aw_arm_create.argtypes = [ctypes.c_char_p] * 3 + [ctypes.c_char_p, ctypes.c_size_t]
     library.aw_arm_nq.argtypes = [ctypes.c_void_p]
@@ -230,7 +231,7 @@ def test_the_arm_law_abi_commands_make_arm_laws_torques(tmp_path):
                         "forearm": {"mass_kg": 1.5, "com_cuff_m": [0.05, 0.0, -0.04]}}}  # fmt: skip
     path = tmp_path / "arm.json"
     path.write_text(json.dumps(arm))
-    library = ctypes.CDLL(armweight.get_library())
+    library = ctypes.CDLL(armweight.get_library("arm"))
     library.aw_arm_law_create.restype = ctypes.c_void_p
     library.aw_arm_law_create.argtypes = [ctypes.c_char_p] * 4 + [
         ctypes.c_double, ctypes.c_char_p, ctypes.c_size_t]  # fmt: skip

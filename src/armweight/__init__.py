@@ -105,13 +105,43 @@ def get_include() -> str:
     return str(_installed("include/armweight/armweight.h").parent.parent)
 
 
-def get_library() -> str:
-    """The shared library that implements the C ABI of ``armweight/armweight.h``.
+_LIBRARIES = {
+    # component: the file names, by platform (Linux's SONAME, macOS, Windows)
+    "law": ("lib/libarmweight.so.0", "lib/libarmweight.0.dylib", "lib/armweight.dll"),
+    "arm": ("lib/libarmweight_arm.so.0", "lib/libarmweight_arm.0.dylib", "lib/armweight_arm.dll"),
+}
+
+
+def get_library(component: str = "law") -> str:
+    """A shared library that implements part of the C ABI of ``armweight/armweight.h``.
+
+    Parameters
+    ----------
+    component : {"law", "arm"}
+        ``"law"``: ``libarmweight``, the 1-DoF laws (``aw_law_*``, ``aw_settings_*``,
+        ``aw_version``); it needs only the C++ runtime. ``"arm"``: ``libarmweight_arm``, J's
+        arm torque and the multi-DoF law (``aw_arm_*``, ``aw_arm_law_*``); it loads Pinocchio's
+        libraries from the installed ``pin`` wheel.
 
     Returns
     -------
     str
-        An absolute path to ``libarmweight.so`` (``.dylib`` on macOS, ``armweight.dll`` on
-        Windows), to link or to load (``ctypes.CDLL``).
+        An absolute path, e.g. ``…/site-packages/armweight/lib/libarmweight.so.0`` (the file is
+        named by its SONAME; ``.dylib`` on macOS, ``.dll`` on Windows), to link or to load
+        (``ctypes.CDLL``).
+
+    Raises
+    ------
+    ArmweightError
+        For an unknown component, or when the native core is not installed.
+
+    Examples
+    --------
+    >>> "armweight_arm" in Path(get_library("arm")).name
+    True
     """
-    return str(_installed("lib/libarmweight.so", "lib/libarmweight.dylib", "lib/armweight.dll"))
+    if component not in _LIBRARIES:
+        raise ArmweightError(
+            f"unknown native library component {component!r}: use one of {sorted(_LIBRARIES)}"
+        )
+    return str(_installed(*_LIBRARIES[component]))
