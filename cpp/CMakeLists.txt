@@ -178,18 +178,24 @@ if(ARMWEIGHT_INSTALL)
   set(ARMWEIGHT_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/armweight")
   set(ARMWEIGHT_PKGCONFIG_DIR "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
 
-  install(FILES include/armweight/armweight.h DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/armweight")
+  # Two install components, as a packager would split them: `law` (the header, libarmweight,
+  # the CMake package, armweight.pc) and `arm` (libarmweight_arm, armweight::arm,
+  # armweight-arm.pc); `cmake --install build --component law` installs the first alone.
+  install(FILES include/armweight/armweight.h DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/armweight"
+          COMPONENT law)
   install(TARGETS armweight EXPORT armweightTargets
-          LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}"
-          ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}"
-          RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
-  install(EXPORT armweightTargets NAMESPACE armweight:: DESTINATION "${ARMWEIGHT_CMAKE_DIR}")
+          LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT law
+          ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT law
+          RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}" COMPONENT law)
+  install(EXPORT armweightTargets NAMESPACE armweight:: DESTINATION "${ARMWEIGHT_CMAKE_DIR}"
+          COMPONENT law)
   if(ARMWEIGHT_HAS_ARM)
     install(TARGETS armweight_arm EXPORT armweightArmTargets
-            LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}"
-            ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}"
-            RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
-    install(EXPORT armweightArmTargets NAMESPACE armweight:: DESTINATION "${ARMWEIGHT_CMAKE_DIR}")
+            LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT arm
+            ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT arm
+            RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}" COMPONENT arm)
+    install(EXPORT armweightArmTargets NAMESPACE armweight:: DESTINATION "${ARMWEIGHT_CMAKE_DIR}"
+            COMPONENT arm)
   endif()
 
   configure_package_config_file(cmake/armweightConfig.cmake.in
@@ -198,7 +204,7 @@ if(ARMWEIGHT_INSTALL)
                                    COMPATIBILITY SameMajorVersion)
   install(FILES "${CMAKE_CURRENT_BINARY_DIR}/armweightConfig.cmake"
                 "${CMAKE_CURRENT_BINARY_DIR}/armweightConfigVersion.cmake"
-          DESTINATION "${ARMWEIGHT_CMAKE_DIR}")
+          DESTINATION "${ARMWEIGHT_CMAKE_DIR}" COMPONENT law)
 
   # pkg-config files relative to their own folder (${pcfiledir}): the prefix can move.
   if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_INCLUDEDIR}")
@@ -217,14 +223,17 @@ if(ARMWEIGHT_INSTALL)
       set(ARMWEIGHT_PC_NAME armweight)
       set(ARMWEIGHT_PC_LIBRARY armweight)
       set(ARMWEIGHT_PC_WHAT "the 1-DoF weight-support laws (aw_law_*, aw_settings_*, aw_version)")
+      set(component law)
     elseif(ARMWEIGHT_HAS_ARM)
       set(ARMWEIGHT_PC_NAME armweight-arm)
       set(ARMWEIGHT_PC_LIBRARY armweight_arm)
       set(ARMWEIGHT_PC_WHAT "J's arm weight torque and the multi-DoF law (aw_arm_*, aw_arm_law_*)")
+      set(component arm)
     else()
       continue()
     endif()
     configure_file(cmake/armweight.pc.in "${CMAKE_CURRENT_BINARY_DIR}/${pc}.pc" @ONLY)
-    install(FILES "${CMAKE_CURRENT_BINARY_DIR}/${pc}.pc" DESTINATION "${ARMWEIGHT_PKGCONFIG_DIR}")
+    install(FILES "${CMAKE_CURRENT_BINARY_DIR}/${pc}.pc" DESTINATION "${ARMWEIGHT_PKGCONFIG_DIR}"
+            COMPONENT ${component})
   endforeach()
 endif()
