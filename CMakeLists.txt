@@ -1,7 +1,9 @@
 # The native core of armweight (C++17): the laws, their models, the C ABI and the Python module.
 # Built by `uv sync` through scikit-build-core; `cmake -S . -B build -DARMWEIGHT_PYTHON=OFF`
 # builds the core, the C ABI and the C++ tests alone (ARMWEIGHT_SANITIZE=ON: address and
-# undefined-behaviour sanitizers).
+# undefined-behaviour sanitizers). The cores and the C ABI's two libraries are cpp/'s own
+# project, which also builds and installs alone on a controller PC (docs/native.md); this file
+# adds the simulator, the Python module, the tests and the wheel's install rules.
 cmake_minimum_required(VERSION 3.18...3.31)
 project(armweight VERSION 0.1.0 LANGUAGES C CXX)
 

@@ -4,6 +4,10 @@
  *
  *   cc law_example.c -I"$INCLUDE" "$LIBRARY" -Wl,-rpath,"$(dirname "$LIBRARY")" -lm -o law_example
  *
+ * or against an install of cpp/ (docs/native.md, "Install on a controller PC"):
+ *
+ *   cc law_example.c $(pkg-config --cflags --libs armweight) -lm -o law_example
+ *
  * Run: law_example LAW PARAMS.json ROBOT.json FF.json ALPHA [KEY=VALUE ...] < inputs.csv
  *
  * LAW is transparent, bc, fftf or ffcm; give "-" for a file the law does not need. KEY=VALUE
