@@ -155,6 +155,10 @@ ForceLaw::ForceLaw(const RobotCompensation &robot, const SupportModel *support,
     has_feedforward_ = true;
   }
   apply(settings);
+  if (has_feedforward_ && feedforward_.has_ffdyn()) {
+    acceleration_ = SmoothDerivative(feedforward_.ffdyn_cutoff_hz);
+    target_rate_ = SmoothDerivative(feedforward_.ffdyn_cutoff_hz);
+  }
   alpha_ = settings.alpha;
   reset();
 }
