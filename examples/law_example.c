@@ -8,7 +8,9 @@
  *
  * LAW is transparent, bc, fftf or ffcm; give "-" for a file the law does not need. KEY=VALUE
  * pairs set the law's gains and limits (kp, ki, torque_limit, rate_limit, force_range,
- * max_speed, lever_m, stuck_samples, hold_samples, fallback=zero|transparent). Each input
+ * max_speed, lever_m, stuck_samples, hold_samples, fallback=zero|transparent, partial,
+ * partial_speed_rad_s, partial_floor, partial_time_s, period_s, period_ratio, q_min_rad,
+ * q_max_rad: aw_settings's fields, the names of armweight.control.LawSettings). Each input
  * line is "q,dq,F,dt" (rad, rad/s, N, s; a header line is skipped); each output line is
  * "tau,mode" (N m; 0 normal, 1 holding, 2 fallback), as the law commands them one period after
  * the other. A file that is missing or malformed ends the program with the law's one-line
@@ -44,6 +46,10 @@ static int set(aw_settings *s, const char *pair) {
     else if (IS("partial_speed_rad_s")) s->partial_speed_rad_s = x;
     else if (IS("partial_floor")) s->partial_floor = x;
     else if (IS("partial_time_s")) s->partial_time_s = x;
+    else if (IS("period_s")) s->period_s = x;
+    else if (IS("period_ratio")) s->period_ratio = x;
+    else if (IS("q_min_rad")) s->q_min_rad = x;
+    else if (IS("q_max_rad")) s->q_max_rad = x;
     else return 0;
 #undef IS
     return 1;

@@ -100,9 +100,9 @@ def test_make_arm_law_refuses_what_cannot_work():
         make_arm_law("bc", arm=FULL, gain=1.0)
     with pytest.raises(ArmweightError, match="arm_weight"):
         make_arm_law("bc", arm={"kind": "feedforward"})
-    with pytest.raises(ArmweightError, match="alpha must be in"):
+    with pytest.raises(ArmweightError, match=r"^arm settings\.alpha = 1\.5: must be in"):
         make_arm_law("bc", arm=FULL, alpha=1.5)
-    with pytest.raises(ArmweightError, match="gains must be finite"):
+    with pytest.raises(ArmweightError, match=r"^arm settings\.kp = -1: must be a finite gain"):
         make_arm_law("bc", arm=FULL, kp=-1.0)
     law = make_arm_law("bc", arm=FULL)
     with pytest.raises(ArmweightError, match="wrenches must map 'upper_arm' and 'forearm'"):

@@ -178,10 +178,19 @@ def _files(tmp_path):
     return paths
 
 
+def _read_by(name, files) -> dict:
+    """The files law ``name`` reads (make_law refuses the others)."""
+    return {
+        "params": None if name == "transparent" else files["params"],
+        "robot": files["robot"],
+        "ff": files["ff"] if name in ("fftf", "ffcm", "ffdyn") else None,
+    }
+
+
 @pytest.mark.parametrize("name", ["transparent", "bc", "fftf", "ffcm"])
 def test_make_law_builds_every_law_from_files(tmp_path, name):
     f = _files(tmp_path)
-    law = make_law(name, params=f["params"], robot=f["robot"], ff=f["ff"], alpha=0.5, kp=0.2)
+    law = make_law(name, **_read_by(name, f), alpha=0.5, kp=0.2)
     assert law.name == name and law.kp == 0.2
     tau = law.step(q=0.1, dq=0.0, F=5.0, dt=DT)
     assert math.isfinite(tau)
@@ -204,14 +213,23 @@ def test_make_law_builds_every_law_from_files(tmp_path, name):
         ({"name": "bc", "params": None}, "needs params="),
         ({"name": "fftf", "ff": None}, "needs ff="),
         ({"name": "bc", "gain": 3}, "unknown option"),
-        ({"name": "bc", "alpha": 1.5}, "alpha must be in"),
+        ({"name": "bc", "alpha": 1.5}, r"^settings\.alpha = 1\.5: must be in \[0, 1\]"),
+        # A file the law does not read, as the core's make_law refuses it.
+        ({"name": "bc", "ff": "ff"}, "law 'bc' takes no feedforward file"),
+        ({"name": "transparent", "ff": "ff"}, "law 'transparent' takes no weight parameters"),
+        ({"name": "transparent", "params": "params"}, "law 'transparent' takes no weight"),
     ],
 )
 def test_make_law_refuses_what_cannot_work(tmp_path, kwargs, needle):
     f = _files(tmp_path)
-    arguments = {"params": f["params"], "robot": f["robot"], "ff": f["ff"], **kwargs}
-    with pytest.raises(ArmweightError, match=needle):
+    name = kwargs["name"]
+    arguments = {**_read_by(name, f), **kwargs}
+    for key in ("params", "ff"):
+        if arguments.get(key) == key:  # the file, given to a law that does not read it
+            arguments[key] = f[key]
+    with pytest.raises(ArmweightError, match=needle) as caught:
         make_law(**arguments)
+    assert "\n" not in str(caught.value)
 
 
 def test_ffcm_needs_both_lines(tmp_path):
@@ -478,7 +496,8 @@ def test_partial_support_stays_within_the_limits_and_refuses_bad_settings():
         previous = tau
     for bad in ({"partial_floor": 1.5}, {"partial_speed_rad_s": 0.0},
                 {"partial_time_s": -0.1}, {"partial_floor": math.nan}):  # fmt: skip
-        with pytest.raises(ArmweightError, match="partial support needs"):
+        (field,) = bad
+        with pytest.raises(ArmweightError, match=rf"^settings\.{field} = .*: must be"):
             ForceLaw(ROBOT, SUPPORT, FF, partial=True, **bad)
     # The settings are checked only when the option is on.
     ForceLaw(ROBOT, SUPPORT, FF, partial_floor=1.5)
@@ -487,6 +506,5 @@ def test_partial_support_stays_within_the_limits_and_refuses_bad_settings():
 def test_make_law_passes_partial_support_to_every_law(tmp_path):
     f = _files(tmp_path)
     for name in ("bc", "fftf", "ffcm"):
-        law = make_law(name, params=f["params"], robot=f["robot"], ff=f["ff"], partial=True,
-                       partial_floor=0.5)  # fmt: skip
+        law = make_law(name, **_read_by(name, f), partial=True, partial_floor=0.5)
         assert law.partial and law.partial_floor == 0.5

@@ -23,16 +23,22 @@ CODES = ("mode", "saturated")
 CASES = sorted(DATA.glob("*.json"))
 
 
+def law_files(record) -> dict:
+    """The case's parameter files the law reads: some cases carry one it ignored when they were
+    frozen (``ff`` for bc, ``params`` for transparent), which make_law now refuses (as the C++
+    replay in ``cpp/tests/test_law.cpp``)."""
+    law = record["law"]
+    return {
+        "params": None if law == "transparent" else record["params"],
+        "robot": record["robot"],
+        "ff": None if law in ("transparent", "bc") else record["ff"],
+    }
+
+
 def build_law(record):
-    """A fresh law from a case's JSON record."""
-    return make_law(
-        record["law"],
-        params=record["params"],
-        robot=record["robot"],
-        ff=record["ff"],
-        alpha=record["alpha"],
-        **record["gains"],
-    )
+    """A fresh law from a case's JSON record; its gains (``q_min_rad``, ``q_max_rad`` among
+    them) are make_law's options by name."""
+    return make_law(record["law"], alpha=record["alpha"], **law_files(record), **record["gains"])
 
 
 def read_vectors(path) -> dict:

@@ -10,7 +10,8 @@ import armweight
 # The data flow, lowest first (docs/architecture in the package docstring): a package may import
 # from its own level and the levels below, never from a level above.
 LEVELS = (
-    ("errors", "executor", "_core"),  # _core: the compiled native core (cpp/)
+    # _core: the compiled native core (cpp/); _structs: dataclasses into its structs
+    ("errors", "executor", "_core", "_structs"),
     ("io",),
     ("models",),
     ("identify", "arm"),

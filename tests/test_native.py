@@ -109,9 +109,22 @@ def example(tmp_path_factory):
     return out
 
 
+def _read(case) -> dict:
+    """The case's parameter files the law reads (a case may carry one it ignored when it was
+    frozen: ff for bc, params for transparent, which the law now refuses)."""
+    law = case["law"]
+    return {
+        "params": None if law == "transparent" else case.get("params"),
+        "robot": case.get("robot"),
+        "ff": None if law in ("transparent", "bc") else case.get("ff"),
+    }
+
+
 def _files(case, folder):
-    """The case's parameter files, written as the commands write them; '-' where none."""
+    """The case's parameter files the law reads, written as the commands write them; '-' where
+    none."""
     paths = []
+    case = _read(case)
     for key in ("params", "robot", "ff"):
         if case.get(key) is None:
             paths.append("-")
@@ -135,8 +148,7 @@ def test_the_c_example_commands_the_bindings_torques_exactly(example, tmp_path, 
     run = _run([*command, *settings], input=inputs)
     assert run.returncode == 0, run.stderr
     out = np.loadtxt(run.stdout.splitlines(), delimiter=",", ndmin=2)
-    law = make_law(case["law"], params=case["params"], robot=case["robot"], ff=case["ff"],
-                   alpha=case["alpha"], **case["gains"])  # fmt: skip
+    law = make_law(case["law"], **_read(case), alpha=case["alpha"], **case["gains"])
     expected = []
     for q, dq, F, dt in data[["q", "dq", "F", "dt"]].itertuples(index=False):
         expected.append((law.step(q=q, dq=dq, F=F, dt=dt), law.mode_code))

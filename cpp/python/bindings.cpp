@@ -1,4 +1,8 @@
-// armweight._core: the Python face of the native core (nanobind). Names mirror the C++ ones.
+// armweight._core: the Python face of the native core (nanobind). Names mirror the C++ ones:
+// the structs (LawSettings, ArmLawSettings, RobotCompensation, SupportModel, Feedforward) are
+// classes with one read-write attribute per field, of the C++ field's name, and cross the
+// binding as themselves (no positional tuples). std::invalid_argument reaches Python as
+// ValueError with the core's one-line message.
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
@@ -19,122 +23,225 @@
 
 namespace nb = nanobind;
 using namespace nb::literals;
+using armweight::ArmLaw;
 using armweight::ForceLaw;
 
 namespace {
 
-using RobotTuple = std::tuple<double, double, double, double, double, double>;
-using SupportTuple = std::tuple<double, std::vector<double>, double, double, double>;
-using FeedforwardTuple =
-    std::tuple<double, double, double, double, double, double, double, double, double, double>;
-
-armweight::RobotCompensation robot_of(const RobotTuple &r) {
-  armweight::RobotCompensation c;
-  std::tie(c.inertia_kgm2, c.gravity_cos_Nm, c.gravity_sin_Nm, c.coulomb_Nm, c.viscous_Nms_rad,
-           c.coulomb_velocity_rad_s) = r;
-  return c;
-}
-
-RobotTuple tuple_of(const armweight::RobotCompensation &c) {
-  return {c.inertia_kgm2, c.gravity_cos_Nm, c.gravity_sin_Nm, c.coulomb_Nm, c.viscous_Nms_rad,
-          c.coulomb_velocity_rad_s};
-}
-
-armweight::SupportModel support_of(const SupportTuple &s) {
-  armweight::SupportModel m;
-  const std::vector<double> &phi = std::get<1>(s);
-  if (phi.empty() || phi.size() > armweight::kMaxPhiCoefficients) {
-    throw std::invalid_argument("weight model: phi_poly_rad needs 1 to 8 coefficients");
+// A C++ struct bound field by field: a default constructor, def_rw per field, the field names
+// in the class attribute `_fields` (the struct's order) and a __repr__ built from them.
+template <class T>
+class Struct {
+ public:
+  Struct(nb::module_ &m, const char *name, const char *doc) : cls_(m, name, doc) {
+    cls_.def(nb::init<>(), "The C++ defaults.");
   }
-  m.m_eq_kg = std::get<0>(s);
-  m.phi_terms = phi.size();
+  template <class M>
+  Struct &field(const char *name, M T::*member, const char *doc) {
+    cls_.def_rw(name, member, doc);
+    names_.append(name);
+    return *this;
+  }
+  // A field that needs a conversion (SupportModel's fixed array).
+  template <class Getter, class Setter>
+  Struct &field(const char *name, Getter &&get, Setter &&set, const char *doc) {
+    cls_.def_prop_rw(name, std::forward<Getter>(get), std::forward<Setter>(set), doc);
+    names_.append(name);
+    return *this;
+  }
+  nb::class_<T> &done() {
+    cls_.attr("_fields") = nb::tuple(names_);
+    cls_.def("__repr__", [](nb::handle self) {
+      nb::handle type = self.type();
+      std::string out = nb::cast<std::string>(type.attr("__name__")) + "(";
+      const nb::tuple names = nb::borrow<nb::tuple>(type.attr("_fields"));
+      for (std::size_t k = 0; k < names.size(); ++k) {
+        const nb::object name = names[k];
+        if (k > 0) out += ", ";
+        out += nb::cast<std::string>(name) + "=" +
+               nb::cast<std::string>(nb::repr(self.attr(name)));
+      }
+      return out + ")";
+    });
+    return cls_;
+  }
+
+ private:
+  nb::class_<T> cls_;
+  nb::list names_;
+};
+
+std::vector<double> phi_of(const armweight::SupportModel &m) {
+  return {m.phi_poly_rad.begin(),
+          m.phi_poly_rad.begin() + static_cast<std::ptrdiff_t>(m.phi_terms)};
+}
+
+void set_phi(armweight::SupportModel &m, const std::vector<double> &phi) {
+  if (phi.empty() || phi.size() > armweight::kMaxPhiCoefficients) {
+    throw std::invalid_argument("weight model: phi_poly_rad needs 1 to " +
+                                std::to_string(armweight::kMaxPhiCoefficients) +
+                                " coefficients, got " + std::to_string(phi.size()));
+  }
+  m.phi_poly_rad.fill(0.0);
   for (std::size_t k = 0; k < phi.size(); ++k) m.phi_poly_rad[k] = phi[k];
-  m.lever_m = std::get<2>(s);
-  m.g = std::get<3>(s);
-  m.offset_N = std::get<4>(s);
-  return m;
+  m.phi_terms = phi.size();
 }
 
-SupportTuple tuple_of(const armweight::SupportModel &m) {
-  return {m.m_eq_kg, std::vector<double>(m.phi_poly_rad.begin(), m.phi_poly_rad.begin() +
-                                         static_cast<std::ptrdiff_t>(m.phi_terms)),
-          m.lever_m, m.g, m.offset_N};
+// n values per joint, or the one-line refusal.
+void require_joints(const std::optional<std::vector<double>> &values, int n, const char *what) {
+  if (values && values->size() != static_cast<std::size_t>(n)) {
+    throw std::invalid_argument(std::string("joint limits: ") + what + " needs " +
+                                std::to_string(n) + " values (one per joint), got " +
+                                std::to_string(values->size()));
+  }
 }
 
-armweight::Feedforward feedforward_of(const FeedforwardTuple &f) {
-  armweight::Feedforward t;
-  std::tie(t.fftf_slope, t.fftf_intercept_N, t.ffcm_slope_N_rad, t.ffcm_intercept_N,
-           t.ffdyn_intercept_N, t.ffdyn_slope_N_rad, t.ffdyn_accel_Ns2_rad, t.ffdyn_rate_s,
-           t.ffdyn_cutoff_hz, t.ffdyn_kp) = f;
-  return t;
-}
+void bind_structs(nb::module_ &m) {
+  using armweight::Fallback;
+  nb::enum_<Fallback>(m, "Fallback", "What a law does after a sustained fault.")
+      .value("zero", Fallback::zero, "No torque.")
+      .value("transparent", Fallback::transparent,
+             "The robot's own compensation only (V(14) without inertia).");
 
-// The PI gains and the safety both laws share (LawSettings, ArmLawSettings).
-template <class Settings>
-void set_safety(Settings &s, double kp, double ki, double torque_limit, double rate_limit,
-                double force_range, double max_speed, int stuck_samples, int hold_samples) {
-  s.kp = kp;
-  s.ki = ki;
-  s.torque_limit = torque_limit;
-  s.rate_limit = rate_limit;
-  s.force_range = force_range;
-  s.max_speed = max_speed;
-  s.stuck_samples = stuck_samples;
-  s.hold_samples = hold_samples;
-}
+  using armweight::LawSettings;
+  Struct<LawSettings>(m, "LawSettings",
+                      "Gains, limits and safety of a ForceLaw (law.hpp; armweight.control."
+                      "settings.LawSettings mirrors it).")
+      .field("alpha", &LawSettings::alpha, "Support level of V(12) in [0, 1].")
+      .field("lever_m", &LawSettings::lever_m,
+             "Lever of the feedforward torque [m]; < 0: the weight model's.")
+      .field("kp", &LawSettings::kp, "Proportional gain [N m per N of force error].")
+      .field("ki", &LawSettings::ki, "Integral gain [N m per N s].")
+      .field("torque_limit", &LawSettings::torque_limit, "|tau| limit [N m].")
+      .field("rate_limit", &LawSettings::rate_limit, "|d tau / dt| limit [N m/s].")
+      .field("force_range", &LawSettings::force_range, "Largest plausible |F| [N].")
+      .field("max_speed", &LawSettings::max_speed,
+             "Largest plausible |dq|, and |q jump| / dt [rad/s].")
+      .field("stuck_samples", &LawSettings::stuck_samples,
+             "Identical F readings meaning a frozen sensor (0: off).")
+      .field("hold_samples", &LawSettings::hold_samples,
+             "Periods the last safe torque is held after a fault.")
+      .field("fallback", &LawSettings::fallback, "Fallback after a sustained fault.")
+      .field("partial", &LawSettings::partial, "Partial support: less of it moving down.")
+      .field("partial_speed_rad_s", &LawSettings::partial_speed_rad_s,
+             "Downward speed that reduces the support [rad/s].")
+      .field("partial_floor", &LawSettings::partial_floor,
+             "Share of the support kept while moving down, [0, 1].")
+      .field("partial_time_s", &LawSettings::partial_time_s,
+             "Time constant of the partial support's switch [s].")
+      .field("period_s", &LawSettings::period_s, "Nominal control period [s].")
+      .field("period_ratio", &LawSettings::period_ratio,
+             "dt outside [period_s / period_ratio, period_s * period_ratio] is a fault.")
+      .field("q_min_rad", &LawSettings::q_min_rad, "Lower end of the joint's range [rad].")
+      .field("q_max_rad", &LawSettings::q_max_rad, "Upper end of the joint's range [rad].")
+      .done();
 
-armweight::Fallback fallback_of(const std::string &name) {
-  if (name == "zero") return armweight::Fallback::zero;
-  if (name == "transparent") return armweight::Fallback::transparent;
-  throw std::invalid_argument("fallback must be 'zero' or 'transparent', got '" + name + "'");
+  using armweight::ArmLawSettings;
+  Struct<ArmLawSettings>(m, "ArmLawSettings",
+                         "Gains, limits and safety of an ArmLaw (arm.hpp; armweight.control."
+                         "settings.ArmLawSettings mirrors it).")
+      .field("alpha", &ArmLawSettings::alpha, "Support level in [0, 1].")
+      .field("feedback", &ArmLawSettings::feedback,
+             "False: J's compensation alone (feedforward); True: bc.")
+      .field("kp", &ArmLawSettings::kp, "Proportional gain on the torque error [N m/N m].")
+      .field("ki", &ArmLawSettings::ki, "Integral gain [1/s].")
+      .field("torque_limit", &ArmLawSettings::torque_limit,
+             "|tau_j| cap [N m] (joint j: the lower of it and the URDF's effort).")
+      .field("rate_limit", &ArmLawSettings::rate_limit, "|d tau_j / dt| limit [N m/s].")
+      .field("force_range", &ArmLawSettings::force_range,
+             "Largest plausible |force| component at a cuff [N].")
+      .field("max_speed", &ArmLawSettings::max_speed, "Largest plausible |dq_j| [rad/s].")
+      .field("stuck_samples", &ArmLawSettings::stuck_samples,
+             "Identical wrench readings meaning a frozen sensor (0: off).")
+      .field("hold_samples", &ArmLawSettings::hold_samples,
+             "Periods the last safe torques are held after a fault.")
+      .field("period_s", &ArmLawSettings::period_s, "Nominal control period [s].")
+      .field("period_ratio", &ArmLawSettings::period_ratio,
+             "dt outside [period_s / period_ratio, period_s * period_ratio] is a fault.")
+      .field("range_margin_rad", &ArmLawSettings::range_margin_rad,
+             "Joint j's range: the URDF's widened by it on both sides [rad].")
+      .done();
+
+  using armweight::RobotCompensation;
+  Struct<RobotCompensation>(m, "RobotCompensation", "V(14) for one joint (law.hpp).")
+      .field("inertia_kgm2", &RobotCompensation::inertia_kgm2, "M [kg m^2].")
+      .field("gravity_cos_Nm", &RobotCompensation::gravity_cos_Nm, "a of a cos q [N m].")
+      .field("gravity_sin_Nm", &RobotCompensation::gravity_sin_Nm, "b of b sin q [N m].")
+      .field("coulomb_Nm", &RobotCompensation::coulomb_Nm, "tau_C [N m].")
+      .field("viscous_Nms_rad", &RobotCompensation::viscous_Nms_rad, "nu [N m s/rad].")
+      .field("coulomb_velocity_rad_s", &RobotCompensation::coulomb_velocity_rad_s,
+             "omega_C of the smooth Coulomb zero crossing [rad/s].")
+      .done()
+      .def("torque", &RobotCompensation::torque, "q"_a, "dq"_a, "ddq"_a = 0.0,
+           "V(14) at (q, dq, ddq) [N m].");
+
+  using armweight::SupportModel;
+  Struct<SupportModel>(m, "SupportModel", "The weight model of V(7) and V(12) (law.hpp).")
+      .field("m_eq_kg", &SupportModel::m_eq_kg, "Equivalent mass [kg].")
+      .field("phi_poly_rad", &phi_of, &set_phi,
+             "phi_h(q) coefficients, low order first [rad, rad/rad, ...]: the first phi_terms "
+             "of the C++ array (1 to 8; setting it sets phi_terms).")
+      .field("lever_m", &SupportModel::lever_m, "l of V(8): robot axis to slider [m].")
+      .field("g", &SupportModel::g, "Gravity [m/s^2].")
+      .field("offset_N", &SupportModel::offset_N, "Constant offset of the force sensor [N].")
+      .done()
+      .def_ro("phi_terms", &SupportModel::phi_terms,
+              "Number of phi_h coefficients used (set through phi_poly_rad).")
+      .def("phi", &SupportModel::phi, "q"_a, "phi_h(q) [rad].")
+      .def("force", &SupportModel::force, "q"_a, "V(7) at q [rad]: F [N], without offset_N.");
+
+  using armweight::Feedforward;
+  Struct<Feedforward>(m, "Feedforward", "Learned feedforward terms, V(15)-V(16) and FFDYN.")
+      .field("fftf_slope", &Feedforward::fftf_slope, "K_FF,tau of V(15) [N/N].")
+      .field("fftf_intercept_N", &Feedforward::fftf_intercept_N, "F_FF,tau0 of V(15) [N].")
+      .field("ffcm_slope_N_rad", &Feedforward::ffcm_slope_N_rad, "K_FF,q of V(16) [N/rad].")
+      .field("ffcm_intercept_N", &Feedforward::ffcm_intercept_N, "F_FF,q0 of V(16) [N].")
+      .field("ffdyn_intercept_N", &Feedforward::ffdyn_intercept_N, "FFDYN's c_0 [N].")
+      .field("ffdyn_slope_N_rad", &Feedforward::ffdyn_slope_N_rad, "FFDYN's c_q [N/rad].")
+      .field("ffdyn_accel_Ns2_rad", &Feedforward::ffdyn_accel_Ns2_rad,
+             "FFDYN's K_a [N s^2/rad].")
+      .field("ffdyn_rate_s", &Feedforward::ffdyn_rate_s, "FFDYN's K_d [s].")
+      .field("ffdyn_cutoff_hz", &Feedforward::ffdyn_cutoff_hz,
+             "Corner of FFDYN's smoothing [Hz]; 0: no FFDYN term.")
+      .field("ffdyn_kp", &Feedforward::ffdyn_kp,
+             "k_p of the loop FFDYN's deficit was observed under [N m/N].")
+      .done()
+      .def("has_ffdyn", &Feedforward::has_ffdyn, "Whether the terms carry FFDYN's.");
+
+  m.def("validate", nb::overload_cast<const LawSettings &>(&armweight::validate), "settings"_a,
+        "Raise ValueError (one line naming the field) unless every setting is usable.");
+  m.def("validate", nb::overload_cast<const ArmLawSettings &>(&armweight::validate),
+        "settings"_a,
+        "Raise ValueError (one line naming the field) unless every setting is usable.");
 }
 
 }  // namespace
-
 
 void bind_sim(nb::module_ &m);  // sim_bindings.cpp
 
 NB_MODULE(_core, m) {
   m.doc() = "The native core of armweight: weight models, V(14) and the laws of V section 2.2.";
   m.def("version", &armweight::version, "The core's version string.");
+  bind_structs(m);
 
   m.def(
       "support_force",
-      [](const SupportTuple &support, double q) { return support_of(support).force(q); },
+      [](const armweight::SupportModel &support, double q) { return support.force(q); },
       "support"_a, "q"_a,
-      "V(7) of (m_eq_kg, phi_poly_rad, lever_m, g, offset_N) at q [rad]: F [N] (the user's, "
-      "without the sensor offset).");
+      "V(7) of a SupportModel at q [rad]: F [N] (the user's, without the sensor offset).");
   m.def(
       "robot_torque",
-      [](const RobotTuple &robot, double q, double dq, double ddq) {
-        return robot_of(robot).torque(q, dq, ddq);
+      [](const armweight::RobotCompensation &robot, double q, double dq, double ddq) {
+        return robot.torque(q, dq, ddq);
       },
-      "robot"_a, "q"_a, "dq"_a, "ddq"_a = 0.0, "V(14) of the six robot parameters [N m].");
-  m.def(
-      "read_support",
-      [](const std::string &text, double lever_m) {
-        return tuple_of(armweight::read_support(text, lever_m));
-      },
-      "text"_a, "lever_m"_a = -1.0,
-      "A sagittal_weight file's text: (m_eq_kg, phi_poly_rad, lever_m, g, offset_N).");
-  m.def(
-      "read_robot",
-      [](const std::string &text) { return tuple_of(armweight::read_robot(text)); }, "text"_a,
-      "A robot_dynamics file's text: the six V(14) parameters.");
-  m.def(
-      "read_feedforward",
-      [](const std::string &text, const std::string &law) {
-        const armweight::Feedforward f = armweight::read_feedforward(text, law);
-        return FeedforwardTuple{f.fftf_slope,          f.fftf_intercept_N, f.ffcm_slope_N_rad,
-                                f.ffcm_intercept_N,    f.ffdyn_intercept_N, f.ffdyn_slope_N_rad,
-                                f.ffdyn_accel_Ns2_rad, f.ffdyn_rate_s,     f.ffdyn_cutoff_hz,
-                                f.ffdyn_kp};
-      },
-      "text"_a, "law"_a = "",
-      "A feedforward file's text: (fftf_slope, fftf_intercept_N, ffcm_slope_N_rad, "
-      "ffcm_intercept_N, ffdyn_intercept_N, ffdyn_slope_N_rad, ffdyn_accel_Ns2_rad, "
-      "ffdyn_rate_s, ffdyn_cutoff_hz, ffdyn_kp), for a law ('fftf' keeps the FFTF line, "
-      "'ffcm' needs both of V's, 'ffdyn' FFDYN's too).");
+      "robot"_a, "q"_a, "dq"_a, "ddq"_a = 0.0, "V(14) of a RobotCompensation [N m].");
+  m.def("read_support", &armweight::read_support, "text"_a, "lever_m"_a = -1.0,
+        "A sagittal_weight file's text: its SupportModel (lever_m >= 0 replaces the file's).");
+  m.def("read_robot", &armweight::read_robot, "text"_a,
+        "A robot_dynamics file's text: its RobotCompensation.");
+  m.def("read_feedforward", &armweight::read_feedforward, "text"_a, "law"_a = "",
+        "A feedforward file's text: its Feedforward, for a law ('fftf' keeps the FFTF line, "
+        "'ffcm' needs both of V's, 'ffdyn' FFDYN's too; '': every stage the file has).");
   m.def(
       "smooth_derivative",
       [](const std::vector<double> &x, double dt, double cutoff_hz,
@@ -183,26 +290,14 @@ NB_MODULE(_core, m) {
           },
           "q"_a, "Joint torques [N m] that carry the arm at q [rad], J(2)/J(4)/J(5).");
 
-  using armweight::ArmLaw;
   nb::class_<ArmLaw>(m, "ArmLaw", nb::dynamic_attr(),
                      "V's force feedback per joint toward J's compensation (armweight.control."
                      "arm binds it).")
-      .def(
-          "__init__",
-          [](ArmLaw *self, const std::string &urdf, const std::array<std::string, 2> &cuffs,
-             const std::string &arm_json, double alpha, bool feedback, double kp, double ki,
-             double torque_limit, double rate_limit, double force_range, double max_speed,
-             int stuck_samples, int hold_samples) {
-            armweight::ArmLawSettings s;
-            s.alpha = alpha;
-            s.feedback = feedback;
-            set_safety(s, kp, ki, torque_limit, rate_limit, force_range, max_speed,
-                       stuck_samples, hold_samples);
-            new (self) ArmLaw(urdf, cuffs, arm_json, s);
-          },
-          "urdf"_a, "cuffs"_a, "arm_json"_a, "alpha"_a, "feedback"_a, "kp"_a, "ki"_a,
-          "torque_limit"_a, "rate_limit"_a, "force_range"_a, "max_speed"_a, "stuck_samples"_a,
-          "hold_samples"_a)
+      .def(nb::init<const std::string &, const std::array<std::string, 2> &, const std::string &,
+                    const armweight::ArmLawSettings &>(),
+           "urdf"_a, "cuffs"_a, "arm_json"_a, "settings"_a,
+           "The robot's URDF path, its (upper-arm, forearm) cuff frames, an arm_weight text and "
+           "the ArmLawSettings.")
       .def(
           "step_native",
           [](ArmLaw &law, const std::vector<double> &q, const std::vector<double> &dq,
@@ -220,16 +315,68 @@ NB_MODULE(_core, m) {
           "q"_a, "dq"_a, "wrenches"_a, "dt"_a,
           "One period: nq torques [N m] from q [rad], dq [rad/s], the 12 cuff wrench values "
           "(upper-arm force, moment, forearm force, moment) and dt [s].")
-      .def("reset", &ArmLaw::reset, "Clear the integrals, the fault state and the limiter.")
+      .def("reset", &ArmLaw::reset,
+           "Clear the integrals, the fault state and the input history; the limiter starts "
+           "from zero.")
+      .def("reset_bumpless", &ArmLaw::reset_bumpless,
+           "As reset, but the limiter starts from the torques commanded last.")
+      .def("set_alpha", &ArmLaw::set_alpha, "alpha"_a, "ramp_s"_a = 0.0,
+           "Move alpha to a new level in [0, 1], linearly over ramp_s [s] of normal periods.")
+      .def("set_settings", &ArmLaw::set_settings, "settings"_a,
+           "New ArmLawSettings, validated (the law unchanged on error), the state kept; "
+           "feedback cannot change; the per-joint limits are recomputed from the URDF.")
+      .def(
+          "set_joint_limits",
+          [](ArmLaw &law, const std::optional<std::vector<double>> &torque_limit,
+             const std::optional<std::vector<double>> &q_min,
+             const std::optional<std::vector<double>> &q_max) {
+            require_joints(torque_limit, law.nq(), "torque_limit");
+            require_joints(q_min, law.nq(), "q_min");
+            require_joints(q_max, law.nq(), "q_max");
+            law.set_joint_limits(torque_limit ? torque_limit->data() : nullptr,
+                                 q_min ? q_min->data() : nullptr,
+                                 q_max ? q_max->data() : nullptr);
+          },
+          "torque_limit"_a = nb::none(), "q_min"_a = nb::none(), "q_max"_a = nb::none(),
+          "Per-joint torque limits [N m] and ranges [rad], nq values each (None keeps that "
+          "kind).")
+      .def_prop_ro(
+          "joint_limits",
+          [](const ArmLaw &law) {
+            const armweight::Supervisor &s = law.supervisor();
+            std::vector<double> torque, low, high;
+            for (int j = 0; j < law.nq(); ++j) {
+              torque.push_back(s.torque_limit(j));
+              low.push_back(s.q_min(j));
+              high.push_back(s.q_max(j));
+            }
+            return std::make_tuple(torque, low, high);
+          },
+          "(torque_limit [N m], q_min [rad], q_max [rad]): lists of one value per joint.")
+      .def_prop_ro("settings", [](const ArmLaw &l) { return l.settings(); },
+                   "A copy of the ArmLawSettings (alpha: the level a ramp moves to).")
       .def_prop_ro("nq", &ArmLaw::nq, "Number of joints.")
       .def_prop_ro("mode", [](const ArmLaw &l) { return armweight::mode_text(l.mode()); },
                    "'normal', 'holding' or 'fallback'.")
+      .def_prop_ro("mode_code", [](const ArmLaw &l) { return static_cast<int>(l.mode()); },
+                   "mode as 0 (normal), 1 (holding) or 2 (fallback), for logs.")
       .def_prop_ro("reason", [](const ArmLaw &l) { return armweight::reason_text(l.reason()); },
                    "Why the law left its normal mode ('' in normal mode).")
+      .def_prop_ro("reason_code", [](const ArmLaw &l) { return static_cast<int>(l.reason()); },
+                   "reason as the C ABI's AW_REASON_* code (0: none).")
       .def_prop_ro("saturated", &ArmLaw::saturated, "A torque was clipped in the last step.")
       .def_prop_ro("feedback", [](const ArmLaw &l) { return l.settings().feedback; },
                    "True for 'bc' (V's feedback), False for 'feedforward'.")
-      .def_prop_ro("alpha", [](const ArmLaw &l) { return l.settings().alpha; }, "alpha.")
+      .def_prop_ro("alpha", &ArmLaw::alpha,
+                   "The support level applied now (moving during a set_alpha ramp).")
+      .def_prop_ro(
+          "last_torque",
+          [](const ArmLaw &l) {
+            std::vector<double> out;
+            for (int j = 0; j < l.nq(); ++j) out.push_back(l.supervisor().last(j));
+            return out;
+          },
+          "The torques commanded last [N m].")
       .def_prop_ro("target", &ArmLaw::target, "tau^ of the last normal step [N m].")
       .def_prop_ro("carried", &ArmLaw::carried,
                    "The torques the cuffs carried at the last normal step (bc) [N m].")
@@ -237,85 +384,49 @@ NB_MODULE(_core, m) {
 
   nb::class_<ForceLaw>(m, "ForceLaw", nb::dynamic_attr(),
                        "V(17) with its safety (armweight.control.laws.ForceLaw binds it).")
-      .def(
-          "__init__",
-          [](ForceLaw *self, const RobotTuple &robot, const std::optional<SupportTuple> &support,
-             const std::optional<FeedforwardTuple> &feedforward, double alpha, double lever_m,
-             double kp, double ki, double torque_limit, double rate_limit, double force_range,
-             double max_speed, int stuck_samples, int hold_samples, const std::string &fallback,
-             bool partial, double partial_speed_rad_s, double partial_floor,
-             double partial_time_s) {
-            armweight::LawSettings s;
-            s.alpha = alpha;
-            s.lever_m = lever_m;
-            set_safety(s, kp, ki, torque_limit, rate_limit, force_range, max_speed,
-                       stuck_samples, hold_samples);
-            s.fallback = fallback_of(fallback);
-            s.partial = partial;
-            s.partial_speed_rad_s = partial_speed_rad_s;
-            s.partial_floor = partial_floor;
-            s.partial_time_s = partial_time_s;
-            const armweight::RobotCompensation r = robot_of(robot);
-            std::optional<armweight::SupportModel> w;
-            if (support) w = support_of(*support);
-            std::optional<armweight::Feedforward> f;
-            if (feedforward) f = feedforward_of(*feedforward);
-            new (self) ForceLaw(r, w ? &*w : nullptr, f ? &*f : nullptr, s);
-          },
-          "robot"_a, "support"_a.none(), "feedforward"_a.none(), "alpha"_a, "lever_m"_a, "kp"_a,
-          "ki"_a, "torque_limit"_a, "rate_limit"_a, "force_range"_a, "max_speed"_a,
-          "stuck_samples"_a, "hold_samples"_a, "fallback"_a, "partial"_a = false,
-          "partial_speed_rad_s"_a = 0.3, "partial_floor"_a = 0.25, "partial_time_s"_a = 0.08)
+      .def(nb::init<const armweight::RobotCompensation &, const armweight::SupportModel *,
+                    const armweight::Feedforward *, const armweight::LawSettings &>(),
+           "robot"_a, "support"_a.none(), "feedforward"_a.none(), "settings"_a,
+           "A RobotCompensation, a SupportModel (None: transparent), Feedforward terms (None: "
+           "BC) and the LawSettings.")
       .def("step", &ForceLaw::step, "q"_a, "dq"_a, "F"_a, "dt"_a,
            "One control period: the motor torque [N m] from q [rad], dq [rad/s], F [N] and "
            "the period dt [s].")
       .def("reset", &ForceLaw::reset,
-           "Clear the integral, the fault state, the rate limiter and the input history.")
+           "Clear the integral, the fault state, the input history and the partial share; the "
+           "rate limiter starts from zero.")
+      .def("reset_bumpless", &ForceLaw::reset_bumpless,
+           "As reset, but the rate limiter starts from the torque commanded last.")
+      .def("set_alpha", &ForceLaw::set_alpha, "alpha"_a, "ramp_s"_a = 0.0,
+           "Move alpha to a new level in [0, 1], linearly over ramp_s [s] of normal periods "
+           "(0: at the next period).")
+      .def("set_settings", &ForceLaw::set_settings, "settings"_a,
+           "New LawSettings, validated (the law unchanged on error), taking effect at the next "
+           "period with the state kept (integral, torque, mode).")
       .def("target_force", &ForceLaw::target_force, "q"_a,
-           "F^(q) = alpha V(7) [N]; 0 in transparent mode.")
+           "F^(q) = alpha V(7) [N] at the current alpha; 0 in transparent mode.")
+      .def_prop_ro("settings", [](const ForceLaw &l) { return l.settings(); },
+                   "A copy of the LawSettings (alpha: the level a ramp moves to).")
       .def_prop_ro("mode", [](const ForceLaw &l) { return armweight::mode_text(l.mode()); },
                    "'normal', 'holding' or 'fallback'.")
       .def_prop_ro("mode_code", [](const ForceLaw &l) { return static_cast<int>(l.mode()); },
                    "mode as 0 (normal), 1 (holding) or 2 (fallback), for logs.")
       .def_prop_ro("reason", [](const ForceLaw &l) { return armweight::reason_text(l.reason()); },
                    "Why the law left its normal mode ('' in normal mode).")
+      .def_prop_ro("reason_code", [](const ForceLaw &l) { return static_cast<int>(l.reason()); },
+                   "reason as the C ABI's AW_REASON_* code (0: none).")
       .def_prop_ro("saturated", &ForceLaw::saturated, "The last torque was clipped.")
       .def_prop_ro("integral", &ForceLaw::integral, "Integral of the force error [N s].")
       .def_prop_ro("last_torque", &ForceLaw::last_torque, "The last torque [N m].")
       .def_prop_ro("last_target", &ForceLaw::last_target,
                    "F^ of the last normal step [N] (NaN before the first).")
-      .def_prop_ro("lever_m", &ForceLaw::lever_m, "Lever of the feedforward torque [m].")
-      .def_prop_ro("alpha", [](const ForceLaw &l) { return l.settings().alpha; }, "alpha, V(12).")
+      .def_prop_ro("lever_m", &ForceLaw::lever_m,
+                   "Lever of the feedforward torque [m] (the model's when settings.lever_m < 0).")
+      .def_prop_ro("alpha", &ForceLaw::alpha,
+                   "The support level applied now (moving during a set_alpha ramp).")
       .def_prop_ro("share", &ForceLaw::share,
                    "The share of the target the partial support applies now (1 without).")
-      .def_prop_ro("partial", [](const ForceLaw &l) { return l.settings().partial; },
-                   "Partial support: less support while moving down.")
-      .def_prop_ro("partial_speed_rad_s",
-                   [](const ForceLaw &l) { return l.settings().partial_speed_rad_s; },
-                   "Downward speed that reduces the support [rad/s].")
-      .def_prop_ro("partial_floor", [](const ForceLaw &l) { return l.settings().partial_floor; },
-                   "Share of the support kept while moving down.")
-      .def_prop_ro("partial_time_s", [](const ForceLaw &l) { return l.settings().partial_time_s; },
-                   "Time constant of the partial support's switch [s].")
-      .def_prop_ro("kp", [](const ForceLaw &l) { return l.settings().kp; }, "k_p [N m/N].")
-      .def_prop_ro("ki", [](const ForceLaw &l) { return l.settings().ki; }, "k_i [N m/(N s)].")
-      .def_prop_ro("torque_limit", [](const ForceLaw &l) { return l.settings().torque_limit; },
-                   "|tau| limit [N m].")
-      .def_prop_ro("rate_limit", [](const ForceLaw &l) { return l.settings().rate_limit; },
-                   "|d tau/dt| limit [N m/s].")
-      .def_prop_ro("force_range", [](const ForceLaw &l) { return l.settings().force_range; },
-                   "Largest plausible |F| [N].")
-      .def_prop_ro("max_speed", [](const ForceLaw &l) { return l.settings().max_speed; },
-                   "Largest plausible joint speed [rad/s].")
-      .def_prop_ro("stuck_samples", [](const ForceLaw &l) { return l.settings().stuck_samples; },
-                   "Equal readings meaning a frozen sensor (0: off).")
-      .def_prop_ro("hold_samples", [](const ForceLaw &l) { return l.settings().hold_samples; },
-                   "Periods the last safe torque is held after a fault.")
-      .def_prop_ro(
-          "fallback",
-          [](const ForceLaw &l) {
-            return l.settings().fallback == armweight::Fallback::zero ? "zero" : "transparent";
-          },
-          "Mode after a sustained fault: 'zero' or 'transparent'.");
+      .def_prop_ro("has_support", &ForceLaw::has_support, "A weight model is tracked.")
+      .def_prop_ro("has_feedforward", &ForceLaw::has_feedforward, "Feedforward terms are added.");
   bind_sim(m);
 }

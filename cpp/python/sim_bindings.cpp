@@ -32,7 +32,6 @@ namespace {
 using Vector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using Log = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-using RobotTuple = std::tuple<double, double, double, double, double, double>;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -113,13 +112,6 @@ class PythonLaw final : public sim::Law, public PythonCallback {
   bool saturated_ = false;
   double target_ = kNaN;
 };
-
-armweight::RobotCompensation robot_of(const RobotTuple &r) {
-  armweight::RobotCompensation c;
-  std::tie(c.inertia_kgm2, c.gravity_cos_Nm, c.gravity_sin_Nm, c.coulomb_Nm, c.viscous_Nms_rad,
-           c.coulomb_velocity_rad_s) = r;
-  return c;
-}
 
 // The loops are compiled against MuJoCo's headers: the library loaded must be that version.
 void require_built_mujoco() {
@@ -395,9 +387,9 @@ void bind_sim(nb::module_ &m) {
       m, "PositionLaw", nb::dynamic_attr(),
       "A 1-DoF device's position mode: PID on the angle over the V(14) compensation.")
       .def("__init__",
-           [](sim::PositionLaw *self, const RobotTuple &robot, double kp, double kd, double ki,
-              double integral_limit) {
-             new (self) sim::PositionLaw(robot_of(robot), kp, kd, ki, integral_limit);
+           [](sim::PositionLaw *self, const armweight::RobotCompensation &robot, double kp,
+              double kd, double ki, double integral_limit) {
+             new (self) sim::PositionLaw(robot, kp, kd, ki, integral_limit);
            },
            "robot"_a, "kp"_a, "kd"_a, "ki"_a, "integral_limit"_a = 0.05)
       .def("hold", &sim::PositionLaw::hold, "target"_a, "Hold target [rad].")

@@ -20,6 +20,11 @@ make_arm_law       -- ``feedforward`` (J's compensation) or ``bc`` (V's feedback
 ArmLaw             -- the native multi-DoF law, ``step(q=, dq=, wrenches=, dt=) -> tau``
 ARM_LAW_NAMES      -- ``feedforward``, ``bc``
 
+Settings, one schema with the native core's structs (:mod:`armweight.control.settings`)
+-------------------------------------------------------------------------------------
+LawSettings        -- gains, limits and safety of ForceLaw (``armweight::LawSettings``)
+ArmLawSettings     -- those of ArmLaw (``armweight::ArmLawSettings``)
+
 Laws (:mod:`armweight.control.laws`, :mod:`armweight.control.transparent`)
 --------------------------------------------------------------------------
 ForceLaw           -- V(17): transparent, BC V(13), FFTF V(15), FFCM V(16), FFDYN; support α, V(12)
@@ -51,6 +56,7 @@ from armweight.control.factory import (
 )
 from armweight.control.laws import Feedforward, ForceLaw, SupportModel
 from armweight.control.replay import AGREEMENT_NM, ReplayResult, replay_law
+from armweight.control.settings import ArmLawSettings, LawSettings
 from armweight.control.transparent import TransparentLaw
 from armweight.models.robot import RobotCompensation
 
@@ -60,8 +66,10 @@ __all__ = [
     "GAIN_NAMES",
     "LAW_NAMES",
     "ArmLaw",
+    "ArmLawSettings",
     "Feedforward",
     "ForceLaw",
+    "LawSettings",
     "ReplayResult",
     "RobotCompensation",
     "SupportModel",

@@ -32,11 +32,14 @@ wrench readings — kept until :meth:`reset`. The law runs in the native core
 """
 
 import json
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from armweight import _core
+from armweight.control.settings import ArmLawSettings
 from armweight.errors import ArmweightError
 
 __all__ = ["ARM_GAIN_NAMES", "ARM_LAW_NAMES", "ArmLaw", "make_arm_law"]
@@ -44,20 +47,17 @@ __all__ = ["ARM_GAIN_NAMES", "ARM_LAW_NAMES", "ArmLaw", "make_arm_law"]
 #: Names accepted by :func:`make_arm_law`.
 ARM_LAW_NAMES = ("feedforward", "bc")
 
-#: The gain options of :func:`make_arm_law`, with their defaults.
-_GAINS = {
-    "kp": 2.0,
-    "ki": 0.033,
-    "torque_limit": 30.0,
-    "rate_limit": 2000.0,
-    "force_range": 150.0,
-    "max_speed": 20.0,
-    "stuck_samples": 250,
-    "hold_samples": 50,
-}
-ARM_GAIN_NAMES = tuple(_GAINS)
+#: The gain options of :func:`make_arm_law`: the fields of
+#: :class:`~armweight.control.settings.ArmLawSettings` but ``alpha`` and ``feedback`` (which the
+#: law's name sets): ``kp``, ``ki``, ``torque_limit``, ``rate_limit``, ``force_range``,
+#: ``max_speed``, ``stuck_samples``, ``hold_samples``, ``period_s``, ``period_ratio``,
+#: ``range_margin_rad``.
+ARM_GAIN_NAMES = tuple(
+    f.name for f in fields(ArmLawSettings) if f.name not in ("alpha", "feedback")
+)
 
 _SEGMENTS = ("upper_arm", "forearm")
+_SETTING_NAMES = frozenset(ARM_GAIN_NAMES)
 
 
 class ArmLaw(_core.ArmLaw):
@@ -74,34 +74,130 @@ class ArmLaw(_core.ArmLaw):
     alpha : float
         Support level in [0, 1], times the file's own per-segment levels.
     **gains
-        :data:`ARM_GAIN_NAMES`: ``kp`` [N·m/N·m], ``ki`` [1/s], ``torque_limit`` [N·m],
-        ``rate_limit`` [N·m/s], ``force_range`` [N], ``max_speed`` [rad/s],
-        ``stuck_samples``, ``hold_samples``.
+        :data:`ARM_GAIN_NAMES`, the fields of
+        :class:`~armweight.control.settings.ArmLawSettings`, with their defaults: ``kp``
+        (2 N·m/N·m), ``ki`` (0.033 /s), ``torque_limit`` (30 N·m, a cap over the URDF's
+        effort limits), ``rate_limit`` (2000 N·m/s), ``force_range`` (150 N), ``max_speed``
+        (20 rad/s), ``stuck_samples`` (250), ``hold_samples`` (50), ``period_s`` (1e-3 s, the
+        nominal period), ``period_ratio`` (4), ``range_margin_rad`` (0.05 rad beyond the
+        URDF's joint range).
+
+    Attributes
+    ----------
+    settings : ArmLawSettings
+        The settings in force; each of its fields but ``alpha`` also reads as an attribute of
+        the law (``law.kp``); ``alpha`` is the level applied now.
+    joint_limits : pandas.DataFrame
+        The limits the supervisor enforces, one row per joint.
     """
 
     def __init__(self, robot, arm: dict, *, name, alpha=1.0, **gains):
-        settings = {**_GAINS, **gains}
+        unknown = sorted(set(gains) - _SETTING_NAMES)
+        if unknown:
+            raise ArmweightError(f"unknown option(s) {unknown}; known: {', '.join(ARM_GAIN_NAMES)}")
+        settings = ArmLawSettings(alpha=alpha, feedback=name == "bc", **gains)
         cuffs = (robot.cuffs["upper_arm"], robot.cuffs["forearm"])
         text = json.dumps({**arm, "kind": "arm_weight"}, default=list)
         try:
-            super().__init__(
-                str(robot.urdf),
-                cuffs,
-                text,
-                alpha=float(alpha),
-                feedback=name == "bc",
-                kp=float(settings["kp"]),
-                ki=float(settings["ki"]),
-                torque_limit=float(settings["torque_limit"]),
-                rate_limit=float(settings["rate_limit"]),
-                force_range=float(settings["force_range"]),
-                max_speed=float(settings["max_speed"]),
-                stuck_samples=int(settings["stuck_samples"]),
-                hold_samples=int(settings["hold_samples"]),
-            )
-        except (ValueError, TypeError) as error:
+            super().__init__(str(robot.urdf), cuffs, text, settings.native())
+        except ValueError as error:
             raise ArmweightError(str(error)) from None
         self.name, self.robot, self.method = name, robot, arm.get("method")
+
+    @property
+    def settings(self) -> ArmLawSettings:
+        """The settings in force, as an :class:`ArmLawSettings`."""
+        return ArmLawSettings.from_native(super().settings)
+
+    def __getattr__(self, name):
+        # The settings' fields as read-only attributes (law.kp): one spelling, ArmLawSettings's.
+        if name in _SETTING_NAMES:
+            return getattr(self.settings, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    @property
+    def joint_limits(self) -> pd.DataFrame:
+        """The per-joint limits the supervisor enforces: a tidy frame indexed by ``joint`` (the
+        URDF's actuated joints, in order) with ``torque_limit_Nm`` (the lower of
+        ``settings.torque_limit`` and the URDF's effort, or :meth:`set_joint_limits`'s),
+        ``q_min_rad`` and ``q_max_rad`` (the URDF's range widened by
+        ``settings.range_margin_rad``, or :meth:`set_joint_limits`'s)."""
+        torque, low, high = super().joint_limits
+        names = list(getattr(self.robot, "joint_names", range(len(torque))))
+        frame = pd.DataFrame(
+            {"torque_limit_Nm": torque, "q_min_rad": low, "q_max_rad": high},
+            index=pd.Index(names, name="joint"),
+        )
+        return frame
+
+    def set_joint_limits(self, *, torque_limit=None, q_min=None, q_max=None) -> None:
+        """Per-joint torque limits and ranges, in place of those from the URDF.
+
+        :meth:`set_settings` recomputes them from the URDF.
+
+        Parameters
+        ----------
+        torque_limit : array_like, shape (nq,), optional
+            |τ_j| limits [N·m], > 0; None keeps the current ones.
+        q_min, q_max : array_like, shape (nq,), optional
+            The joints' ranges [rad], q_min < q_max; None keeps the current ones.
+
+        Raises
+        ------
+        ArmweightError
+            Not nq values, or a limit that cannot work (one line).
+        """
+
+        def values(x):
+            return None if x is None else np.asarray(x, dtype=float).reshape(-1).tolist()
+
+        try:
+            super().set_joint_limits(values(torque_limit), values(q_min), values(q_max))
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
+
+    def set_settings(self, settings: ArmLawSettings) -> None:
+        """New gains, limits and safety from the next period on, with the state kept.
+
+        Parameters
+        ----------
+        settings : ArmLawSettings
+            The new settings, checked field by field (``feedback`` cannot change); on error
+            the law is unchanged. The per-joint limits are recomputed from the URDF.
+
+        Raises
+        ------
+        ArmweightError
+            Settings that cannot work (one line naming the field).
+        """
+        if not isinstance(settings, ArmLawSettings):
+            raise ArmweightError(
+                f"set_settings takes an ArmLawSettings, got {type(settings).__name__}"
+            )
+        try:
+            super().set_settings(settings.native())
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
+
+    def set_alpha(self, alpha: float, *, ramp_s: float = 0.0) -> None:
+        """Move the support level to ``alpha``, linearly over ``ramp_s`` of normal periods.
+
+        Parameters
+        ----------
+        alpha : float
+            The new support level, in [0, 1].
+        ramp_s : float, optional
+            Duration of the ramp [s] (0: at the next period).
+
+        Raises
+        ------
+        ArmweightError
+            alpha outside [0, 1] or a negative or non-finite ramp.
+        """
+        try:
+            super().set_alpha(float(alpha), float(ramp_s))
+        except (ValueError, TypeError) as error:
+            raise ArmweightError(str(error).splitlines()[0]) from None
 
     def step(self, *, q, dq, wrenches, dt):
         """One control period.
@@ -151,7 +247,8 @@ def make_arm_law(name, arm, robot=None, device=None, alpha=1.0, **gains) -> ArmL
     alpha : float, optional
         Support level in [0, 1].
     **gains
-        :data:`ARM_GAIN_NAMES`.
+        :data:`ARM_GAIN_NAMES`: the fields of
+        :class:`~armweight.control.settings.ArmLawSettings` but ``alpha`` and ``feedback``.
 
     Returns
     -------
@@ -171,6 +268,8 @@ def make_arm_law(name, arm, robot=None, device=None, alpha=1.0, **gains) -> ArmL
     >>> zero = {"upper_arm": [0.0] * 6, "forearm": [0.0] * 6}
     >>> law.step(q=[0.0, 0.0, 0.0, 0.5, 0.0], dq=[0.0] * 5, wrenches=zero, dt=1e-3).shape
     (5,)
+    >>> law.joint_limits["torque_limit_Nm"].tolist()  # min(30 N·m, the URDF's effort)
+    [30.0, 30.0, 30.0, 30.0, 10.0]
     """
     from armweight.arm import ArmRobot
     from armweight.io.params import read_params

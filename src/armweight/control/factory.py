@@ -15,17 +15,20 @@
 
 Files may be given as paths or as the dicts they hold. ``params`` is a ``sagittal_weight`` file
 (``armweight identify``), ``robot`` a ``robot_dynamics`` file (``armweight identify-robot``),
-``ff`` a ``feedforward`` file (``armweight learn-ff``). ``gains`` are the keyword options of
-:class:`~armweight.control.laws.ForceLaw` (``kp``, ``ki``, ``torque_limit``, ``rate_limit``,
-``force_range``, ``max_speed``, ``stuck_samples``, ``hold_samples``, ``fallback``, ``lever_m``).
+``ff`` a ``feedforward`` file (``armweight learn-ff``). A law is given only the files it
+reads: ``ff`` for ``bc`` or ``transparent``, or ``params`` for ``transparent``, is refused (as the
+native core's ``make_law`` and the C ABI refuse them), so that a file meant for another law
+cannot look as if it were used. ``gains`` are the fields of
+:class:`~armweight.control.settings.LawSettings` but ``alpha`` (:data:`GAIN_NAMES`).
 """
 
-import inspect
 import json
+from dataclasses import fields
 from pathlib import Path
 
 from armweight import _core
 from armweight.control.laws import Feedforward, ForceLaw, SupportModel
+from armweight.control.settings import LawSettings
 from armweight.errors import ArmweightError
 from armweight.io.params import read_params
 from armweight.models.robot import RobotCompensation
@@ -35,14 +38,12 @@ __all__ = ["GAIN_NAMES", "LAW_NAMES", "make_law", "read_feedforward", "read_robo
 #: Names accepted by :func:`make_law`.
 LAW_NAMES = ("transparent", "bc", "fftf", "ffcm", "ffdyn")
 
-#: The gain options of :func:`make_law` (keywords of :class:`ForceLaw`): ``lever_m``, ``kp``,
-#: ``ki``, ``torque_limit``, ``rate_limit``, ``force_range``, ``max_speed``, ``stuck_samples``,
-#: ``hold_samples``, ``fallback``.
-GAIN_NAMES = tuple(
-    name
-    for name in inspect.signature(ForceLaw).parameters
-    if name not in ("robot", "support", "feedforward", "alpha", "name")
-)
+#: The gain options of :func:`make_law`: the fields of
+#: :class:`~armweight.control.settings.LawSettings` but ``alpha`` (``lever_m``, ``kp``, ``ki``,
+#: ``torque_limit``, ``rate_limit``, ``force_range``, ``max_speed``, ``stuck_samples``,
+#: ``hold_samples``, ``fallback``, ``partial``, ``partial_speed_rad_s``, ``partial_floor``,
+#: ``partial_time_s``, ``period_s``, ``period_ratio``, ``q_min_rad``, ``q_max_rad``).
+GAIN_NAMES = tuple(f.name for f in fields(LawSettings) if f.name != "alpha")
 
 
 def _load(source, kind):
@@ -62,6 +63,11 @@ def _native(kind, source, read, *args):
     except ValueError as error:
         where = source if not isinstance(source, dict) else "the dict"
         raise ArmweightError(f"{where}: {error}") from None
+
+
+def _from_native(cls, native, **converted):
+    """The dataclass ``cls`` of a native struct, field by field by name."""
+    return cls(**{f.name: converted.get(f.name, getattr(native, f.name)) for f in fields(cls)})
 
 
 def read_support(params, *, lever_m=None) -> SupportModel:
@@ -87,10 +93,10 @@ def read_support(params, *, lever_m=None) -> SupportModel:
     ArmweightError
         Not a usable ``sagittal_weight`` file, or no lever arm from either source.
     """
-    m_eq, phi, lever, g, offset = _native(
+    native = _native(
         "sagittal_weight", params, _core.read_support, -1.0 if lever_m is None else lever_m
     )
-    return SupportModel(m_eq_kg=m_eq, phi_poly_rad=tuple(phi), lever_m=lever, g=g, offset_N=offset)
+    return _from_native(SupportModel, native, phi_poly_rad=tuple(native.phi_poly_rad))
 
 
 def read_robot(robot) -> RobotCompensation:
@@ -113,7 +119,7 @@ def read_robot(robot) -> RobotCompensation:
     ArmweightError
         Not a usable ``robot_dynamics`` file.
     """
-    return RobotCompensation(*_native("robot_dynamics", robot, _core.read_robot))
+    return _from_native(RobotCompensation, _native("robot_dynamics", robot, _core.read_robot))
 
 
 def read_feedforward(ff, *, law=None) -> Feedforward:
@@ -141,7 +147,7 @@ def read_feedforward(ff, *, law=None) -> Feedforward:
     ArmweightError
         Not a usable ``feedforward`` file.
     """
-    return Feedforward(*_native("feedforward", ff, _core.read_feedforward, law or ""))
+    return _from_native(Feedforward, _native("feedforward", ff, _core.read_feedforward, law or ""))
 
 
 def make_law(name, params=None, robot=None, ff=None, alpha=1.0, **gains) -> ForceLaw:
@@ -151,29 +157,47 @@ def make_law(name, params=None, robot=None, ff=None, alpha=1.0, **gains) -> Forc
     ----------
     name : {"transparent", "bc", "fftf", "ffcm", "ffdyn"}
     params : str, os.PathLike or dict, optional
-        The user's ``sagittal_weight`` parameters (not needed for ``transparent``).
+        The user's ``sagittal_weight`` parameters: needed by every law but ``transparent``,
+        which refuses them.
     robot : str, os.PathLike or dict
         The robot's ``robot_dynamics`` compensation.
     ff : str, os.PathLike or dict, optional
         ``feedforward`` terms, needed by ``fftf`` (its FFTF line), ``ffcm`` (both lines) and
-        ``ffdyn`` (both lines and the ``ffdyn`` terms).
+        ``ffdyn`` (both lines and the ``ffdyn`` terms); refused by ``bc`` and ``transparent``.
     alpha : float, optional
         Support level of V(12) in [0, 1].
     **gains
-        Options of :class:`~armweight.control.laws.ForceLaw`.
+        Fields of :class:`~armweight.control.settings.LawSettings` (:data:`GAIN_NAMES`), with
+        their defaults: ``lever_m`` (None: the weight model's l [m]), ``kp`` (0.3 N·m/N),
+        ``ki`` (0.005 N·m/(N·s)), ``torque_limit`` (20 N·m), ``rate_limit`` (2000 N·m/s),
+        ``force_range`` (130 N), ``max_speed`` (20 rad/s), ``stuck_samples`` (250),
+        ``hold_samples`` (50), ``fallback`` (``"zero"`` or ``"transparent"``), ``partial``
+        (False), ``partial_speed_rad_s`` (0.3 rad/s), ``partial_floor`` (0.25),
+        ``partial_time_s`` (0.08 s), ``period_s`` (the nominal period, 1e-3 s),
+        ``period_ratio`` (4: a dt outside [period_s / 4, 4 period_s] is a fault),
+        ``q_min_rad`` and ``q_max_rad`` (the joint's range, −π/2 and π/2 rad: an angle outside
+        it is a fault).
 
     Returns
     -------
     ForceLaw
         ``law.step(q=..., dq=..., F=..., dt=...) -> tau``.
 
+    Raises
+    ------
+    ArmweightError
+        An unknown law or option, a missing, unusable or unused file, or settings that cannot
+        work (one line).
+
     Examples
     --------
     >>> robot = {"kind": "robot_dynamics", "inertia_kgm2": 0.04, "gravity_cos_Nm": 1.8,
     ...          "gravity_sin_Nm": 0.0, "coulomb_Nm": 0.05, "viscous_Nms_rad": 0.04}
-    >>> law = make_law("transparent", robot=robot)
-    >>> round(law.step(q=0.0, dq=0.0, F=0.0, dt=1e-3), 3)
+    >>> law = make_law("transparent", robot=robot, period_s=2e-3)
+    >>> round(law.step(q=0.0, dq=0.0, F=0.0, dt=2e-3), 3)
     1.8
+    >>> law.step(q=2.0, dq=0.0, F=0.0, dt=2e-3) and law.reason  # a fault: the torque held
+    "joint angle outside the joint's range"
     """
     if name not in LAW_NAMES:
         raise ArmweightError(f"unknown law {name!r}; choose one of {', '.join(LAW_NAMES)}")
@@ -183,6 +207,17 @@ def make_law(name, params=None, robot=None, ff=None, alpha=1.0, **gains) -> Forc
     if robot is None:
         raise ArmweightError(
             "robot= is required: the robot-dynamics file of `armweight identify-robot`"
+        )
+    # The files a law does not read are refused, as by the core's make_law (params.cpp).
+    if name == "transparent" and (params is not None or ff is not None):
+        raise ArmweightError(
+            "law 'transparent' takes no weight parameters and no feedforward file (F^ = 0): "
+            "give params=None and ff=None, or choose bc, fftf, ffcm or ffdyn"
+        )
+    if name == "bc" and ff is not None:
+        raise ArmweightError(
+            "law 'bc' takes no feedforward file (V(13) alone): give ff=None, or choose fftf, "
+            "ffcm or ffdyn to use its terms"
         )
     compensation = read_robot(robot)
     if name == "transparent":

@@ -32,6 +32,8 @@ parameter classes below; its ``step`` allocates nothing, throws nothing and take
 from dataclasses import dataclass, fields
 
 from armweight import _core
+from armweight._structs import native_struct
+from armweight.control.settings import LawSettings
 from armweight.errors import ArmweightError
 from armweight.models.robot import RobotCompensation
 from armweight.models.sagittal import STANDARD_GRAVITY
@@ -84,10 +86,9 @@ class SupportModel:
         """
         return _core.support_force(self.native(), q)
 
-    def native(self) -> tuple:
-        """The parameters as the native core takes them: (m_eq_kg, phi_poly_rad, lever_m, g,
-        offset_N)."""
-        return (self.m_eq_kg, list(self.phi_poly_rad), self.lever_m, self.g, self.offset_N)
+    def native(self) -> "_core.SupportModel":
+        """The model as the native core's ``SupportModel``, copied field by field by name."""
+        return native_struct(self, _core.SupportModel(), phi_poly_rad=list(self.phi_poly_rad))
 
 
 @dataclass(frozen=True)
@@ -123,9 +124,9 @@ class Feedforward:
     ffdyn_cutoff_hz: float = 0.0
     ffdyn_kp: float = 0.0
 
-    def native(self) -> tuple:
-        """The terms as the native core takes them, in the order of the attributes."""
-        return tuple(float(getattr(self, f.name)) for f in fields(self))
+    def native(self) -> "_core.Feedforward":
+        """The terms as the native core's ``Feedforward``, copied field by field by name."""
+        return native_struct(self, _core.Feedforward())
 
 
 class ForceLaw(_core.ForceLaw):
@@ -139,44 +140,54 @@ class ForceLaw(_core.ForceLaw):
         The weight model; None for the transparent mode (F̂ ≡ 0).
     feedforward : Feedforward, optional
         Learned terms; None for BC.
-    alpha : float, optional
-        Support level of V(12), in [0, 1].
-    lever_m : float, optional
-        l [m] for the feedforward torques; default the support model's.
-    kp : float, optional
-        Proportional gain [N·m/N].
-    ki : float, optional
-        Integral gain [N·m/(N·s)].
-    torque_limit : float, optional
-        Largest output [N·m].
-    rate_limit : float, optional
-        Largest output change [N·m/s].
-    force_range : float, optional
-        Largest plausible force reading [N].
-    max_speed : float, optional
-        Largest plausible joint speed [rad/s]: a larger jump of q in one period, or a larger
-        |dq|, is a fault.
-    stuck_samples : int, optional
-        Identical force readings in a row that mean a frozen sensor (0 disables).
-    hold_samples : int, optional
-        Periods the last safe torque is held after a fault before the fallback.
-    fallback : {"zero", "transparent"}, optional
-        Mode after a sustained fault.
-    partial : bool, optional
-        Partial support (V's conclusion: full support "helps patients accelerate upward but
+    settings : LawSettings, optional
+        Gains, limits and safety to start from (default :class:`LawSettings`'s defaults);
+        ``options`` change single fields of it.
+    name : str, optional
+        Label of the law (``transparent``, ``bc``, ``fftf``, ``ffcm``, ``ffdyn``).
+    **options
+        Fields of :class:`~armweight.control.settings.LawSettings` by name, with its defaults
+        and units: ``alpha`` (support level of V(12), 1), ``lever_m`` (l [m] of the
+        feedforward torques; None or absent: the weight model's), ``kp`` (0.3 N·m/N), ``ki``
+        (0.005 N·m/(N·s)), ``torque_limit`` (20 N·m), ``rate_limit`` (2000 N·m/s),
+        ``force_range`` (130 N), ``max_speed`` (20 rad/s: a larger |q̇|, or a larger jump of q
+        in one period, is a fault), ``stuck_samples`` (250 equal force readings: a frozen
+        sensor; 0 disables), ``hold_samples`` (50 periods held after a fault before the
+        fallback), ``fallback`` (``"zero"`` or ``"transparent"``), ``partial`` (False),
+        ``partial_speed_rad_s`` (0.3 rad/s), ``partial_floor`` (0.25), ``partial_time_s``
+        (0.08 s), ``period_s`` (1e-3 s, the nominal period), ``period_ratio`` (4: a dt outside
+        [period_s / 4, 4 period_s] is a fault), ``q_min_rad`` and ``q_max_rad`` (−π/2 and π/2:
+        an angle outside is a fault).
+
+        Partial support is V's conclusion: full support "helps patients accelerate upward but
         hinders accelerating downward"; a partial support "that activates only when it helps
-        to reduce muscular effort, could be more suitable"). While the elbow moves down faster
+        to reduce muscular effort, could be more suitable". While the elbow moves down faster
         than ``partial_speed_rad_s``, F̂ keeps only ``partial_floor`` of itself; the share goes
         back to 1 above half that speed (hysteresis) and follows a first-order lag of
         ``partial_time_s``, so the torque changes smoothly, within the rate limit.
-    partial_speed_rad_s : float, optional
-        Downward speed that reduces the support [rad/s] (0.3: a tenth of V's peak speeds).
-    partial_floor : float, optional
-        Share of the support kept while moving down, in [0, 1].
-    partial_time_s : float, optional
-        Time constant of the switch [s], ≥ 0.
-    name : str, optional
-        Label of the law (``transparent``, ``bc``, ``fftf``, ``ffcm``).
+
+    Attributes
+    ----------
+    settings : LawSettings
+        The settings in force (``alpha``: the level a :meth:`set_alpha` ramp moves to). Each
+        of its fields also reads as an attribute of the law (``law.kp``), but ``alpha`` (the
+        level applied now) and ``lever_m`` (the lever in use, the model's by default).
+
+    Raises
+    ------
+    ArmweightError
+        An unknown option, or parameters or settings that cannot work (one line naming the
+        field: ``settings.<field> = <value>: must be ...``).
+
+    Examples
+    --------
+    >>> law = ForceLaw(RobotCompensation(gravity_cos_Nm=1.8), kp=0.2, period_s=2e-3)
+    >>> law.settings.period_s, law.kp
+    (0.002, 0.2)
+    >>> ForceLaw(RobotCompensation(), torque_limit=float("nan"))
+    Traceback (most recent call last):
+    ...
+    armweight.errors.ArmweightError: settings.torque_limit = nan: must be a finite number > 0 [N m]
     """
 
     def __init__(
@@ -185,47 +196,100 @@ class ForceLaw(_core.ForceLaw):
         support: SupportModel | None = None,
         feedforward: Feedforward | None = None,
         *,
-        alpha=1.0,
-        lever_m=None,
-        kp=0.3,
-        ki=0.005,
-        torque_limit=20.0,
-        rate_limit=2000.0,
-        force_range=130.0,
-        max_speed=20.0,
-        stuck_samples=250,
-        hold_samples=50,
-        fallback="zero",
-        partial=False,
-        partial_speed_rad_s=0.3,
-        partial_floor=0.25,
-        partial_time_s=0.08,
+        settings: LawSettings | None = None,
         name="law",
+        **options,
     ):
-        if lever_m is not None and not lever_m >= 0:  # the core reads < 0 as "the model's"
-            raise ArmweightError(f"lever_m must be ≥ 0 m (None: the weight model's), got {lever_m}")
+        settings = _law_settings(settings, options)
         try:
             super().__init__(
                 robot.native(),
                 support.native() if support is not None else None,
                 feedforward.native() if feedforward is not None else None,
-                alpha=alpha,
-                lever_m=-1.0 if lever_m is None else lever_m,
-                kp=kp,
-                ki=ki,
-                torque_limit=torque_limit,
-                rate_limit=rate_limit,
-                force_range=force_range,
-                max_speed=max_speed,
-                stuck_samples=int(stuck_samples),
-                hold_samples=int(hold_samples),
-                fallback=str(fallback),
-                partial=bool(partial),
-                partial_speed_rad_s=partial_speed_rad_s,
-                partial_floor=partial_floor,
-                partial_time_s=partial_time_s,
+                settings.native(),
             )
-        except (ValueError, TypeError) as error:
+        except ValueError as error:
             raise ArmweightError(str(error)) from None
         self.robot, self.support, self.feedforward = robot, support, feedforward
         self.name = name
+
+    @property
+    def settings(self) -> LawSettings:
+        """The settings in force, as a :class:`LawSettings`."""
+        return LawSettings.from_native(super().settings)
+
+    def __getattr__(self, name):
+        # The settings' fields as read-only attributes (law.kp): one spelling, LawSettings's.
+        if name in _SETTING_NAMES:
+            return getattr(self.settings, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def set_settings(self, settings: LawSettings) -> None:
+        """New gains, limits and safety from the next period on, with the state kept.
+
+        The integral, the torque commanded last and the mode are kept (a bumpless change); a
+        changed ``alpha`` applies at once (:meth:`set_alpha` ramps it).
+
+        Parameters
+        ----------
+        settings : LawSettings
+            The new settings, checked field by field; on error the law is unchanged.
+
+        Raises
+        ------
+        ArmweightError
+            Settings that cannot work (one line naming the field).
+        """
+        if not isinstance(settings, LawSettings):
+            raise ArmweightError(f"set_settings takes a LawSettings, got {type(settings).__name__}")
+        try:
+            super().set_settings(settings.native())
+        except ValueError as error:
+            raise ArmweightError(str(error)) from None
+
+    def set_alpha(self, alpha: float, *, ramp_s: float = 0.0) -> None:
+        """Move the support level to ``alpha``, linearly over ``ramp_s`` of normal periods.
+
+        Parameters
+        ----------
+        alpha : float
+            The new support level of V(12), in [0, 1].
+        ramp_s : float, optional
+            Duration of the ramp [s] (0: at the next period; the torque stays rate-limited).
+
+        Raises
+        ------
+        ArmweightError
+            alpha outside [0, 1] or a negative or non-finite ramp.
+
+        Examples
+        --------
+        >>> law = ForceLaw(RobotCompensation(), SupportModel(m_eq_kg=1.93))
+        >>> law.set_alpha(0.5, ramp_s=0.01)
+        >>> for _ in range(5):
+        ...     _ = law.step(q=0.0, dq=0.0, F=0.0, dt=1e-3)
+        >>> round(law.alpha, 12), law.settings.alpha
+        (0.75, 0.5)
+        """
+        try:
+            super().set_alpha(float(alpha), float(ramp_s))
+        except (ValueError, TypeError) as error:
+            raise ArmweightError(str(error).splitlines()[0]) from None
+
+
+_SETTING_NAMES = frozenset(f.name for f in fields(LawSettings)) - {"alpha", "lever_m"}
+
+
+def _law_settings(settings, options) -> LawSettings:
+    """``settings`` (default :class:`LawSettings`'s defaults) with ``options`` set by name;
+    ``lever_m=None`` means the weight model's lever (< 0 in the core)."""
+    if settings is None:
+        settings = LawSettings()
+    elif not isinstance(settings, LawSettings):
+        raise ArmweightError(f"settings must be a LawSettings, got {type(settings).__name__}")
+    if "lever_m" in options:
+        lever_m = options["lever_m"]
+        if lever_m is not None and not lever_m >= 0:  # the core reads < 0 as "the model's"
+            raise ArmweightError(f"lever_m must be ≥ 0 m (None: the weight model's), got {lever_m}")
+        options = {**options, "lever_m": -1.0 if lever_m is None else lever_m}
+    return settings.replace(**options)

@@ -210,14 +210,15 @@ def replay_law(recording, law, *, delay=1) -> ReplayResult:
     Examples
     --------
     A transparent law over five samples at 100 Hz (q rising at 10 rad/s) whose ``tau_motor``
-    is that law's torque, applied one period later:
+    is that law's torque, applied one period later (the law's nominal period is the
+    recording's, ``period_s=0.01``: at the default 1 ms every sample would be a fault):
 
     >>> import numpy as np
     >>> import pandas as pd
     >>> from armweight.control import make_law, replay_law
     >>> robot = {"kind": "robot_dynamics", "inertia_kgm2": 0.04, "gravity_cos_Nm": 1.8,
     ...          "gravity_sin_Nm": 0.0, "coulomb_Nm": 0.05, "viscous_Nms_rad": 0.04}
-    >>> law = make_law("transparent", robot=robot)
+    >>> law = make_law("transparent", robot=robot, period_s=0.01)
     >>> q = np.linspace(0.0, 0.4, 5)
     >>> tau = [law.step(q=a, dq=10.0, F=0.0, dt=0.01) for a in q]
     >>> block = pd.DataFrame({"t": np.arange(5) * 0.01, "q": q, "dq": 10.0, "F": 0.0,

@@ -11,6 +11,7 @@ computed by the native core (``cpp/src/law.cpp``), the same code the laws run.
 from dataclasses import asdict, dataclass
 
 from armweight import _core
+from armweight._structs import native_struct
 
 __all__ = ["RobotCompensation"]
 
@@ -50,10 +51,10 @@ class RobotCompensation:
         """
         return _core.robot_torque(self.native(), q, dq, ddq)
 
-    def native(self) -> tuple:
-        """The parameters as the native core takes them, in the order of the attributes."""
-        return (self.inertia_kgm2, self.gravity_cos_Nm, self.gravity_sin_Nm, self.coulomb_Nm,
-                self.viscous_Nms_rad, self.coulomb_velocity_rad_s)  # fmt: skip
+    def native(self) -> "_core.RobotCompensation":
+        """The parameters as the native core's ``RobotCompensation``, copied field by field by
+        name."""
+        return native_struct(self, _core.RobotCompensation())
 
     def to_dict(self) -> dict:
         """The parameters as a dict."""

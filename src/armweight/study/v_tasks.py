@@ -184,7 +184,10 @@ class BlockResult:
 def _law(name, item, ff):
     from armweight.control import make_law
 
-    return make_law(name, params=item.params, robot=item.robot, ff=ff, **item.gains)
+    # A law is given only the files it reads (make_law refuses the others): no weight
+    # parameters for transparent.
+    params = None if name == "transparent" else item.params
+    return make_law(name, params=params, robot=item.robot, ff=ff, **item.gains)
 
 
 # V section 2.3.2: "3 minutes pauses were taken between blocks".
