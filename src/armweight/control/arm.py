@@ -26,9 +26,13 @@ friction, an error of the robot's own gravity compensation). It cannot remove an
 
 Safety, per joint, as :class:`~armweight.control.laws.ForceLaw`'s: anti-windup, magnitude and
 rate limits, a hold and then zero torque (the robot's own compensation only) after a
-sustained fault — a non-finite input, a force at the sensor's range, an angle jump, frozen
-wrench readings — kept until :meth:`reset`. The law runs in the native core
-(``cpp/src/arm_law.cpp``); its step allocates nothing and throws nothing.
+sustained fault — a non-finite input, a period off ``period_s`` by more than
+``period_ratio``, a joint outside the URDF's range widened by ``range_margin_rad``, a force at
+the sensor's range, an angle jump, frozen wrench readings — kept until :meth:`reset`. The
+settings are an :class:`~armweight.control.settings.ArmLawSettings`; joint j's torque limit is
+the lower of ``torque_limit`` and the URDF's effort limit (``law.joint_limits``). The law
+runs in the native core (``cpp/src/arm_law.cpp``); its step allocates nothing and throws
+nothing.
 """
 
 import json

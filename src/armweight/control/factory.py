@@ -4,7 +4,7 @@
 **gains)`` builds one of the laws of V section 2.2 from the files the other commands write:
 
 =============== ============================================================================
-``transparent`` F̂ ≡ 0 over the robot compensation (``params`` is not needed)
+``transparent`` F̂ ≡ 0 over the robot compensation (no ``params``, no ``ff``)
 ``bc``          V(13): PI on the force error towards V(12), over V(14) without inertia
 ``fftf``        V(13) + V(15), the feedforward on the theoretical force (``ff`` needed)
 ``ffcm``        V(17) = V(13) + V(15) + V(16), both feedforward terms (``ff`` needed)

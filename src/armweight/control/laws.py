@@ -16,16 +16,19 @@ All laws share one structure, V(17):
   ``τ_FF,q = l (K_FF,q q + F_FF,q0)`` as well (V(16), the line against q, V Fig. 3b).
 
 Safety, inside ``step``: the integral stops growing while the output saturates (anti-windup);
-the output is limited in magnitude and in rate; a NaN or infinite input, a force beyond the
-sensor's range, a jump of the angle or a velocity no joint can make, or a force reading frozen
-for ``stuck_samples`` periods holds the last safe torque for ``hold_samples`` periods, then
+the output is limited in magnitude and in rate; a NaN or infinite input, a period ``dt`` off
+the nominal ``period_s`` by more than ``period_ratio``, a force beyond the sensor's range, an
+angle outside [``q_min_rad``, ``q_max_rad``], a jump of the angle or a velocity no joint can
+make, or a force reading frozen for ``stuck_samples`` periods holds the last safe torque for
+``hold_samples`` periods, then
 switches to the fallback mode (``"zero"``: no torque; ``"transparent"``: the robot's own
 compensation only, so that it neither drops nor pushes), kept until :meth:`reset`. ``mode``
 (``"normal"``, ``"holding"``, ``"fallback"``) and ``reason`` say what happened.
 
 The laws run in the native core (``cpp/src/law.cpp``, the one implementation, also behind the
 C ABI of ``armweight/armweight.h``): :class:`ForceLaw` is the native law, built from the
-parameter classes below; its ``step`` allocates nothing, throws nothing and takes bounded time.
+parameter classes below and a :class:`~armweight.control.settings.LawSettings`; its ``step``
+allocates nothing, throws nothing and takes bounded time.
 ``tests/data/law_vectors`` holds the reference behaviour both are tested against.
 """
 
