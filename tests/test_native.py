@@ -166,7 +166,7 @@ def test_the_c_example_commands_the_bindings_torques_exactly(example, tmp_path, 
         ({"robot_text": '{"kind": "robot_dynamics", "inertia_kgm2": 0.1}'}, "missing"),
         ({"law": "pid"}, "unknown law 'pid'"),
         ({"params": "-"}, "needs the weight parameters"),
-        ({"alpha": "1.5"}, "alpha must be in [0, 1]"),
+        ({"alpha": "1.5"}, "settings.alpha = 1.5: must be in [0, 1]"),
     ],
 )
 def test_a_bad_file_gives_null_and_one_line(example, tmp_path, change, needle):

@@ -156,8 +156,11 @@ USER_ERRORS = {
     "gain_number": ({"--gain": "kp=high"}, "--gain kp takes a number, got 'high'"),
     "gain_count": ({"--gain": "hold_samples=2.5"}, "--gain hold_samples takes a whole number"),
     "gain_nan": ({"--gain": "kp=nan"}, "--gain kp must be finite, got 'nan'"),
-    "gain_fallback": ({"--gain": "fallback=hold"}, "fallback must be 'zero' or 'transparent'"),
-    "gain_range": ({"--gain": "torque_limit=0"}, "gains must be >= 0 and limits > 0"),
+    "gain_fallback": (
+        {"--gain": "fallback=hold"},
+        "settings.fallback = 'hold': must be 'zero' or 'transparent'",
+    ),
+    "gain_range": ({"--gain": "torque_limit=0"}, "settings.torque_limit = 0: must be a finite"),
 }
 
 

@@ -62,13 +62,11 @@ def test_the_config_holds_every_setting_and_the_quick_preset_fills_the_rest():
 
 
 def test_law_settings_default_to_the_force_law_defaults():
-    import inspect
+    from armweight.control import LawSettings as ForceLawSettings
 
-    from armweight.control.laws import ForceLaw
-
-    defaults = inspect.signature(ForceLaw).parameters
+    defaults = ForceLawSettings()  # the force law's, checked against the core's in test_settings
     for name, value in LawSettings().gains().items():
-        assert value == defaults[name].default, name
+        assert value == getattr(defaults, name), name
 
 
 @pytest.mark.slow

@@ -8,9 +8,12 @@ of sample k + --delay (the loop delay of the device: the torque of one measureme
 --delay periods later, default 1 as in `armweight simulate`; 0 before the law's first torque).
 The law starts from reset, as at the start of a block (armweight.control.replay_law).
 
---gain keys are the gain options of make_law: kp, ki, torque_limit, rate_limit, force_range,
-max_speed, lever_m (numbers), stuck_samples, hold_samples (whole numbers of samples) and
-fallback (zero or transparent).
+--gain keys are the gain options of make_law (the fields of armweight.control.LawSettings but
+alpha): kp, ki, torque_limit, rate_limit, force_range, max_speed, lever_m, period_s,
+period_ratio, q_min_rad, q_max_rad, partial_speed_rad_s, partial_floor, partial_time_s
+(numbers), partial (0 or 1), stuck_samples, hold_samples (whole numbers of samples) and
+fallback (zero or transparent). A recording made at another rate than 1 kHz needs
+period_s=<its period>: a dt off the nominal period by more than period_ratio is a fault.
 
 Written to --out (.csv or .parquet): t, tau_recorded_Nm, tau_law_Nm, difference_Nm (law minus
 recorded), law_mode (0 normal, 1 holding, 2 fallback) and saturated (1 where the law limited
