@@ -197,8 +197,9 @@ def _case_files(case, folder):
 
 @pytest.mark.parametrize("how", ["cmake", "pkg-config"])
 def test_an_installed_consumer_commands_the_bindings_torques_exactly(law_programs, tmp_path, how):
-    case = json.loads((VECTORS / "bc.json").read_text())
-    data = pd.read_csv(VECTORS / "bc.csv")
+    # FFCM: the law that reads all three files.
+    case = json.loads((VECTORS / "ffcm.json").read_text())
+    data = pd.read_csv(VECTORS / "ffcm.csv")
     inputs = data[["q", "dq", "F", "dt"]].to_csv(index=False, float_format="%.17g", na_rep="nan")
     settings = [f"{k}={v}" for k, v in case["gains"].items()]
     command = [str(law_programs[how]), case["law"], *_case_files(case, tmp_path)]

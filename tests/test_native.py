@@ -159,9 +159,22 @@ def test_the_session_control_example_ramps_limits_and_resets(tmp_path):
     assert rows.loc["fallback", "mode"] == 2 and rows.loc["fallback", "tau_Nm"] == 0.0
 
 
+def _read(case) -> dict:
+    """The case's parameter files the law reads (a case may carry one it ignored when it was
+    frozen: ff for bc, params for transparent, which the law now refuses)."""
+    law = case["law"]
+    return {
+        "params": None if law == "transparent" else case.get("params"),
+        "robot": case.get("robot"),
+        "ff": None if law in ("transparent", "bc") else case.get("ff"),
+    }
+
+
 def _files(case, folder):
-    """The case's parameter files, written as the commands write them; '-' where none."""
+    """The case's parameter files the law reads, written as the commands write them; '-' where
+    none."""
     paths = []
+    case = _read(case)
     for key in ("params", "robot", "ff"):
         if case.get(key) is None:
             paths.append("-")
@@ -185,8 +198,7 @@ def test_the_c_example_commands_the_bindings_torques_exactly(example, tmp_path, 
     run = _run([*command, *settings], input=inputs)
     assert run.returncode == 0, run.stderr
     out = np.loadtxt(run.stdout.splitlines(), delimiter=",", ndmin=2)
-    law = make_law(case["law"], params=case["params"], robot=case["robot"], ff=case["ff"],
-                   alpha=case["alpha"], **case["gains"])  # fmt: skip
+    law = make_law(case["law"], **_read(case), alpha=case["alpha"], **case["gains"])
     expected = []
     for q, dq, F, dt in data[["q", "dq", "F", "dt"]].itertuples(index=False):
         expected.append((law.step(q=q, dq=dq, F=F, dt=dt), law.mode_code))
@@ -204,7 +216,7 @@ def test_the_c_example_commands_the_bindings_torques_exactly(example, tmp_path, 
         ({"robot_text": '{"kind": "robot_dynamics", "inertia_kgm2": 0.1}'}, "missing"),
         ({"law": "pid"}, "unknown law 'pid'"),
         ({"params": "-"}, "needs the weight parameters"),
-        ({"alpha": "1.5"}, "alpha must be in [0, 1]"),
+        ({"alpha": "1.5"}, "settings.alpha = 1.5: must be in [0, 1]"),
     ],
 )
 def test_a_bad_file_gives_null_and_one_line(example, tmp_path, change, needle):
