@@ -382,6 +382,33 @@ void arm_checks(const std::string &urdf, const std::array<std::string, 2> &cuffs
   expect(within, "set_joint_limits holds at the next period");
 }
 
+// FFDYN's inertia term runs on the derivative smoothed at the file's cutoff (8 Hz), not on a
+// raw difference: against FFCM with the same lines, the law adds l (1 + k_p / l) K_a a, with a
+// from SmoothDerivative(8 Hz) of dq (itself checked against a ramp's slope in test_law.cpp).
+void ffdyn_smoothing_checks() {
+  const std::string lines = R"("fftf": {"slope": 0.2, "intercept_N": 0.4},
+                               "ffcm": {"slope_N_rad": -1.7, "intercept_N": 0.8})";
+  const std::string ffcm_file = R"({"kind": "feedforward", )" + lines + "}";
+  const std::string ffdyn_file = R"({"kind": "feedforward", )" + lines + R"(,
+      "ffdyn": {"intercept_N": 0.0, "slope_N_rad": 0.0, "accel_Ns2_rad": 0.05, "rate_s": 0.0,
+                "cutoff_hz": 8.0, "kp": 0.3}})";
+  LawSettings open;
+  open.rate_limit = 1e6;
+  ForceLaw ffcm = armweight::make_law("ffcm", kParams, kRobot, ffcm_file, open);
+  ForceLaw ffdyn = armweight::make_law("ffdyn", kParams, kRobot, ffdyn_file, open);
+  armweight::SmoothDerivative smooth(8.0);
+  const double gain = 0.18 * (1.0 + 0.3 / 0.18);
+  double worst = 0.0;
+  for (int k = 0; k < 3000; ++k) {
+    const double t = k * 1e-3, q = -0.4 + 0.3 * std::sin(3.0 * t), dq = 0.9 * std::cos(3.0 * t);
+    const double F = 0.9 * ffcm.support().force(q) + 0.05 * ((k * 7) % 11);
+    const double added = ffdyn.step(q, dq, F, 1e-3) - ffcm.step(q, dq, F, 1e-3);
+    worst = std::max(worst, std::fabs(added - gain * 0.05 * smooth.step(dq, 1e-3)));
+  }
+  expect(worst < 1e-9, "FFDYN's term on the 8 Hz smoothed acceleration, off by " +
+                           std::to_string(worst) + " N m");
+}
+
 // Rows "schema_version 99, l_m 300 (mm), bc given a feedforward file: accepted".
 void file_checks() {
   const LawSettings s;
@@ -432,6 +459,7 @@ int main(int argc, char **argv) {
   allocation_checks();
   arm_checks(argv[1], {argv[2], argv[3]});
   file_checks();
+  ffdyn_smoothing_checks();
   std::printf("%d safety checks; %d failures\n", checks, failures);
   return failures == 0 ? 0 : 1;
 }
