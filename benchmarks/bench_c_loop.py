@@ -29,6 +29,7 @@ Timing is never asserted: the machine may be shared; the ratios are what to comp
 import json
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import armweight
@@ -59,20 +60,41 @@ CALLS = (
 )
 
 
-def link_flags() -> tuple[list[str], list[str]]:
-    """The compiler's flags for ``armweight/armweight.h`` and the linker's for the library.
+def install_core(out: Path = OUT) -> Path:
+    """``cpp/`` built on its own (Release) and installed into ``out/prefix`` as on a controller
+    PC (``docs/native.md``): the prefix. Pinocchio for ``libarmweight_arm`` comes from this
+    environment's cmeel prefixes."""
+    import importlib.metadata
 
-    Today one library, from the Python package. With the core installed by ``cmake --install``
-    the library is split in two: ``libarmweight`` (the 1-DoF laws, ``aw_law_*``) and
-    ``libarmweight_arm`` (``aw_arm_*``); for a prefix P this becomes
-    ``["-I", f"{P}/include"]`` and ``[f"-L{P}/lib", "-larmweight_arm", "-larmweight",
-    f"-Wl,-rpath,{P}/lib"]``. ``-Wl,-z,now`` binds every symbol at load time, so that no call in
-    the loop resolves one.
-    """
-    library = Path(armweight.get_library())
-    return ["-I", armweight.get_include()], [
-        str(library),
-        f"-Wl,-rpath,{library.parent}",
+    tools = Path(sys.executable).parent
+    cmake = shutil.which("cmake", path=str(tools)) or shutil.which("cmake")
+    ninja = shutil.which("ninja", path=str(tools)) or shutil.which("ninja")
+    if cmake is None or ninja is None:
+        raise RuntimeError("c_loop_1khz installs the core with cmake and ninja: run `make bench`")
+    prefixes = [
+        Path(importlib.metadata.distribution(name).locate_file("cmeel.prefix"))
+        for name in ("pin", "cmeel-eigen", "cmeel-urdfdom-headers")
+    ]
+    build, prefix = out / "cpp-build", out / "prefix"
+    _run([cmake, "-S", ROOT / "cpp", "-B", build, "-G", "Ninja", f"-DCMAKE_MAKE_PROGRAM={ninja}",
+          "-DCMAKE_BUILD_TYPE=Release", f"-DPython_EXECUTABLE={sys.executable}",
+          "-DCMAKE_PREFIX_PATH=" + ";".join(str(p) for p in prefixes)])  # fmt: skip
+    _run([cmake, "--build", build])
+    _run([cmake, "--install", build, "--prefix", prefix])
+    return prefix
+
+
+def link_flags(prefix: Path) -> tuple[list[str], list[str]]:
+    """The compiler's flags for ``armweight/armweight.h`` and the linker's for the installed
+    libraries: ``libarmweight`` (the 1-DoF laws, ``aw_law_*``) and ``libarmweight_arm``
+    (``aw_arm_*``). ``-Wl,-z,now`` binds every symbol at load time, so that no call in the loop
+    resolves one."""
+    lib = prefix / "lib"
+    return ["-I", str(prefix / "include")], [
+        f"-L{lib}",
+        "-larmweight_arm",
+        "-larmweight",
+        f"-Wl,-rpath,{lib}",
         "-Wl,-z,now",
     ]
 
@@ -89,14 +111,25 @@ def _run(command, **options):
     return result
 
 
-def build(out: Path = OUT) -> Path:
-    """Compile ``c_loop_1khz.c`` into ``out`` (C11, warnings are errors); the program's path."""
+def wheel_flags() -> tuple[list[str], list[str]]:
+    """:func:`link_flags` for the Python package's own copies of the two libraries (the test's
+    quick build; the benchmark links the installed ones)."""
+    law, arm = Path(armweight.get_library("law")), Path(armweight.get_library("arm"))
+    return ["-I", armweight.get_include()], [
+        str(arm), str(law), f"-Wl,-rpath,{law.parent}", "-Wl,-z,now",
+    ]  # fmt: skip
+
+
+def build(out: Path = OUT, *, installed: bool = True) -> Path:
+    """Compile ``c_loop_1khz.c`` into ``out`` (C11, warnings are errors) against the core
+    installed from ``cpp/`` (``installed``) or the Python package's libraries; the program's
+    path."""
     compiler = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
     if compiler is None:
         raise RuntimeError("c_loop_1khz needs a C compiler: install gcc or clang")
     out.mkdir(parents=True, exist_ok=True)
     program = out / "c_loop_1khz"
-    cflags, ldflags = link_flags()
+    cflags, ldflags = link_flags(install_core(out)) if installed else wheel_flags()
     _run([
         compiler, "-std=c11", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", *cflags,
         SOURCE, *ldflags, "-lm", "-o", program,

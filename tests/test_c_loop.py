@@ -24,7 +24,7 @@ def bench():
 
 @pytest.fixture(scope="module")
 def program(bench, tmp_path_factory):
-    return bench.build(tmp_path_factory.mktemp("c_loop"))
+    return bench.build(tmp_path_factory.mktemp("c_loop"), installed=False)
 
 
 @pytest.fixture(scope="module")

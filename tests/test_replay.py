@@ -6,6 +6,7 @@ received (the encoder angle, the velocity estimate and the sensor's force of the
 same law from the same files must give the logged `tau_motor` on every sample.
 """
 
+import dataclasses
 import json
 
 import numpy as np
@@ -320,3 +321,26 @@ def test_replay_law_errors(files, case):
     with pytest.raises(error) as raised:
         replay_law(recording, law, delay=change.get("delay", 1))
     assert needle in str(raised.value) and "\n" not in str(raised.value)
+
+
+def test_replay_takes_its_period_from_the_recording(tmp_path, files, capsys):
+    # A block logged at 125 Hz (every 8th sample of a 1 kHz one): the law's nominal period is
+    # the recording's, so no 8-ms period counts as a fault; a law told 1 ms (with its default
+    # ratio of 4: 0.25 to 4 ms) refuses every one.
+    block = tmp_path / "block.csv"
+    options = _law_options("bc", files)
+    argv = ["simulate", "block", "--participant", str(PARTICIPANT), "--movements", "1"]
+    assert main([*argv, *options, "--out", str(block)]) == 0
+    recording = read_recording(block)
+    slow = tmp_path / "slow.csv"
+    write_recording(recording.data.iloc[::8].reset_index(drop=True), slow,
+                    meta=dataclasses.replace(recording.meta, sample_rate_hz=125.0))  # fmt: skip
+    capsys.readouterr()
+    out = tmp_path / "replay.csv"
+    assert main(["replay", str(slow), *options, "--out", str(out)]) == 0
+    replayed = read_recording(out, required=("t", "law_mode")).data
+    assert len(replayed) == len(recording.data.iloc[::8]) and (replayed["law_mode"] == 0).all()
+    forced = tmp_path / "forced.csv"
+    gain = ["--gain", "period_s=0.001"]
+    assert main(["replay", str(slow), *options, *gain, "--out", str(forced)]) == 0
+    assert (read_recording(forced, required=("t", "law_mode")).data["law_mode"] != 0).all()

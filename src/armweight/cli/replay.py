@@ -33,6 +33,7 @@ import sys
 import numpy as np
 
 from armweight.cli._common import add_subcommand, check_output_path
+from armweight.errors import ArmweightError
 
 __all__ = ["add_parser", "run"]
 
@@ -171,6 +172,21 @@ def _summary(args, gains, recording, result) -> str:
     return "\n".join(lines)
 
 
+def _recorded_period(recording) -> float:
+    """The median period of a recording's samples [s] (its sidecar's rate when it has one)."""
+    rate = recording.meta.sample_rate_hz
+    if rate:
+        return 1.0 / rate
+    steps = np.diff(recording.data["t"].to_numpy(dtype=float))
+    steps = steps[np.isfinite(steps) & (steps > 0)]
+    if steps.size == 0:
+        raise ArmweightError(
+            f"{recording.name}: its t column never increases; give the period with --gain "
+            "period_s=SECONDS"
+        )
+    return float(np.median(steps))
+
+
 def run(args) -> int:
     """Execute ``armweight replay``.
 
@@ -194,9 +210,12 @@ def run(args) -> int:
     out = check_output_path(args.out, suffixes={".csv", ".parquet", ".pq"}, protect=inputs)
     _check_arguments(args)
     gains = _gains(args.gain)
-    law = make_law(args.law, params=args.params, robot=args.robot, ff=args.ff, alpha=args.alpha,
-                   **gains)  # fmt: skip
     recording = read_recording(args.log)
+    # The law's nominal period is the recording's, whatever its rate (unless a --gain says
+    # otherwise): a law for 1 kHz would count every period of a 500-Hz log as a fault.
+    options = {"period_s": _recorded_period(recording), **gains}
+    law = make_law(args.law, params=args.params, robot=args.robot, ff=args.ff, alpha=args.alpha,
+                   **options)  # fmt: skip
     result = replay_law(recording, law, delay=args.delay)
     print(_summary(args, gains, recording, result))
     _write(result.frame, out)
