@@ -5,6 +5,8 @@ cuff placements (Pinocchio's Python kinematics), V(13) per joint written out, an
 loop, the physical fact that feedback on the cuffs' wrenches removes the drive's friction.
 """
 
+import json
+
 import numpy as np
 import pytest
 
@@ -141,3 +143,19 @@ def test_feedback_removes_the_drives_friction_in_closed_loop():
     changed = {law: abs(holding[1.5][law] - holding[0.03][law]) for law in laws}
     assert changed["feedforward"] > 0.1  # N·m: the sticky drive matters under feedforward
     assert changed["bc"] < changed["feedforward"] / 3
+
+
+def test_a_bad_arm_file_is_named_in_its_one_line(tmp_path):
+    # Issue 25: "a negative mass: the mass message names no file". The core's message names the
+    # field; the Python face puts the file at fault in front of it.
+    bad = {"schema_version": 1, "kind": "arm_weight", "method": "full", "provenance": {},
+           "segments": {"upper_arm": {"mass_kg": -2.1, "com_cuff_m": [0.02, 0.01, -0.05]},
+                        "forearm": {"mass_kg": 1.6, "com_cuff_m": [0.05, -0.006, -0.04]}}}  # fmt: skip
+    path = tmp_path / "arm.json"
+    path.write_text(json.dumps(bad))
+    for build in (lambda: make_arm_law("bc", arm=path), lambda: load_arm_model(path)):
+        with pytest.raises(ArmweightError) as raised:
+            build()
+        message = str(raised.value)
+        assert message.startswith(f"{path}: ") and "mass_kg = -2.1" in message
+        assert "\n" not in message

@@ -466,14 +466,21 @@ def load_arm_model(params, robot=None, device=None) -> ArmWeightModel:
     >>> load_arm_model(arm).torque([0.0, 0.0, 0.0, 0.5, 0.0]).shape
     (5,)
     """
+    from armweight.arm.robot import file_at_fault
     from armweight.io.params import read_params
 
+    path = None
     if not isinstance(params, dict):
-        params = read_params(Path(params), kind="arm_weight")
+        path, params = params, read_params(Path(params), kind="arm_weight")
     elif params.get("kind") != "arm_weight":
         raise ArmweightError("expected an 'arm_weight' parameter dict")
     arm_robot = robot if isinstance(robot, ArmRobot) else ArmRobot(robot, device)
     try:
         return ArmWeightModel(params, arm_robot)
     except (KeyError, TypeError, ValueError) as error:
-        raise ArmweightError(f"not a usable arm_weight file ({error})") from None
+        message = file_at_fault(str(error), robot=arm_robot, arm=path)
+        if message == str(error) and path is None:  # a dict's content
+            message = f"not a usable arm_weight dict ({error})"
+        elif message.startswith(f"{path}: "):
+            message = f"{path}: not a usable arm_weight file ({error})"
+        raise ArmweightError(message) from None

@@ -24,7 +24,7 @@ import numpy as np
 from armweight import _core
 from armweight.errors import ArmweightError
 
-__all__ = ["SEGMENTS", "ArmRobot", "default_device"]
+__all__ = ["SEGMENTS", "ArmRobot", "default_device", "file_at_fault"]
 
 #: The two arm segments of J: the upper arm, and the forearm with the hand.
 SEGMENTS = ("upper_arm", "forearm")
@@ -191,3 +191,32 @@ class ArmRobot:
             J = pin.getFrameJacobian(self.model, self.data, frame_id, pin.ReferenceFrame.LOCAL)
             out[segment] = (np.array(self.data.oMf[frame_id].rotation), np.array(J))
         return out
+
+
+def file_at_fault(message: str, *, robot: "ArmRobot", arm=None) -> str:
+    """An arm model's or arm law's one-line error, prefixed with the file it is about.
+
+    The native core says which file its messages concern: the URDF's start with its path, a
+    cuff frame's with ``[cuffs]`` (the device file's table), a setting's with ``settings`` or
+    ``arm settings``; the others are the ``arm_weight`` file's.
+
+    Parameters
+    ----------
+    message : str
+        The core's message.
+    robot : ArmRobot
+        The robot whose URDF and device file the model was built on.
+    arm : str or os.PathLike, optional
+        The ``arm_weight`` file's path; None when the parameters came as a dict.
+
+    Returns
+    -------
+    str
+    """
+    if message.startswith(str(robot.urdf)):
+        return message
+    if message.startswith("[cuffs]"):
+        return f"{robot.device}: {message}"
+    if arm is not None and not message.startswith(("settings", "arm settings", "set_alpha")):
+        return f"{arm}: {message}"
+    return message

@@ -276,6 +276,7 @@ def make_arm_law(name, arm, robot=None, device=None, alpha=1.0, **gains) -> ArmL
     [30.0, 30.0, 30.0, 30.0, 10.0]
     """
     from armweight.arm import ArmRobot
+    from armweight.arm.robot import file_at_fault
     from armweight.io.params import read_params
 
     if name not in ARM_LAW_NAMES:
@@ -290,4 +291,8 @@ def make_arm_law(name, arm, robot=None, device=None, alpha=1.0, **gains) -> ArmL
     else:
         params = read_params(Path(arm), kind="arm_weight")
     arm_robot = robot if isinstance(robot, ArmRobot) else ArmRobot(robot, device)
-    return ArmLaw(arm_robot, params, name=name, alpha=alpha, **gains)
+    try:
+        return ArmLaw(arm_robot, params, name=name, alpha=alpha, **gains)
+    except ArmweightError as error:
+        where = None if isinstance(arm, dict) else arm
+        raise ArmweightError(file_at_fault(str(error), robot=arm_robot, arm=where)) from None
