@@ -148,9 +148,10 @@ def test_feedback_removes_the_drives_friction_in_closed_loop():
 def test_a_bad_arm_file_is_named_in_its_one_line(tmp_path):
     # Issue 25: "a negative mass: the mass message names no file". The core's message names the
     # field; the Python face puts the file at fault in front of it.
+    segments = {"upper_arm": {"mass_kg": -2.1, "com_cuff_m": [0.02, 0.01, -0.05]},
+                "forearm": {"mass_kg": 1.6, "com_cuff_m": [0.05, -0.006, -0.04]}}  # fmt: skip
     bad = {"schema_version": 1, "kind": "arm_weight", "method": "full", "provenance": {},
-           "segments": {"upper_arm": {"mass_kg": -2.1, "com_cuff_m": [0.02, 0.01, -0.05]},
-                        "forearm": {"mass_kg": 1.6, "com_cuff_m": [0.05, -0.006, -0.04]}}}  # fmt: skip
+           "segments": segments}  # fmt: skip
     path = tmp_path / "arm.json"
     path.write_text(json.dumps(bad))
     for build in (lambda: make_arm_law("bc", arm=path), lambda: load_arm_model(path)):
