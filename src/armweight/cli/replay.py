@@ -210,12 +210,13 @@ def run(args) -> int:
     out = check_output_path(args.out, suffixes={".csv", ".parquet", ".pq"}, protect=inputs)
     _check_arguments(args)
     gains = _gains(args.gain)
+    files = {"params": args.params, "robot": args.robot, "ff": args.ff, "alpha": args.alpha}
+    law = make_law(args.law, **files, **gains)  # the parameter files are checked first
     recording = read_recording(args.log)
-    # The law's nominal period is the recording's, whatever its rate (unless a --gain says
-    # otherwise): a law for 1 kHz would count every period of a 500-Hz log as a fault.
-    options = {"period_s": _recorded_period(recording), **gains}
-    law = make_law(args.law, params=args.params, robot=args.robot, ff=args.ff, alpha=args.alpha,
-                   **options)  # fmt: skip
+    if "period_s" not in gains:
+        # The law's nominal period is the recording's, whatever its rate (unless a --gain says
+        # otherwise): a law for 1 kHz would count every period of a 125-Hz log as a fault.
+        law = make_law(args.law, **files, **gains, period_s=_recorded_period(recording))
     result = replay_law(recording, law, delay=args.delay)
     print(_summary(args, gains, recording, result))
     _write(result.frame, out)
