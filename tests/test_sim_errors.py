@@ -100,7 +100,9 @@ def test_the_process_goes_on_and_the_loop_runs_again_after_start():
     with pytest.raises(ArmweightError) as again:
         loop.run(0.01)
     assert str(again.value) == str(first.value)
-    assert loop._native.mujoco_error is not None
+    # The loop keeps MuJoCo's own message: the one the exception carries after the time.
+    kept = loop._native.mujoco_error
+    assert "out of memory" in kept and str(first.value).endswith(f" s: {kept}")
     # start() resets the plant: the same run fails the same way, at the same time.
     loop.start(0.0)
     with pytest.raises(ArmweightError) as rerun:
