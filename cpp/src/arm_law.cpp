@@ -83,7 +83,7 @@ ArmLaw::ArmLaw(const std::string &urdf_path, const std::array<std::string, 2> &c
   }
   supervisor_.configure(nq_, settings.safety(), torque.data(), low.data(), high.data(),
                         "arm settings");
-  alpha_ = settings.alpha;
+  alpha_ = AlphaRamp(settings.alpha);
   reset();
 }
 
@@ -102,8 +102,7 @@ void ArmLaw::set_alpha(double alpha, double ramp_s) {
   require(std::isfinite(ramp_s) && ramp_s >= 0, "set_alpha", "ramp_s", ramp_s,
           "a finite duration >= 0 [s]");
   settings_.alpha = alpha;
-  alpha_rate_ = ramp_s > 0 ? std::fabs(alpha - alpha_) / ramp_s : 0.0;
-  if (ramp_s == 0) alpha_ = alpha;
+  alpha_.set(alpha, ramp_s);
 }
 
 void ArmLaw::set_settings(const ArmLawSettings &settings) {
@@ -117,8 +116,7 @@ void ArmLaw::set_settings(const ArmLawSettings &settings) {
   supervisor_.configure(nq_, settings.safety(), torque.data(), low.data(), high.data(),
                         "arm settings");
   if (settings.alpha != settings_.alpha) {
-    alpha_ = settings.alpha;
-    alpha_rate_ = 0.0;
+    alpha_.set(settings.alpha, 0.0);
   }
   settings_ = settings;
 }
@@ -165,15 +163,11 @@ void ArmLaw::step(const double *q, const double *dq, const double *wrenches, dou
   if (check.fast) return fault(Reason::speed_range, dt, out);
   if (feedback && supervisor_.frozen(wrenches, 12)) return fault(Reason::force_frozen, dt, out);
 
-  if (alpha_ != settings_.alpha) {  // a set_alpha ramp, on normal periods
-    const double move = alpha_rate_ * dt;
-    alpha_ = settings_.alpha > alpha_ ? std::min(settings_.alpha, alpha_ + move)
-                                      : std::max(settings_.alpha, alpha_ - move);
-  }
+  alpha_.advance(dt);  // a set_alpha ramp, on normal periods
   // J's torque and, for bc, J(6) of the wrenches, from one pass of the kinematics.
   arm_and_cuff_torque(model_, data_, q, wrenches, target_.data(),
                       feedback ? carried_.data() : nullptr);
-  for (double &v : target_) v *= alpha_;
+  for (double &v : target_) v *= alpha_.now();
   bool wanted_finite = true;
   if (feedback) {
     for (double &v : carried_) v = -v;  // the torques that carry the measured load

@@ -159,7 +159,7 @@ ForceLaw::ForceLaw(const RobotCompensation &robot, const SupportModel *support,
     acceleration_ = SmoothDerivative(feedforward_.ffdyn_cutoff_hz);
     target_rate_ = SmoothDerivative(feedforward_.ffdyn_cutoff_hz);
   }
-  alpha_ = settings.alpha;
+  alpha_ = AlphaRamp(settings.alpha);
   reset();
 }
 
@@ -180,8 +180,7 @@ void ForceLaw::set_settings(const LawSettings &settings) {
   const bool new_alpha = settings.alpha != settings_.alpha;
   apply(settings);
   if (new_alpha) {
-    alpha_ = settings.alpha;
-    alpha_rate_ = 0.0;
+    alpha_.set(settings.alpha, 0.0);
   }
 }
 
@@ -191,8 +190,7 @@ void ForceLaw::set_alpha(double alpha, double ramp_s) {
   require(std::isfinite(ramp_s) && ramp_s >= 0, "set_alpha", "ramp_s", ramp_s,
           "a finite duration >= 0 [s]");
   settings_.alpha = alpha;
-  alpha_rate_ = ramp_s > 0 ? std::fabs(alpha - alpha_) / ramp_s : 0.0;
-  if (ramp_s == 0) alpha_ = alpha;
+  alpha_.set(alpha, ramp_s);
 }
 
 void ForceLaw::reset() noexcept {
@@ -211,7 +209,7 @@ void ForceLaw::reset_bumpless() noexcept {
 }
 
 double ForceLaw::target_force(double q) const noexcept {
-  return has_support_ ? alpha_ * support_.force(q) : 0.0;
+  return has_support_ ? alpha_.now() * support_.force(q) : 0.0;
 }
 
 double ForceLaw::fallback_target(double q, double dq) const noexcept {
@@ -252,11 +250,7 @@ double ForceLaw::step(double q, double dq, double F, double dt) noexcept {
   if (check.fast) return fault(Reason::speed_range, q, dq, dt);
   if (supervisor_.frozen(&F, 1)) return fault(Reason::force_frozen, q, dq, dt);
 
-  if (alpha_ != settings_.alpha) {  // a set_alpha ramp, on normal periods
-    const double move = alpha_rate_ * dt;
-    alpha_ = settings_.alpha > alpha_ ? std::min(settings_.alpha, alpha_ + move)
-                                      : std::max(settings_.alpha, alpha_ - move);
-  }
+  alpha_.advance(dt);  // a set_alpha ramp, on normal periods
   if (settings_.partial) {
     // Hysteresis on the measured speed (the acceleration is too noisy to use, V): down below
     // -v, back up above -v/2; then a first-order lag towards the wanted share.

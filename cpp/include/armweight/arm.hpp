@@ -192,7 +192,7 @@ class ArmLaw {
   int nq() const noexcept { return nq_; }
   const ArmModel &model() const noexcept { return model_; }
   const ArmLawSettings &settings() const noexcept { return settings_; }
-  double alpha() const noexcept { return alpha_; }
+  double alpha() const noexcept { return alpha_.now(); }
   const Supervisor &supervisor() const noexcept { return supervisor_; }
   Mode mode() const noexcept { return supervisor_.mode(); }
   Reason reason() const noexcept { return supervisor_.reason(); }
@@ -210,7 +210,7 @@ class ArmLaw {
   ArmLawSettings settings_;
   Supervisor supervisor_;
   int nq_ = 0;
-  double alpha_ = 1.0, alpha_rate_ = 0.0;
+  AlphaRamp alpha_;  // applied now, towards settings_.alpha
   std::vector<double> target_, carried_, integral_, wanted_, scratch_;
 };
 

@@ -166,7 +166,7 @@ class ForceLaw {
   //! share).
   double target_force(double q) const noexcept;
   //! The support level applied now (moving during a set_alpha ramp).
-  double alpha() const noexcept { return alpha_; }
+  double alpha() const noexcept { return alpha_.now(); }
   //! The share of the target the partial support applies now (1 without partial support).
   double share() const noexcept { return share_; }
 
@@ -200,8 +200,7 @@ class ForceLaw {
   // State.
   double integral_ = 0.0;
   double last_target_ = 0.0;
-  double alpha_ = 1.0;       // applied now
-  double alpha_rate_ = 0.0;  // of the ramp towards settings_.alpha [1/s]
+  AlphaRamp alpha_;  // applied now, towards settings_.alpha
   double share_ = 1.0;
   bool moving_down_ = false;
   SmoothDerivative acceleration_;  // of dq (FFDYN)

@@ -11,7 +11,9 @@
 #ifndef ARMWEIGHT_SUPERVISOR_HPP
 #define ARMWEIGHT_SUPERVISOR_HPP
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <string>
 
 namespace armweight {
@@ -138,6 +140,29 @@ class Supervisor {
   Mode mode_ = Mode::normal;
   Reason reason_ = Reason::none;
   bool saturated_ = false;
+};
+
+//! A support level alpha that moves linearly to its goal on normal periods: set_alpha's ramp,
+//! one implementation for every law. Allocates nothing, throws nothing.
+class AlphaRamp {
+ public:
+  explicit AlphaRamp(double alpha = 1.0) noexcept : now_(alpha), goal_(alpha) {}
+  //! Aim at goal, reached after ramp_s [s] of advance() (0: at once).
+  void set(double goal, double ramp_s) noexcept {
+    goal_ = goal;
+    rate_ = ramp_s > 0 ? std::fabs(goal - now_) / ramp_s : 0.0;
+    if (ramp_s == 0) now_ = goal;
+  }
+  //! One normal period of dt [s] along the ramp.
+  void advance(double dt) noexcept {
+    if (now_ == goal_) return;
+    const double move = rate_ * dt;
+    now_ = goal_ > now_ ? std::min(goal_, now_ + move) : std::max(goal_, now_ - move);
+  }
+  double now() const noexcept { return now_; }
+
+ private:
+  double now_, goal_, rate_ = 0.0;  // [-], [-], [1/s]
 };
 
 //! The shortest text that reads back as value ("nan", "inf" for those).
