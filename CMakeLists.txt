@@ -66,8 +66,8 @@ endif()
 add_subdirectory(cpp)
 
 # The simulator's closed loop (armweight.sim) over MuJoCo's C API.
-add_library(armweight_sim STATIC cpp/src/sim.cpp)
-target_link_libraries(armweight_sim PUBLIC armweight_arm_core mujoco::mujoco)
+add_library(armweight_sim STATIC cpp/src/sim.cpp cpp/src/device_link.cpp)
+target_link_libraries(armweight_sim PUBLIC armweight_arm_core armweight_host_core mujoco::mujoco)
 target_compile_options(armweight_sim PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
 
 if(ARMWEIGHT_PYTHON)
@@ -76,8 +76,10 @@ if(ARMWEIGHT_PYTHON)
     COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
     OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
   find_package(nanobind CONFIG REQUIRED)
-  nanobind_add_module(_core NB_STATIC cpp/python/bindings.cpp cpp/python/sim_bindings.cpp)
-  target_link_libraries(_core PRIVATE armweight_law_core armweight_arm_core armweight_sim)
+  nanobind_add_module(_core NB_STATIC cpp/python/bindings.cpp cpp/python/sim_bindings.cpp
+                      cpp/python/host_bindings.cpp)
+  target_link_libraries(_core PRIVATE armweight_law_core armweight_arm_core armweight_host_core
+                                    armweight_sim)
   # nanobind's own headers are not -Wshadow/-Wconversion clean: the strict set is for our code.
   target_compile_options(_core PRIVATE -Wall -Wextra -Werror)
   # At run time Pinocchio's and MuJoCo's libraries are those of the installed `pin` and `mujoco`
@@ -107,6 +109,9 @@ if(ARMWEIGHT_TESTS)
   add_executable(test_sim cpp/tests/test_sim.cpp)
   target_link_libraries(test_sim PRIVATE armweight_sim)
   target_compile_options(test_sim PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
+  add_executable(test_host cpp/tests/test_host.cpp)
+  target_link_libraries(test_host PRIVATE armweight_host_core)
+  target_compile_options(test_host PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
   add_executable(test_abi cpp/tests/test_abi.c)
   target_link_libraries(test_abi PRIVATE armweight armweight_arm m)
   set_target_properties(test_abi PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)

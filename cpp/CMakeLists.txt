@@ -49,6 +49,10 @@ set(ARMWEIGHT_LAW_SOURCES
 set(ARMWEIGHT_ARM_SOURCES
     src/arm.cpp
     src/arm_law.cpp)
+# The session host and the UDP device protocol (POSIX: threads, sockets, clock_nanosleep).
+set(ARMWEIGHT_HOST_SOURCES
+    src/host.cpp
+    src/udp.cpp)
 
 set(ARMWEIGHT_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
 set(ARMWEIGHT_SANITIZERS)
@@ -117,6 +121,13 @@ target_link_libraries(armweight_law_core PRIVATE armweight_json)
 target_compile_definitions(armweight_law_core PRIVATE ARMWEIGHT_VERSION="${PROJECT_VERSION}")
 target_compile_options(armweight_law_core PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
 target_link_options(armweight_law_core PUBLIC ${ARMWEIGHT_SANITIZERS})
+
+find_package(Threads REQUIRED)
+add_library(armweight_host_core STATIC ${ARMWEIGHT_HOST_SOURCES})
+target_include_directories(armweight_host_core PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>")
+target_link_libraries(armweight_host_core PUBLIC Threads::Threads ${CMAKE_DL_LIBS})
+target_compile_options(armweight_host_core PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
+target_link_options(armweight_host_core PUBLIC ${ARMWEIGHT_SANITIZERS})
 
 if(ARMWEIGHT_HAS_ARM)
   add_library(armweight_arm_core STATIC ${ARMWEIGHT_ARM_SOURCES})

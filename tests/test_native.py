@@ -55,6 +55,17 @@ def sanitized(tmp_path_factory):
     return build
 
 
+def test_the_session_host_under_the_sanitizers(sanitized):
+    # cpp/tests/test_host.cpp: the host's real-time thread over an in-process pendulum (a
+    # protocol to its end, the watchdog, the emergency stop, a restarted device, the joint
+    # range, a NaN torque, a stop request), each run counted by the allocator; the ring across
+    # two threads; the UDP codec against the CRC-32 check value and every kind of bad datagram.
+    result = _run([str(sanitized / "test_host")])
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert " 0 failures" in result.stdout
+    assert "runtime error" not in result.stderr
+
+
 def test_the_core_replays_the_reference_under_the_sanitizers(sanitized):
     urdf = ROOT / "src" / "armweight" / "data" / "armin5.urdf"
     result = _run([str(sanitized / "test_law"), str(VECTORS), str(urdf), "ua_cuff", "fa_cuff"])

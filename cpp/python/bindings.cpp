@@ -217,7 +217,8 @@ void bind_structs(nb::module_ &m) {
 
 }  // namespace
 
-void bind_sim(nb::module_ &m);  // sim_bindings.cpp
+void bind_sim(nb::module_ &m);   // sim_bindings.cpp
+void bind_host(nb::module_ &m);  // host_bindings.cpp
 
 NB_MODULE(_core, m) {
   m.doc() = "The native core of armweight: weight models, V(14) and the laws of V section 2.2.";
@@ -429,4 +430,5 @@ NB_MODULE(_core, m) {
       .def_prop_ro("has_support", &ForceLaw::has_support, "A weight model is tracked.")
       .def_prop_ro("has_feedforward", &ForceLaw::has_feedforward, "Feedforward terms are added.");
   bind_sim(m);
+  bind_host(m);
 }

@@ -22,6 +22,7 @@
 #include <mujoco/mujoco.h>
 
 #include "arm_binding.hpp"
+#include "controllers.hpp"
 #include "armweight/law.hpp"
 #include "armweight/sim.hpp"
 
@@ -356,6 +357,26 @@ nb::dict sections(const sim::Layout &l) {
 }
 
 }  // namespace
+
+armweight::Controller *native_controller(nb::handle law,
+                                         std::unique_ptr<armweight::Controller> &owned) {
+  if (nb::isinstance<armweight::ForceLaw>(law)) {
+    owned = std::make_unique<sim::ForceLawRef>(*nb::cast<armweight::ForceLaw *>(law));
+    return owned.get();
+  }
+  if (nb::isinstance<PyArmController>(law)) {
+    PyArmController *arm = nb::cast<PyArmController *>(law);
+    if (arm->python) {
+      throw nb::type_error("the session host runs native controllers only: give the arm "
+                           "controller a native support (an ArmModel or an ArmLaw)");
+    }
+    return &arm->controller;
+  }
+  if (nb::isinstance<sim::Law>(law)) return nb::cast<sim::Law *>(law);
+  throw nb::type_error("the session host runs native controllers only (a law from "
+                       "armweight.control.make_law, a position mode, an arm controller), not a "
+                       "law written in Python");
+}
 
 void bind_sim(nb::module_ &m) {
   nb::exception<MujocoError>(m, "MujocoError", PyExc_RuntimeError);

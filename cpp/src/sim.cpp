@@ -43,7 +43,6 @@ std::size_t size_of(int n) noexcept { return static_cast<std::size_t>(n); }
 
 }  // namespace
 
-double Law::force_target() const noexcept { return kNaN; }
 
 // --- Plants ----------------------------------------------------------------------------------
 
@@ -217,6 +216,8 @@ PositionLaw::PositionLaw(const RobotCompensation &compensation, double kp, doubl
           "position law: kp, kd and ki must be finite");
   require(std::isfinite(integral_limit) && integral_limit >= 0.0,
           "position law: the integral limit must be finite and >= 0");
+  q_ref_.reserve(2);
+  dq_ref_.reserve(2);
   hold(0.0);
 }
 
@@ -231,6 +232,19 @@ void PositionLaw::follow(const double *q_ref, const double *dq_ref, std::size_t 
     dq_ref_.assign(n, 0.0);
   }
   index_ = 0;
+}
+
+bool PositionLaw::set_reference(const double *q_ref, const double *dq_ref) noexcept {
+  // Two samples, as a follow() of one step and its end: this step tracks (q_ref, dq_ref), a
+  // following step without a new reference holds q_ref at rest. The constructor reserved
+  // them: this allocates nothing.
+  q_ref_.resize(2);
+  dq_ref_.resize(2);
+  q_ref_[0] = q_ref_[1] = q_ref[0];
+  dq_ref_[0] = dq_ref != nullptr ? dq_ref[0] : 0.0;
+  dq_ref_[1] = 0.0;
+  index_ = 0;
+  return true;
 }
 
 void PositionLaw::step(const double *q_in, const double *dq_in, const double *, double dt,
@@ -280,6 +294,12 @@ void ArmController::hand_over(double blend_s) noexcept {
 
 void ArmController::set_target(const double *q) noexcept {
   for (std::size_t j = 0; j < size_of(nq_); ++j) target_[j] = q[j];
+}
+
+bool ArmController::set_reference(const double *q_ref, const double *) noexcept {
+  path_rows_ = path_index_ = 0;
+  set_target(q_ref);
+  return true;
 }
 
 void ArmController::follow(const double *path, std::size_t n) {

@@ -45,7 +45,7 @@ extern "C" {
 #define AW_DEVICE_MAX_FORCES 12
 #define AW_STATE_MAGIC 0x54535741u   /* "AWST" as little-endian bytes */
 #define AW_COMMAND_MAGIC 0x4d435741u /* "AWCM" */
-#define AW_STATE_PACKET_SIZE 280
+#define AW_STATE_PACKET_SIZE 344
 #define AW_COMMAND_PACKET_SIZE 120
 
 /* The state's status bits. */
@@ -87,8 +87,9 @@ typedef struct aw_state_packet {
     double q[AW_DEVICE_MAX_JOINTS];      /*  48: joint angles [rad] */
     double dq[AW_DEVICE_MAX_JOINTS];     /* 112: joint rates [rad/s] */
     double force[AW_DEVICE_MAX_FORCES];  /* 176: force channels [N] or cuff wrenches [N, N m] */
-    uint32_t crc32;          /* 272: CRC-32 of bytes [0, 272) */
-    uint32_t reserved2;      /* 276: 0 */
+    double tau[AW_DEVICE_MAX_JOINTS];    /* 272: the motor torques applied now [N m] */
+    uint32_t crc32;          /* 336: CRC-32 of bytes [0, 336) */
+    uint32_t reserved2;      /* 340: 0 */
 } aw_state_packet;
 
 /* Host -> device, AW_COMMAND_PACKET_SIZE bytes. */
@@ -135,6 +136,7 @@ typedef struct aw_device_state {
     double q[AW_DEVICE_MAX_JOINTS];
     double dq[AW_DEVICE_MAX_JOINTS];
     double force[AW_DEVICE_MAX_FORCES];
+    double tau[AW_DEVICE_MAX_JOINTS];  /* applied motor torques [N m] */
 } aw_device_state;
 
 /* One command, as the host hands it to a driver. */
@@ -160,6 +162,7 @@ typedef struct aw_driver_counters {
     uint64_t dropped_corrupt; /* CRC mismatch, or values out of their type's range */
     uint64_t dropped_stale;   /* a sequence not newer than the last accepted one */
     uint64_t send_errors;
+    uint64_t dropped_foreign; /* from another address than the device's */
 } aw_driver_counters;
 
 typedef struct aw_driver {

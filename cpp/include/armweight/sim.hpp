@@ -29,12 +29,15 @@
 #include <vector>
 
 #include "armweight/arm.hpp"
+#include "armweight/controller.hpp"
 #include "armweight/law.hpp"
 
 struct mjModel_;
 struct mjData_;
 
 namespace armweight::sim {
+
+using armweight::Controller;
 
 // --- What the loop drives --------------------------------------------------------------------
 
@@ -178,27 +181,8 @@ struct Measurement {
 
 // --- Laws ------------------------------------------------------------------------------------
 
-//! What the loop runs each period: a law of the device's joints.
-class Law {
- public:
-  virtual ~Law() = default;
-  //! Joints the law drives (the plant's shape().joints).
-  virtual int joints() const noexcept = 0;
-  //! Force channels it reads (at most the plant's shape().forces).
-  virtual int forces() const noexcept { return 0; }
-  //! Motor torques [N m] from the measured q [rad], dq [rad/s], force channels, period dt [s].
-  virtual void step(const double *q, const double *dq, const double *force, double dt,
-                    double *tau) noexcept = 0;
-  virtual void reset() noexcept {}
-  //! 0 normal, 1 holding, 2 fallback (ForceLaw's modes); 0 for laws without modes.
-  virtual int mode() const noexcept { return 0; }
-  //! The law clipped its torque in the last step.
-  virtual bool saturated() const noexcept { return false; }
-  //! The law's target force F^ of the last step [N]; NaN for laws without one.
-  virtual double force_target() const noexcept;
-  //! The host asked the loop to stop (a callback failed); the loop ends the stretch.
-  virtual bool failed() const noexcept { return false; }
-};
+//! What the loop runs each period: a law of the device's joints (armweight/controller.hpp).
+using Law = Controller;
 
 //! A native ForceLaw (V) driving a 1-DoF device (borrowed: the caller keeps it alive).
 class ForceLawRef final : public Law {
@@ -232,6 +216,9 @@ class PositionLaw final : public Law {
   void hold(double target);
   //! Track q_ref [rad] and dq_ref [rad/s] (copied; not on the real-time path).
   void follow(const double *q_ref, const double *dq_ref, std::size_t n);
+  //! The reference of the next step only (the session host's, once per period); a following
+  //! step without a new reference holds it with dq_ref = 0.
+  bool set_reference(const double *q_ref, const double *dq_ref) noexcept override;
   int joints() const noexcept override { return 1; }
   void step(const double *q, const double *dq, const double *force, double dt,
             double *tau) noexcept override;
@@ -324,6 +311,9 @@ class ArmController final : public Law {
   void hand_over(double blend_s) noexcept;
   //! The position mode's target [rad] (nq values).
   void set_target(const double *q) noexcept;
+  //! The session host's reference of the next step: the target q_ref (ends a follow()); the
+  //! PID damps towards rest, so dq_ref is not used.
+  bool set_reference(const double *q_ref, const double *dq_ref) noexcept override;
   const std::vector<double> &target() const noexcept { return target_; }
   //! Targets for the next periods, n x nq, one row per period (copied; not on the real-time
   //! path); the last row stays the target afterwards.

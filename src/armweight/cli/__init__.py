@@ -26,6 +26,10 @@ Tables and report
 analyze            -- the tidy tables of both papers' figures and statistics
 report             -- one self-contained HTML page from those tables
 
+Sessions on a device
+--------------------
+device serve       -- a virtual device in real time behind the UDP device protocol
+
 The study
 ---------
 study              -- both papers' experiments on virtual participants, and one report
@@ -44,6 +48,7 @@ import warnings
 
 from armweight.cli import (
     analyze,
+    device,
     identify,
     identify_arm,
     identify_robot,
@@ -61,6 +66,7 @@ __all__ = ["main"]
 
 _COMMANDS = (
     analyze,
+    device,
     identify,
     identify_arm,
     identify_robot,

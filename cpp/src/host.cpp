@@ -1,0 +1,604 @@
+// The session host's real-time loop (armweight/host.hpp).
+#include "armweight/host.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+
+namespace armweight::host {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr std::int64_t kNs = 1000000000;
+// IDLE commands sent after the loop ends, so that a device that loses one still sees zero.
+constexpr int kFinalIdle = 5;
+// Histogram bins: 1 us each, up to 50 ms.
+constexpr std::size_t kBins = 50000;
+
+std::int64_t now_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * kNs + ts.tv_nsec;
+}
+
+void sleep_until(std::int64_t deadline_ns) noexcept {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(deadline_ns / kNs);
+  ts.tv_nsec = static_cast<long>(deadline_ns % kNs);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+void require(bool condition, const char *message) {
+  if (!condition) throw std::invalid_argument(message);
+}
+
+bool finite_state(const aw_device_state &s) noexcept {
+  if (!std::isfinite(s.device_time_s)) return false;
+  for (int j = 0; j < s.joints; ++j) {
+    if (!std::isfinite(s.q[j]) || !std::isfinite(s.dq[j]) || !std::isfinite(s.tau[j])) {
+      return false;
+    }
+  }
+  for (int c = 0; c < s.forces; ++c) {
+    if (!std::isfinite(s.force[c])) return false;
+  }
+  return true;
+}
+
+// V's minimum-jerk move (armweight.sim.synthetic.minimum_jerk, as simulate_calibration's moves
+// sample it): s = (k + 1) / n for period k of n.
+void minimum_jerk(double from, double to, double s, double duration_s, double &q,
+                  double &dq) noexcept {
+  const double s3 = s * s * s;
+  q = from + (to - from) * (10.0 * s3 - 15.0 * s3 * s + 6.0 * s3 * s * s);
+  dq = (to - from) * 30.0 * s * s * (1.0 - s) * (1.0 - s) / duration_s;
+}
+
+}  // namespace
+
+const char *reason_name(Reason reason) noexcept {
+  switch (reason) {
+    case Reason::running: return "running";
+    case Reason::completed: return "completed";
+    case Reason::stop_requested: return "stop_requested";
+    case Reason::watchdog: return "watchdog";
+    case Reason::emergency_stop: return "emergency_stop";
+    case Reason::device_fault: return "device_fault";
+    case Reason::device_restarted: return "device_restarted";
+    case Reason::joint_range: return "joint_range";
+    case Reason::bad_torque: return "bad_torque";
+    case Reason::driver_error: return "driver_error";
+    case Reason::no_device: return "no_device";
+    case Reason::device_mismatch: return "device_mismatch";
+  }
+  return "unknown";
+}
+
+Layout make_layout(int joints, int forces) noexcept {
+  Layout l;
+  int at = 0;
+  auto take = [&at](Section &s, int size) {
+    s.offset = at;
+    s.size = size;
+    at += size;
+  };
+  take(l.t, 1);
+  take(l.device_time, 1);
+  take(l.state_sequence, 1);
+  take(l.fresh, 1);
+  take(l.status, 1);
+  take(l.q, joints);
+  take(l.dq, joints);
+  take(l.force, forces);
+  take(l.tau_motor, joints);
+  take(l.tau, joints);
+  take(l.q_ref, joints);
+  take(l.law_mode, 1);
+  take(l.saturated, 1);
+  take(l.force_target, 1);
+  take(l.segment, 1);
+  take(l.pose, 1);
+  take(l.movement, 1);
+  take(l.target, 1);
+  take(l.cue, 1);
+  take(l.phase, 1);
+  take(l.ramp, 1);
+  take(l.latency, 1);
+  take(l.period, 1);
+  take(l.work, 1);
+  l.columns = at;
+  return l;
+}
+
+// --- Ring ------------------------------------------------------------------------------------
+
+Ring::Ring(std::size_t rows, std::size_t width) : rows_(rows), width_(width) {
+  require(rows >= 16 && width >= 1, "host: the ring needs at least 16 rows of one value");
+  data_.assign(rows * width, 0.0);
+}
+
+bool Ring::push(const double *row) noexcept {
+  const std::uint64_t head = head_.load(std::memory_order_relaxed);
+  if (head - tail_.load(std::memory_order_acquire) >= rows_) return false;
+  std::memcpy(&data_[(head % rows_) * width_], row, width_ * sizeof(double));
+  head_.store(head + 1, std::memory_order_release);
+  return true;
+}
+
+std::size_t Ring::pop(double *out, std::size_t max_rows) noexcept {
+  const std::uint64_t tail = tail_.load(std::memory_order_relaxed);
+  const std::uint64_t available = head_.load(std::memory_order_acquire) - tail;
+  const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(available, max_rows));
+  for (std::size_t k = 0; k < n; ++k) {
+    std::memcpy(out + k * width_, &data_[((tail + k) % rows_) * width_], width_ * sizeof(double));
+  }
+  tail_.store(tail + n, std::memory_order_release);
+  return n;
+}
+
+// --- Histogram -------------------------------------------------------------------------------
+
+Histogram::Histogram() : bins_(kBins, 0) {}
+
+void Histogram::add(double seconds) noexcept {
+  if (!(seconds >= 0.0)) return;
+  const double us = seconds * 1e6;
+  const std::size_t bin = us >= static_cast<double>(kBins - 1)
+                              ? kBins - 1
+                              : static_cast<std::size_t>(us);
+  ++bins_[bin];
+  ++count_;
+  max_ = std::max(max_, seconds);
+}
+
+double Histogram::quantile(double q) const noexcept {
+  if (count_ == 0) return kNaN;
+  const double rank = q * static_cast<double>(count_);
+  std::uint64_t seen = 0;
+  for (std::size_t b = 0; b < kBins; ++b) {
+    seen += bins_[b];
+    if (static_cast<double>(seen) >= rank && seen > 0) {
+      return std::min(static_cast<double>(b + 1) * 1e-6, max_);
+    }
+  }
+  return max_;
+}
+
+// --- Host ------------------------------------------------------------------------------------
+
+Host::Host(const aw_driver &driver, void *device, const HostSettings &settings,
+           std::vector<Controller *> controllers, std::vector<Segment> schedule,
+           std::vector<double> table)
+    : driver_(driver),
+      device_(device),
+      settings_(settings),
+      controllers_(std::move(controllers)),
+      schedule_(std::move(schedule)),
+      table_(std::move(table)),
+      layout_(make_layout(settings.joints, settings.forces)),
+      ring_(settings.ring_rows, static_cast<std::size_t>(layout_.columns)) {
+  const HostSettings &s = settings_;
+  require(driver_.struct_size >= sizeof(aw_driver) && driver_.read_state != nullptr &&
+              driver_.write_command != nullptr,
+          "host: the driver must fill struct_size, read_state and write_command");
+  require(device_ != nullptr, "host: the driver did not open a device");
+  require(driver_.clock == AW_CLOCK_HOST || driver_.clock == AW_CLOCK_DEVICE,
+          "host: the driver's clock must be AW_CLOCK_HOST or AW_CLOCK_DEVICE");
+  require(std::isfinite(s.period_s) && s.period_s >= 1e-4 && s.period_s <= 0.1,
+          "host: period_s must be within [0.1 ms, 100 ms]");
+  require(s.joints >= 1 && s.joints <= kMaxJoints, "host: joints must be within [1, 8]");
+  require(s.forces >= 0 && s.forces <= kMaxForces, "host: forces must be within [0, 12]");
+  for (int j = 0; j < s.joints; ++j) {
+    require(std::isfinite(s.torque_limit[j]) && s.torque_limit[j] > 0.0,
+            "host: each torque_limit must be finite and > 0 N m");
+    require(std::isfinite(s.q_min[j]) && std::isfinite(s.q_max[j]) && s.q_min[j] < s.q_max[j],
+            "host: each joint needs a finite range with q_min < q_max");
+  }
+  require(std::isfinite(s.range_margin_rad) && s.range_margin_rad >= 0.0,
+          "host: range_margin_rad must be finite and >= 0");
+  require(s.watchdog_periods >= 1, "host: watchdog_periods must be >= 1");
+  require(std::isfinite(s.ramp_in_s) && s.ramp_in_s >= 0.0 && std::isfinite(s.ramp_out_s) &&
+              s.ramp_out_s >= 0.0,
+          "host: ramp_in_s and ramp_out_s must be finite and >= 0");
+  require(std::isfinite(s.wait_ratio) && s.wait_ratio >= 1.0, "host: wait_ratio must be >= 1");
+  require(std::isfinite(s.connect_timeout_s) && s.connect_timeout_s > 0.0,
+          "host: connect_timeout_s must be > 0");
+  require(s.priority >= 0 && s.priority <= 99, "host: priority must be within [0, 99]");
+  require(!schedule_.empty(), "host: the schedule has no segment");
+  for (Controller *c : controllers_) {
+    require(c != nullptr, "host: a controller is missing");
+    require(c->joints() == s.joints, "host: a controller is for another number of joints");
+    require(c->forces() <= s.forces, "host: a controller reads more force channels than the "
+                                     "device has");
+  }
+  const std::size_t width = 2 * static_cast<std::size_t>(s.joints);
+  for (const Segment &g : schedule_) {
+    require(g.periods >= 1, "host: a segment must last at least one period");
+    require(g.controller >= -1 && g.controller < static_cast<int>(controllers_.size()),
+            "host: a segment names a controller the host does not have");
+    require(std::isfinite(g.hand_over_s) && g.hand_over_s >= 0.0,
+            "host: hand_over_s must be finite and >= 0");
+    if (g.reference == Reference::table) {
+      require(g.table_row >= 0 && static_cast<std::size_t>(g.table_row + g.periods) * width <=
+                                      table_.size(),
+              "host: a table reference runs past the table");
+    }
+    for (int j = 0; j < s.joints; ++j) {
+      if (g.reference == Reference::hold || g.reference == Reference::move) {
+        require(std::isfinite(g.to[j]) && (g.from_current || std::isfinite(g.from[j])),
+                "host: a reference's angles must be finite");
+      }
+    }
+    total_periods_ += g.periods;
+  }
+  for (double v : table_) require(std::isfinite(v), "host: the reference table must be finite");
+  row_.assign(static_cast<std::size_t>(layout_.columns), 0.0);
+}
+
+Host::~Host() {
+  if (thread_.joinable()) {
+    request_stop();
+    thread_.join();
+  }
+}
+
+void Host::start() {
+  if (started_) throw std::logic_error("host: start() was already called");
+  started_ = true;
+  if (settings_.lock_memory) {
+    locked_ = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+    if (!locked_) lock_error_ = errno;
+  }
+  thread_ = std::thread([this] { run(); });
+  if (settings_.priority > 0) {
+    sched_param param{};
+    param.sched_priority = settings_.priority;
+    fifo_error_ = pthread_setschedparam(thread_.native_handle(), SCHED_FIFO, &param);
+    fifo_ = fifo_error_ == 0;
+  }
+}
+
+void Host::join() {
+  if (thread_.joinable()) thread_.join();
+}
+
+std::string Host::notes() const {
+  std::string out;
+  if (settings_.priority > 0 && !fifo_) {
+    out += std::string("SCHED_FIFO refused (") + std::strerror(fifo_error_) +
+           "): the loop runs at normal priority; grant rtprio (limits.conf) or CAP_SYS_NICE "
+           "for real-time scheduling\n";
+  }
+  if (settings_.lock_memory && !locked_) {
+    out += std::string("mlockall refused (") + std::strerror(lock_error_) +
+           "): memory may page; raise RLIMIT_MEMLOCK (ulimit -l) to lock it\n";
+  }
+  return out;
+}
+
+void Host::fault(Reason reason) noexcept {
+  if (ramping_out_) return;
+  ramping_out_ = true;
+  pending_reason_ = reason;
+  ramp_step_ = settings_.ramp_out_s > 0.0 ? -settings_.period_s / settings_.ramp_out_s : -1.0;
+}
+
+void Host::send(int mode, const double *tau, std::uint64_t state_sequence,
+                double now_s) noexcept {
+  command_.boot_id = boot_id_;
+  command_.mode = mode;
+  command_.joints = settings_.joints;
+  command_.sequence = ++command_sequence_;
+  command_.state_sequence = state_sequence;
+  command_.host_time_s = now_s;
+  for (int j = 0; j < kMaxJoints; ++j) {
+    command_.tau[j] = (mode == AW_COMMAND_TORQUE && j < settings_.joints) ? tau[j] : 0.0;
+  }
+  driver_.write_command(device_, &command_);
+}
+
+void Host::finish_idle(std::uint64_t state_sequence, double now_s) noexcept {
+  const Joints zero{};
+  command_.cue = AW_CUE_NONE;
+  for (int k = 0; k < kFinalIdle; ++k) {
+    send(AW_COMMAND_IDLE, zero.data(), state_sequence, now_s);
+    if (k + 1 < kFinalIdle) {
+      sleep_until(now_ns() + static_cast<std::int64_t>(settings_.period_s * 1e9));
+    }
+  }
+}
+
+bool Host::connect(std::int64_t start_ns) noexcept {
+  const Joints zero{};
+  const auto period_ns = static_cast<std::int64_t>(settings_.period_s * 1e9);
+  const std::int64_t give_up = start_ns + static_cast<std::int64_t>(settings_.connect_timeout_s * 1e9);
+  command_.cue = AW_CUE_NONE;
+  while (now_ns() < give_up) {
+    if (stop_requested_.load(std::memory_order_relaxed)) {
+      reason_.store(static_cast<int>(Reason::stop_requested));
+      return false;
+    }
+    send(AW_COMMAND_IDLE, zero.data(), 0, 0.0);  // hello: boot_id 0, no torque
+    const int rc = driver_.read_state(device_, &state_, period_ns);
+    if (rc == AW_DRIVER_ERROR) {
+      reason_.store(static_cast<int>(Reason::driver_error));
+      return false;
+    }
+    if (rc != AW_DRIVER_OK || !finite_state(state_) || state_.boot_id == 0) continue;
+    if (state_.joints != settings_.joints || state_.forces != settings_.forces) {
+      reason_.store(static_cast<int>(Reason::device_mismatch));
+      return false;
+    }
+    boot_id_ = state_.boot_id;
+    return true;
+  }
+  reason_.store(static_cast<int>(Reason::no_device));
+  return false;
+}
+
+void Host::reference(const Segment &s, std::int64_t k, double *q_ref,
+                     double *dq_ref) const noexcept {
+  const int J = settings_.joints;
+  switch (s.reference) {
+    case Reference::hold:
+      for (int j = 0; j < J; ++j) {
+        q_ref[j] = s.to[j];
+        dq_ref[j] = 0.0;
+      }
+      break;
+    case Reference::move: {
+      const double n = static_cast<double>(s.periods);
+      const double progress = static_cast<double>(k + 1) / n;
+      for (int j = 0; j < J; ++j) {
+        minimum_jerk(from_[j], s.to[j], progress, n * settings_.period_s, q_ref[j], dq_ref[j]);
+      }
+      break;
+    }
+    case Reference::table: {
+      const double *r = &table_[static_cast<std::size_t>(s.table_row + k) * 2 * J];
+      for (int j = 0; j < J; ++j) {
+        q_ref[j] = r[j];
+        dq_ref[j] = r[J + j];
+      }
+      break;
+    }
+    case Reference::none:
+      for (int j = 0; j < J; ++j) q_ref[j] = dq_ref[j] = kNaN;
+      break;
+  }
+}
+
+void Host::begin_segment(std::size_t index, const aw_device_state &state) noexcept {
+  const Segment &s = schedule_[index];
+  const int J = settings_.joints;
+  for (int j = 0; j < J; ++j) from_[j] = s.from_current ? state.q[j] : s.from[j];
+  const int previous = index == 0 ? -1 : schedule_[index - 1].controller;
+  if (s.controller != previous && s.controller >= 0) controllers_[s.controller]->reset();
+  previous_controller_ = previous;
+  blend_periods_ = (s.controller != previous && previous >= 0 && s.hand_over_s > 0.0)
+                       ? std::max<std::int64_t>(1, std::llround(s.hand_over_s / settings_.period_s))
+                       : 0;
+  segment_.store(static_cast<std::int64_t>(index), std::memory_order_relaxed);
+}
+
+void Host::run() noexcept {
+  // Touch the stack the loop will use, so that it is resident before the first period.
+  {
+    volatile char stack[64 * 1024];
+    for (std::size_t k = 0; k < sizeof stack; k += 4096) stack[k] = 0;
+  }
+  const HostSettings &S = settings_;
+  const int J = S.joints, F = S.forces;
+  const auto period_ns = static_cast<std::int64_t>(S.period_s * 1e9);
+  const auto wait_ns = static_cast<std::int64_t>(S.wait_ratio * S.period_s * 1e9);
+  const bool device_clocked = driver_.clock == AW_CLOCK_DEVICE;
+  const Layout &L = layout_;
+
+  std::int64_t start = now_ns();
+  if (!connect(start)) {
+    finish_idle(0, 0.0);
+    finished_.store(true, std::memory_order_release);
+    return;
+  }
+  start = now_ns();
+  aw_device_state last = state_;
+  std::uint64_t last_sequence = state_.sequence;
+  ramp_ = 0.0;
+  ramp_step_ = S.ramp_in_s > 0.0 ? S.period_s / S.ramp_in_s : 1.0;
+  std::size_t index = 0;
+  std::int64_t k_in_segment = 0;
+  begin_segment(0, last);
+  std::int64_t deadline = start;
+  std::int64_t previous_wake = start;
+  std::uint64_t gap = 0;
+  bool fresh = true;  // the connecting state is the first period's
+  bool first = true;
+  double latency = kNaN;
+
+  for (;;) {
+    std::int64_t wake;
+    if (!first) {
+      int rc;
+      if (device_clocked) {
+        rc = driver_.read_state(device_, &state_, wait_ns);
+        wake = now_ns();
+        latency = kNaN;
+        deadline = wake;
+      } else {
+        deadline += period_ns;
+        sleep_until(deadline);
+        wake = now_ns();
+        latency = static_cast<double>(wake - deadline) * 1e-9;
+        rc = driver_.read_state(device_, &state_, 0);
+      }
+      if (rc == AW_DRIVER_ERROR) {
+        reason_.store(static_cast<int>(Reason::driver_error));
+        break;
+      }
+      fresh = false;
+      if (rc == AW_DRIVER_OK) {
+        if (state_.boot_id != boot_id_) {
+          reason_.store(static_cast<int>(Reason::device_restarted));
+          break;
+        }
+        if (state_.joints != J || state_.forces != F || !finite_state(state_)) {
+          ++counters_.invalid;
+        } else if (state_.sequence > last_sequence) {
+          counters_.lost += state_.sequence - last_sequence - 1;
+          last_sequence = state_.sequence;
+          last = state_;
+          fresh = true;
+        }
+      }
+    } else {
+      wake = start;
+      first = false;
+    }
+    const double now_s = static_cast<double>(wake - start) * 1e-9;
+    const double dt = static_cast<double>(wake - previous_wake) * 1e-9;
+    previous_wake = wake;
+    ++counters_.periods;
+
+    if (fresh) {
+      ++counters_.fresh;
+      gap = 0;
+      if (last.status & AW_STATUS_ESTOP) {
+        reason_.store(static_cast<int>(Reason::emergency_stop));
+        break;
+      }
+      if (last.status & AW_STATUS_FAULT) {
+        reason_.store(static_cast<int>(Reason::device_fault));
+        break;
+      }
+      if (last.status & AW_STATUS_TORQUE_OFF) ++counters_.torque_off;
+      for (int j = 0; j < J; ++j) {
+        if (last.q[j] < S.q_min[j] - S.range_margin_rad ||
+            last.q[j] > S.q_max[j] + S.range_margin_rad) {
+          fault(Reason::joint_range);
+        }
+      }
+    } else {
+      ++counters_.missed;
+      ++gap;
+      counters_.longest_gap = std::max(counters_.longest_gap, gap);
+      if (gap >= static_cast<std::uint64_t>(S.watchdog_periods)) fault(Reason::watchdog);
+    }
+    if (stop_requested_.load(std::memory_order_relaxed)) fault(Reason::stop_requested);
+
+    // The protocol: advance to the segment of this period (the last one runs on in a ramp-out).
+    if (k_in_segment >= schedule_[index].periods) {
+      if (index + 1 < schedule_.size()) {
+        ++index;
+        k_in_segment = 0;
+        begin_segment(index, last);
+      } else {
+        fault(Reason::completed);
+        k_in_segment = schedule_[index].periods - 1;
+      }
+    }
+    const Segment &seg = schedule_[index];
+    Controller *active = seg.controller >= 0 ? controllers_[seg.controller] : nullptr;
+
+    // The controller runs on fresh states; without one, the last torque is held (watchdog).
+    if (fresh) {
+      reference(seg, k_in_segment, q_ref_.data(), dq_ref_.data());
+      if (active != nullptr) {
+        if (seg.reference != Reference::none) active->set_reference(q_ref_.data(), dq_ref_.data());
+        active->step(last.q, last.dq, last.force, dt, tau_.data());
+      } else {
+        for (int j = 0; j < J; ++j) tau_[j] = 0.0;
+      }
+      if (k_in_segment < blend_periods_ && previous_controller_ >= 0) {
+        controllers_[previous_controller_]->step(last.q, last.dq, last.force, dt,
+                                                 tau_blend_.data());
+        const double b = static_cast<double>(k_in_segment + 1) /
+                         static_cast<double>(blend_periods_);
+        for (int j = 0; j < J; ++j) tau_[j] = b * tau_[j] + (1.0 - b) * tau_blend_[j];
+      }
+      bool finite = true;
+      for (int j = 0; j < J; ++j) finite = finite && std::isfinite(tau_[j]);
+      if (!finite) {
+        fault(Reason::bad_torque);
+        for (int j = 0; j < J; ++j) tau_[j] = held_[j];
+      }
+      for (int j = 0; j < J; ++j) held_[j] = tau_[j];
+    }
+    ++k_in_segment;
+
+    ramp_ = std::min(1.0, std::max(0.0, ramp_ + ramp_step_));
+    bool clamped = false;
+    Joints out{};
+    for (int j = 0; j < J; ++j) {
+      const double v = held_[j] * ramp_;
+      out[j] = std::min(S.torque_limit[j], std::max(-S.torque_limit[j], v));
+      clamped = clamped || out[j] != v;
+    }
+    if (clamped) ++counters_.clamped;
+    command_.cue = seg.cue;
+    send(AW_COMMAND_TORQUE, out.data(), last.sequence, now_s);
+
+    // The row: what the host saw and sent this period.
+    double *r = row_.data();
+    r[L.t.offset] = now_s;
+    r[L.device_time.offset] = last.device_time_s;
+    r[L.state_sequence.offset] = static_cast<double>(last.sequence);
+    r[L.fresh.offset] = fresh ? 1.0 : 0.0;
+    r[L.status.offset] = static_cast<double>(last.status);
+    for (int j = 0; j < J; ++j) {
+      r[L.q.offset + j] = last.q[j];
+      r[L.dq.offset + j] = last.dq[j];
+      r[L.tau_motor.offset + j] = last.tau[j];
+      r[L.tau.offset + j] = out[j];
+      r[L.q_ref.offset + j] = q_ref_[j];
+    }
+    for (int c = 0; c < F; ++c) r[L.force.offset + c] = last.force[c];
+    r[L.law_mode.offset] = active != nullptr ? active->mode() : 0;
+    r[L.saturated.offset] = (clamped || (active != nullptr && active->saturated())) ? 1.0 : 0.0;
+    r[L.force_target.offset] = active != nullptr ? active->force_target() : kNaN;
+    r[L.segment.offset] = static_cast<double>(index);
+    r[L.pose.offset] = seg.pose;
+    r[L.movement.offset] = seg.movement;
+    r[L.target.offset] = seg.target;
+    r[L.cue.offset] = seg.cue;
+    r[L.phase.offset] = seg.phase;
+    r[L.ramp.offset] = ramp_;
+    r[L.latency.offset] = latency;
+    r[L.period.offset] = dt;
+    const std::int64_t done = now_ns();
+    const double work = static_cast<double>(done - wake) * 1e-9;
+    r[L.work.offset] = work;
+    if (!ring_.push(r)) ++counters_.ring_overflows;
+    if (counters_.periods > 1) period_.add(dt);
+    if (latency == latency) latency_.add(latency);
+    work_.add(work);
+    periods_.store(counters_.periods, std::memory_order_relaxed);
+
+    if (device_clocked) {
+      if (done - wake > period_ns) ++counters_.overruns;
+    } else if (done > deadline + period_ns) {
+      // Late past the next deadline: count it and skip the periods missed, rather than run a
+      // burst to catch up.
+      ++counters_.overruns;
+      deadline += ((done - deadline) / period_ns) * period_ns;
+    }
+    if (ramping_out_ && ramp_ <= 0.0) {
+      reason_.store(static_cast<int>(pending_reason_));
+      break;
+    }
+  }
+  finish_idle(last.sequence, static_cast<double>(now_ns() - start) * 1e-9);
+  segment_.store(static_cast<std::int64_t>(schedule_.size()), std::memory_order_relaxed);
+  finished_.store(true, std::memory_order_release);
+}
+
+}  // namespace armweight::host

@@ -1,0 +1,223 @@
+"""The session host against the virtual device, for real: a device process on loopback.
+
+Every test starts ``armweight device serve`` as a subprocess on a free UDP port and drives it
+from this process through the native host (its own real-time thread), as a lab's host PC
+drives its robot. The faults of issue 26: lost datagrams (1 % and 10 %), delay spikes, a device
+that stops answering, an emergency stop, malformed datagrams, a device restarted mid-session,
+and the host killed with SIGKILL. The machine is a shared 2-core box: the tests assert on
+states, counts and bounds, never on tight timings.
+"""
+
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+
+from armweight.io.protocol import Protocol
+from armweight.io.recording import RecordingMeta, read_recording
+from armweight.session.host import run_session, sagittal_device
+from armweight.session.schedule import CUES, Segment
+from armweight.sim.able import AbleRobot
+from armweight.sim.protocols import PositionLaw, nominal_compensation
+
+PARTICIPANT = 3
+
+
+@contextmanager
+def virtual_device(*options, port=0):
+    """``armweight device serve`` in another process: yields (port, process, counters dict)."""
+    command = [sys.executable, "-m", "armweight", "device", "serve", "--participant",
+               str(PARTICIPANT), "--port", str(port), *map(str, options)]  # fmt: skip
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)  # fmt: skip
+    counters = {}
+    try:
+        line = process.stdout.readline()
+        found = re.search(r"udp://127\.0\.0\.1:(\d+)", line)
+        assert found, line + process.stderr.read()
+        yield int(found.group(1)), process, counters
+    finally:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=20)
+        stopped = [line for line in out.splitlines() if line.startswith("stopped:")]
+        if stopped:
+            counters.update(
+                {k: float(v) for k, v in (pair.split("=") for pair in stopped[0].split()[1:])}
+            )
+
+
+def _hold(duration_s=1.5, *, approach_s=0.5, q=0.0):
+    """A short position-mode protocol: approach q from where the device is, then hold it."""
+    return [
+        Segment("position", approach_s, reference="move", q_to=(q,), cue=CUES["relax"],
+                phase="approach"),
+        Segment("position", duration_s, reference="hold", q_to=(q,), cue=CUES["relax"],
+                pose=0, phase="hold"),
+    ]  # fmt: skip
+
+
+def _session(port, tmp_path, segments, name="rec.parquet", **options):
+    robot = AbleRobot()
+    position = PositionLaw(nominal_compensation(robot))
+    return run_session(
+        segments, device=sagittal_device(), uri=f"udp://127.0.0.1:{port}",
+        out=tmp_path / name, controllers={"position": position},
+        protocol=Protocol("calibration"), protocol_name="test-hold",
+        meta=RecordingMeta(l_m=0.16), priority=0, **options,
+    )  # fmt: skip
+
+
+def test_a_clean_session_completes_and_records_every_period(tmp_path):
+    with virtual_device() as (port, _, device):
+        result = _session(port, tmp_path, _hold(1.5))
+    assert result.reason == "completed", result
+    recording = read_recording(result.path)
+    data = recording.data
+    # 2 s of protocol at 1 kHz, then the 0.5 s ramp-out: one row per period.
+    assert 2500 <= len(data) <= 2510
+    assert result.counters["periods"] == len(data)
+    assert result.counters["ring_overflows"] == 0
+    # Loopback loses nothing, and nothing malformed arrives.
+    assert result.counters["lost"] == 0
+    assert result.counters["dropped_corrupt"] == result.counters["dropped_version"] == 0
+    # The device's clock paces the loop: the median period is its 1 ms.
+    assert 0.9e-3 <= result.timing["period"]["p50_s"] <= 1.1e-3
+    # The position mode held the device at q = 0 (the hold's second half).
+    hold = data[(data["pose"] == 0) & (data["t"] > 1.25)]
+    assert np.abs(hold["q"]).max() < 0.02
+    assert recording.meta.extra["session_result"]["reason"] == "completed"
+    assert device["commands"] > 2400
+
+
+@pytest.mark.parametrize("loss", [0.01, 0.10])
+def test_lost_datagrams_are_counted_and_the_session_goes_on(tmp_path, loss):
+    with virtual_device("--loss", loss, "--seed", 5) as (port, _, device):
+        result = _session(port, tmp_path, _hold(2.0))
+    assert result.reason == "completed"
+    periods = result.counters["periods"]
+    # The host counts every state lost by its sequence gap: about `loss` of them (a binomial
+    # count, within 5 standard deviations).
+    lost = result.counters["lost"]
+    sd = math.sqrt(periods * loss * (1 - loss))
+    assert abs(lost - loss * periods) < 5 * sd + 3
+    assert abs(device["commands_lost"] - loss * device["commands"]) < 5 * math.sqrt(
+        device["commands"] * loss
+    ) + 3
+    # A lost state is a period without one: the last torque is held, never a stale reaction.
+    assert result.counters["missed"] >= lost * 0.5
+    assert result.counters["longest_gap"] < 20
+
+
+def test_delay_spikes_are_held_through_below_the_watchdog(tmp_path):
+    with virtual_device("--spike-ms", 5, "--spike-every", 0.5) as (port, _, _device):
+        result = _session(port, tmp_path, _hold(2.0))
+    assert result.reason == "completed"
+    # A 5 ms stall is 4-6 periods without a state, held through (K = 20).
+    assert 3 <= result.counters["longest_gap"] < 20
+    data = read_recording(result.path).data
+    assert np.isfinite(data["tau_cmd"]).all()
+
+
+def test_a_device_that_stops_answering_fires_the_watchdog(tmp_path):
+    with virtual_device("--silent-after", 1.2) as (port, _, _device):
+        result = _session(port, tmp_path, _hold(5.0))
+    assert result.reason == "watchdog"
+    data = read_recording(result.path).data
+    fresh = np.flatnonzero(data["fresh"].to_numpy() == 1)
+    after = data.iloc[fresh[-1] + 1 :]
+    # K = 20 periods holding the last torque, then the ramp to zero over 0.5 s.
+    assert 20 <= len(after) <= 20 + 510
+    tau = np.abs(after["tau_cmd"].to_numpy())
+    assert np.all(np.diff(tau[19:]) <= 1e-12) and tau[-1] < 1e-9
+
+
+def test_the_emergency_stop_ends_the_session_at_once(tmp_path):
+    with virtual_device("--estop-at", 1.0) as (port, _, _device):
+        result = _session(port, tmp_path, _hold(5.0))
+    assert result.reason == "emergency_stop"
+    data = read_recording(result.path).data
+    # Nothing after the state that carried the stop: the next commands were IDLE.
+    assert data["status"].max() & 2 == 0
+    assert data["t"].iloc[-1] < 1.6
+
+
+def test_malformed_datagrams_are_counted_and_never_acted_on(tmp_path):
+    with virtual_device("--bad-packets", 0.2, "--seed", 2) as (port, _, device):
+        result = _session(port, tmp_path, _hold(2.0))
+    assert result.reason == "completed"
+    c = result.counters
+    bad = c["dropped_short"] + c["dropped_oversized"] + c["dropped_version"] + c["dropped_corrupt"]
+    # Every malformed datagram the device sent was dropped by its kind (the last few may still
+    # be on their way when the session ends).
+    assert device["bad_sent"] - 10 <= bad <= device["bad_sent"]
+    for kind in ("dropped_short", "dropped_oversized", "dropped_version", "dropped_corrupt"):
+        assert c[kind] >= 0.15 * device["bad_sent"]
+    # Half of them carried a newer sequence number: taken for fresh, the real state that
+    # followed would have been dropped as stale, and a state counted lost.
+    assert c["dropped_stale"] == 0 and c["lost"] == 0 and c["invalid"] == 0
+
+
+def test_a_restarted_device_is_not_driven_without_re_arming(tmp_path):
+    with virtual_device() as (port, first, _):
+        outcome = {}
+        thread = threading.Thread(target=lambda: outcome.update(result=_session(
+            port, tmp_path, _hold(30.0), watchdog_periods=20000)))  # fmt: skip
+        thread.start()
+        time.sleep(2.5)
+        first.kill()
+        first.wait()
+        with virtual_device(port=port) as (_, _second, second_counters):
+            thread.join(timeout=40)
+    result = outcome["result"]
+    assert result.reason == "device_restarted"
+    # The new device heard only commands armed to the old one: it applied none.
+    assert second_counters["wrong_boot"] >= 1
+    assert second_counters["watchdog_trips"] == 0
+
+
+_HOST_SCRIPT = """
+import sys
+from pathlib import Path
+from armweight.io.protocol import Protocol
+from armweight.session.host import run_session, sagittal_device
+from armweight.session.schedule import Segment
+from armweight.sim.able import AbleRobot
+from armweight.sim.protocols import PositionLaw, nominal_compensation
+position = PositionLaw(nominal_compensation(AbleRobot()))
+segments = [Segment("position", 60.0, reference="hold", q_to=(0.0,), pose=0, phase="hold")]
+print("running", flush=True)
+run_session(segments, device=sagittal_device(), uri=sys.argv[1], out=Path(sys.argv[2]),
+            controllers={"position": position}, protocol=Protocol("calibration"),
+            protocol_name="kill", priority=0)
+"""
+
+
+def test_a_killed_host_leaves_a_recoverable_recording_and_a_zeroed_drive(tmp_path):
+    from armweight.session.recorder import recover_recording
+
+    out = tmp_path / "killed.parquet"
+    with virtual_device() as (port, _, device):
+        host = subprocess.Popen([sys.executable, "-c", _HOST_SCRIPT, f"udp://127.0.0.1:{port}",
+                                 str(out)], stdout=subprocess.PIPE, text=True)  # fmt: skip
+        assert host.stdout.readline().strip() == "running"
+        time.sleep(3.0)
+        os.kill(host.pid, signal.SIGKILL)
+        host.wait()
+        time.sleep(0.5)
+    # The drive's own watchdog zeroed the torque, within its 20 ms (and a period).
+    assert device["watchdog_trips"] == 1
+    assert 0.019 <= device["longest_trip_s"] <= 0.0225
+    assert not out.exists()
+    recovered = read_recording(recover_recording(out))
+    # Everything up to the last flushed block, in order, from the start.
+    t = recovered.data["t"].to_numpy()
+    assert len(t) > 1000 and t[0] == 0.0 and np.all(np.diff(t) > 0)
