@@ -21,6 +21,8 @@ LEVELS = (
     ("analysis",),
     ("report",),
     ("study",),
+    # session: the host's side of a device session (schedules compiled from protocol files)
+    ("session",),
     ("cli",),
 )
 LEVEL = {package: k for k, packages in enumerate(LEVELS) for package in packages}
@@ -29,6 +31,9 @@ LEVEL = {package: k for k, packages in enumerate(LEVELS) for package in packages
 FORBIDDEN = {
     **{package: {"sim"} for package in ("signals", "evaluate", "analysis", "report")},
     "sim": {"identify"},
+    # The host drives a device from the simulator's, control's and models' pieces; the offline
+    # tables, reports and study are not on its path.
+    "session": {"analysis", "report", "study"},
 }
 ROOT = Path(armweight.__file__).parent
 

@@ -30,6 +30,10 @@ The study
 ---------
 study              -- both papers' experiments on virtual participants, and one report
 
+Sessions on a device
+--------------------
+session list       -- the shipped protocols, compiled for the session host
+
 Examples
 --------
 >>> main(["--version"])  # doctest: +ELLIPSIS
@@ -51,6 +55,7 @@ from armweight.cli import (
     replay,
     report,
     sensitivity,
+    session,
     simulate,
     study,
     synth_calibration,
@@ -68,6 +73,7 @@ _COMMANDS = (
     replay,
     report,
     sensitivity,
+    session,
     simulate,
     study,
     synth_calibration,
