@@ -387,9 +387,12 @@ class _Checker:
     def fail(self, where, message):
         raise ArmweightError(f"{self.source}: {where} {message}")
 
-    def keys(self, table, allowed, where):
+    def table(self, table, where):
         if not isinstance(table, dict):
             self.fail(where, "must be a table")
+
+    def keys(self, table, allowed, where):
+        self.table(table, where)
         for key in table:
             if key not in allowed:
                 self.fail(f"{where}.{key}" if where else key,
@@ -462,7 +465,7 @@ def _parse(raw, source) -> SessionProtocol:
 
 
 def _parse_parameters(c, table) -> tuple:
-    c.keys(table, tuple(table) if isinstance(table, dict) else (), "parameters")
+    c.table(table, "parameters")
     out = []
     for key, spec in table.items():
         where = f"parameters.{key}"
@@ -537,7 +540,7 @@ def _parse_poses(c, table, parameters, device) -> dict:
 
 
 def _parse_targets(c, table, device) -> dict:
-    c.keys(table, tuple(table) if isinstance(table, dict) else (), "targets")
+    c.table(table, "targets")
     if not table:
         c.fail("targets", "must name at least one target")
     out = {}
@@ -938,6 +941,11 @@ def _walk(protocol, values, places, rate_hz, robot) -> list:
             label = getattr(step, key)
             labels[key] = {"number": item.number if item else -1, "index": index}.get(label, label)
         hand_over = values[step.hand_over] if isinstance(step.hand_over, str) else step.hand_over
+        if not (math.isfinite(hand_over) and hand_over >= 0):
+            raise ArmweightError(
+                f"protocol {protocol.name}: step {step.phase!r} hands over in {hand_over:g} s "
+                f"({step.hand_over}); a hand-over lasts 0 s or more"
+            )
         segments.append(Segment(
             controller=step.controller,
             duration_s=n / rate_hz,

@@ -53,7 +53,11 @@ class Segment:
     target : float
         The lit target's robot angle [rad] (NaN: none), a label.
     phase : str
-        The protocol step's name (e.g. ``"hold"``, ``"move"``, ``"block"``), a label.
+        The protocol step's name (e.g. ``"hold"``, ``"move"``, ``"block"``), a label. The
+        shipped protocols' (:mod:`armweight.session.protocols`): ``approach`` (the leading
+        position-mode move from wherever the device is), ``hold``, ``move``, ``settle``,
+        ``rest``, ``excitation``, ``start``, ``first-target``, ``movement``, ``reach``,
+        ``static``, ``passive`` and ``support`` (J's efficacy conditions).
     hand_over_s : float
         For a law segment after a position one: the blend time from the position mode [s]
         (0: at once).
