@@ -483,6 +483,9 @@ CASES = [
         2,
         "r.json: not an armweight parameter file",
     ),
+    # session
+    ("session-no-subcommand", ["session"], {}, 2, "required: SUBCOMMAND"),
+    ("session-unknown", ["session", "go"], {}, 2, "invalid choice: 'go'"),
     # study (cheap argument errors only)
     (
         "study-participants",

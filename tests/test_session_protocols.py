@@ -88,11 +88,13 @@ def test_session_list_runs_from_the_installed_command():
     assert "V section 2.1" in done.stdout
 
 
-def test_the_session_group_without_a_subcommand_is_a_usage_error(capsys):
+def test_the_session_group_runs_list_in_process(capsys):
     from armweight.cli import main
 
-    assert main(["session"]) == 2
-    assert "list" in capsys.readouterr().out
+    assert main(["session", "list"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].split() == ["name", "device", "produces", "duration", "description"]
+    assert [line.split()[0] for line in out[1:]] == list(SHIPPED)
 
 
 # -- V's calibration ---------------------------------------------------------------------------

@@ -33,7 +33,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         The ``session`` parser, whose subcommands (``list``) each set ``run``.
     """
     parser = add_subcommand(subparsers, "session", sys.modules[__name__])
-    commands = parser.add_subparsers(dest="session_command", metavar="SUBCOMMAND",
+    commands = parser.add_subparsers(dest="session_command", metavar="SUBCOMMAND", required=True,
                                      parser_class=type(parser))  # fmt: skip
     # One function per subcommand: it registers its parser and sets its ``run``.
     for register in (_add_list,):
@@ -42,20 +42,22 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
-    """Execute ``armweight session`` without a subcommand: print its help.
+    """Execute ``armweight session``: each subcommand sets its own ``run``, so this one only
+    answers a namespace without one.
 
     Parameters
     ----------
     args : argparse.Namespace
-        From the parser of :func:`add_parser`, without a subcommand.
+        From the parser of :func:`add_parser`.
 
     Returns
     -------
     int
-        Exit code 2 (a subcommand is needed).
+        Never returns: a session needs a subcommand.
     """
-    print(__doc__.strip())
-    return 2
+    from armweight.errors import ArmweightError
+
+    raise ArmweightError("give a subcommand: list (see armweight session -h)")
 
 
 def _add_list(commands) -> None:
