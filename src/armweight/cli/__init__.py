@@ -26,13 +26,16 @@ Tables and report
 analyze            -- the tidy tables of both papers' figures and statistics
 report             -- one self-contained HTML page from those tables
 
-Sessions on a device
---------------------
-device serve       -- a virtual device in real time behind the UDP device protocol
-
 The study
 ---------
 study              -- both papers' experiments on virtual participants, and one report
+
+Sessions on a device
+--------------------
+session list       -- the shipped protocols, compiled for the session host
+session run        -- a protocol on a device in real time, recorded
+session recover    -- the recording of a session whose host died, from its journal
+device serve       -- a virtual device in real time behind the UDP device protocol
 
 Examples
 --------
@@ -56,6 +59,7 @@ from armweight.cli import (
     replay,
     report,
     sensitivity,
+    session,
     simulate,
     study,
     synth_calibration,
@@ -74,6 +78,7 @@ _COMMANDS = (
     replay,
     report,
     sensitivity,
+    session,
     simulate,
     study,
     synth_calibration,
