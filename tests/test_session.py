@@ -47,7 +47,7 @@ def virtual_device(*options, port=0):
     finally:
         if process.poll() is None:
             process.send_signal(signal.SIGINT)
-        out, err = process.communicate(timeout=20)
+        out, _err = process.communicate(timeout=20)
         stopped = [line for line in out.splitlines() if line.startswith("stopped:")]
         if stopped:
             counters.update(
@@ -109,9 +109,10 @@ def test_lost_datagrams_are_counted_and_the_session_goes_on(tmp_path, loss):
     lost = result.counters["lost"]
     sd = math.sqrt(periods * loss * (1 - loss))
     assert abs(lost - loss * periods) < 5 * sd + 3
-    assert abs(device["commands_lost"] - loss * device["commands"]) < 5 * math.sqrt(
-        device["commands"] * loss
-    ) + 3
+    assert (
+        abs(device["commands_lost"] - loss * device["commands"])
+        < 5 * math.sqrt(device["commands"] * loss) + 3
+    )
     # A lost state is a period without one: the last torque is held, never a stale reaction.
     assert result.counters["missed"] >= lost * 0.5
     assert result.counters["longest_gap"] < 20

@@ -1,13 +1,23 @@
-"""Drive a device through a protocol: the session's commands (list the protocols).
+"""Drive a device through a protocol in real time, and record it (docs/session.md).
 
 A protocol is a TOML file compiled into the host's schedule before the loop starts
-(docs/session.md, "Protocols as data"); the shipped ones reproduce V's and J's protocols.
+(docs/session.md, "Protocols as data"); the shipped ones reproduce V's and J's protocols. The
+host's real-time thread reads the device, runs the position mode or the law, supervises the
+torque (ramps, limits, range, watchdog, emergency stop) and records every period; the
+recording is read by identify, identify-robot, learn-ff and analyze unchanged.
 
 subcommands:
-  list    the shipped protocols: device, recording they produce, duration, source
+  list     the shipped protocols: device, recording they produce, duration, source
+  run      a protocol on a device (udp://HOST:PORT, or a driver library), recorded
+  recover  the recording of a session whose host died, from its journal
 
 example:
+  armweight device serve --participant 3 --port 47000 &
   armweight session list
+  armweight session run v-calibration --device udp://127.0.0.1:47000 --l-m 0.1613 \
+      --out calib_P03.parquet
+  armweight session run v-block --device udp://127.0.0.1:47000 --law bc \
+      --params p03.json --robot robot.json --out block_P03_bc.parquet
 """
 
 import argparse
@@ -33,10 +43,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         The ``session`` parser, whose subcommands (``list``) each set ``run``.
     """
     parser = add_subcommand(subparsers, "session", sys.modules[__name__])
-    commands = parser.add_subparsers(dest="session_command", metavar="SUBCOMMAND", required=True,
-                                     parser_class=type(parser))  # fmt: skip
+    commands = parser.add_subparsers(
+        dest="session_command", metavar="SUBCOMMAND", required=True, parser_class=type(parser)
+    )
     # One function per subcommand: it registers its parser and sets its ``run``.
-    for register in (_add_list,):
+    for register in (_add_list, _add_run, _add_recover):
         register(commands)
     return parser
 
@@ -57,7 +68,7 @@ def run(args) -> int:
     """
     from armweight.errors import ArmweightError
 
-    raise ArmweightError("give a subcommand: list (see armweight session -h)")
+    raise ArmweightError("give a subcommand: list, run or recover (see armweight session -h)")
 
 
 def _add_list(commands) -> None:
@@ -82,4 +93,251 @@ def _run_list(args) -> int:
     widths = [max(len(row[k]) for row in rows) for k in range(4)]
     for row in rows:
         print("  ".join(cell.ljust(w) for cell, w in zip(row[:4], widths, strict=True)), row[4])
+    return 0
+
+
+def _add_run(commands) -> None:
+    parser = commands.add_parser(
+        "run",
+        help="a protocol on a device in real time, recorded",
+        description="Run PROTOCOL (a shipped name or a TOML file) on the device, recording "
+        "every period into OUT (.parquet or .csv) with its sidecar (protocol, law, device, the "
+        "loop's timing and counts, why it ended). Ctrl-C or SIGTERM ramps the torque out and "
+        "keeps a complete recording up to the stop; if the host dies, `armweight session "
+        "recover OUT` writes it from its journal.\n\nexample:\n  armweight session run "
+        "v-calibration --device udp://127.0.0.1:47000 --l-m 0.16 --out calib.parquet",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("protocol", metavar="PROTOCOL", help="shipped name or a .toml file")
+    parser.add_argument(
+        "--device",
+        required=True,
+        metavar="URI",
+        help="udp://HOST:PORT (the UDP device protocol), or what --driver opens",
+    )
+    parser.add_argument(
+        "--driver",
+        metavar="LIB.so",
+        default=None,
+        help="a driver library exporting aw_driver_entry (armweight/device.h)",
+    )
+    parser.add_argument("--out", required=True, metavar="OUT", help="the recording to write")
+    parser.add_argument(
+        "--law",
+        default=None,
+        choices=("transparent", "bc", "fftf", "ffcm", "ffdyn"),
+        help="the law of the protocol's law steps",
+    )
+    parser.add_argument("--params", default=None, help="the user's sagittal_weight file")
+    parser.add_argument(
+        "--robot",
+        default=None,
+        help="the robot's robot_dynamics file (identify-robot): the law's and "
+        "the position mode's V(14); default the ABLE-like design values",
+    )
+    parser.add_argument("--ff", default=None, help="feedforward terms (learn-ff)")
+    parser.add_argument("--alpha", type=float, default=1.0, help="support level of V(12)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a protocol parameter (e.g. hold_s=2); repeatable",
+    )
+    parser.add_argument(
+        "--rate-hz", type=float, default=1000.0, help="the device's rate [Hz] (default 1000)"
+    )
+    parser.add_argument(
+        "--l-m",
+        type=float,
+        default=None,
+        metavar="M",
+        help="lever arm l of V(8), robot axis to the cuff's slider [m]",
+    )
+    parser.add_argument("--subject", default=None, help="participant id for the sidecar")
+    parser.add_argument(
+        "--reading",
+        default=None,
+        choices=("vertical-90", "neutral-0"),
+        help="arm protocols: how J's axis 3 maps to the robot's joints",
+    )
+    parser.add_argument(
+        "--watchdog-periods",
+        type=int,
+        default=20,
+        metavar="K",
+        help="no fresh state for K periods ramps the torque out (default 20)",
+    )
+    parser.add_argument(
+        "--ramp-in",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="torque ramp-in at the start [s] (default 1)",
+    )
+    parser.add_argument(
+        "--ramp-out",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="torque ramp-out at the end or on a fault [s] (default 0.5)",
+    )
+    parser.add_argument(
+        "--priority",
+        type=int,
+        default=80,
+        help="SCHED_FIFO priority of the loop (0: do not ask; default 80)",
+    )
+    parser.set_defaults(run=_run_run)
+
+
+def _run_run(args) -> int:
+    from armweight.cli._common import check_output_path
+    from armweight.errors import ArmweightError
+    from armweight.io.protocol import Protocol
+    from armweight.io.recording import RecordingMeta
+    from armweight.session.host import print_progress, run_session, sagittal_device
+    from armweight.session.protocols import compile_protocol, load_protocol, parse_overrides
+
+    out = check_output_path(args.out, suffixes={".parquet", ".pq", ".csv"})
+    protocol = load_protocol(args.protocol)
+    if not 100.0 <= args.rate_hz <= 10000.0:
+        raise ArmweightError(f"--rate-hz {args.rate_hz:g}: give the device's rate, 100-10000 Hz")
+    if args.l_m is not None and not 0.0 < args.l_m <= 2.0:
+        raise ArmweightError(f"--l-m {args.l_m:g}: give the lever arm in metres, in (0, 2]")
+    overrides = parse_overrides(args.set)
+    if protocol.device == "sagittal":
+        device = sagittal_device(rate_hz=args.rate_hz)
+        segments = compile_protocol(protocol, joints=1, rate_hz=args.rate_hz, overrides=overrides)
+        controllers = {"position": _position_mode(args.robot)}
+    else:
+        from armweight.arm.robot import ArmRobot
+        from armweight.session.host import arm_controller, arm_device
+
+        robot = ArmRobot()
+        device = arm_device(robot, rate_hz=args.rate_hz)
+        segments = compile_protocol(
+            protocol,
+            joints=device.joints,
+            rate_hz=args.rate_hz,
+            overrides=overrides,
+            reading=args.reading,
+            robot=robot,
+        )
+        controllers = {"position": arm_controller(robot)}
+    if any(s.controller == "law" for s in segments):
+        if args.law is None:
+            raise ArmweightError(f"{protocol.name} runs a law: give --law (and its files)")
+        if protocol.device == "sagittal":
+            from armweight.control import make_law
+
+            controllers["law"] = make_law(
+                args.law,
+                params=args.params,
+                robot=args.robot,
+                ff=args.ff,
+                alpha=args.alpha,
+                period_s=1.0 / args.rate_hz,
+            )
+        elif args.law == "transparent":
+            controllers["law"] = arm_controller(robot, support="zero")
+        else:
+            raise ArmweightError(
+                f"--law {args.law}: on an arm device the host runs the transparent condition "
+                "so far; J's methods run offline (armweight simulate efficacy)"
+            )
+    law = args.law if "law" in controllers else None
+    meta = RecordingMeta(
+        l_m=args.l_m,
+        subject=args.subject,
+        notes=f"session {protocol.name} ({protocol.description})",
+    )
+    total = sum(s.duration_s for s in segments)
+    print(f"session {protocol.name}: {len(segments)} segments, {total:.1f} s, on {args.device}")
+    result = run_session(
+        segments,
+        device=sagittal_device(rate_hz=args.rate_hz),
+        uri=args.device,
+        out=out,
+        controllers=controllers,
+        protocol=Protocol(protocol.produces, law=law),
+        protocol_name=protocol.name,
+        law_name=law,
+        meta=meta,
+        driver=args.driver,
+        watchdog_periods=args.watchdog_periods,
+        ramp_in_s=args.ramp_in,
+        ramp_out_s=args.ramp_out,
+        priority=args.priority,
+        progress=_every(5.0, print_progress),
+    )
+    for note in result.notes:
+        print(f"note: {note}")
+    period, c = result.timing["period"], result.counters
+    print(
+        f"ended: {result.reason} after {result.periods} periods; period p50 "
+        f"{_ms(period['p50_s'])}, p99.9 {_ms(period['p999_s'])}, max {_ms(period['max_s'])}; "
+        f"{c['lost']} states lost, {c['missed']} periods without one, "
+        f"{c['overruns']} overruns"
+    )
+    print(f"wrote {result.path}")
+    if result.complete:
+        return 0
+    if result.reason == "stop_requested":
+        return 130
+    print(
+        f"armweight session run: the session ended early ({result.reason}); the recording "
+        "holds it up to the end",
+        file=sys.stderr,
+    )
+    return 3
+
+
+def _position_mode(robot):
+    """The device's position mode over its own V(14): the robot file's, or the ABLE-like
+    robot's design values."""
+    from armweight.sim.able import AbleRobot
+    from armweight.sim.protocols import PositionLaw, nominal_compensation
+
+    if robot is None:
+        return PositionLaw(nominal_compensation(AbleRobot()))
+    from armweight.control.factory import read_robot
+
+    return PositionLaw(read_robot(robot))
+
+
+def _every(seconds, report):
+    """``report`` at most once per ``seconds`` of the session."""
+    last = [-seconds]
+
+    def call(done_s, total_s, segment, phase):
+        if done_s - last[0] >= seconds:
+            last[0] = done_s
+            report(done_s, total_s, segment, phase)
+
+    return call
+
+
+def _ms(seconds):
+    return "n/a" if seconds is None else f"{seconds * 1e3:.3f} ms"
+
+
+def _add_recover(commands) -> None:
+    parser = commands.add_parser(
+        "recover",
+        help="the recording of a session whose host died, from its journal",
+        description="Write OUT from OUT.journal, the journal a session keeps while it runs: "
+        "every block flushed before the host died, with a sidecar that says so.\n\n"
+        "example:\n  armweight session recover calib_P03.parquet",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("out", metavar="OUT", help="the recording the session was writing")
+    parser.set_defaults(run=_run_recover)
+
+
+def _run_recover(args) -> int:
+    from armweight.session.recorder import recover_recording
+
+    path = recover_recording(args.out)
+    print(f"wrote {path}")
     return 0

@@ -17,6 +17,7 @@ delay spikes of the states, malformed datagrams among them, a device that goes s
 time, an emergency stop at a time.
 """
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -25,7 +26,7 @@ import numpy as np
 from armweight import _core
 from armweight.errors import ArmweightError, check_seed
 
-__all__ = ["DeviceFaults", "VirtualAble", "serve_able"]
+__all__ = ["DeviceFaults", "VirtualAble", "VirtualArmin", "serve"]
 
 #: Periods per native stretch: how often the cue is looked at (10 ms at 1 kHz).
 _CHUNK = 10
@@ -61,7 +62,54 @@ class DeviceFaults:
     estop_at_s: float = math.inf
 
 
-class VirtualAble:
+def _link(joints, forces, torque_limits, *, port, bind, rate_hz, faults, seed):
+    try:
+        return _core.DeviceLink(
+            bind, int(port), int(joints), int(forces), [float(v) for v in torque_limits],
+            1.0 / rate_hz, 0.02, float(faults.loss), faults.delay_ms * 1e-3,
+            faults.spike_ms * 1e-3, float(faults.spike_every_s), float(faults.bad_packets),
+            float(faults.silent_after_s), float(faults.estop_at_s), int(seed),
+        )  # fmt: skip
+    except (RuntimeError, ValueError) as error:
+        raise ArmweightError(str(error)) from None
+
+
+class _VirtualDevice:
+    """The native loop in stretches of a few periods, the participant following the cues."""
+
+    def _follow_cue(self) -> None:
+        if self.link.cue_changes == self._cue_changes:
+            return
+        self._cue_changes = self.link.cue_changes
+        self._on_cue(int(self.link.cue), float(self.link.cue_time))
+
+    def run(self, duration_s=math.inf, *, stop=lambda: False) -> None:
+        """Serve in real time for ``duration_s`` seconds or until ``stop()`` is true."""
+        periods = math.inf if math.isinf(duration_s) else round(duration_s * self.rate_hz)
+        done = 0
+        while done < periods and not stop():
+            n = int(min(_CHUNK, periods - done))
+            draws = self._sensor_rng.standard_normal((n, self._sensor_width))
+            human = self._draws(n)
+            try:
+                self._loop.run(self.link, self._user, n, draws, human, None, None)
+            except RuntimeError as error:
+                raise ArmweightError(f"the virtual device stopped: {error}") from None
+            done += n
+            self._follow_cue()
+
+    @property
+    def port(self) -> int:
+        """The UDP port the device listens on."""
+        return int(self.link.port)
+
+    @property
+    def counters(self) -> dict:
+        """What the device's end of the wire counted."""
+        return dict(self.link.counters)
+
+
+class VirtualAble(_VirtualDevice):
     """The ABLE-like elbow with its participant, behind the UDP device protocol.
 
     Parameters
@@ -98,15 +146,8 @@ class VirtualAble:
             raise ArmweightError(f"--rate-hz {rate_hz:g}: the period must be a multiple of 0.25 ms")
         self.rate_hz = float(rate_hz)
         self.faults = faults
-        try:
-            self.link = _core.DeviceLink(
-                bind, int(port), 1, 1, [float(self.robot.torque_limit_Nm)], 1.0 / rate_hz, 0.02,
-                float(faults.loss), faults.delay_ms * 1e-3, faults.spike_ms * 1e-3,
-                float(faults.spike_every_s), float(faults.bad_packets),
-                float(faults.silent_after_s), float(faults.estop_at_s), int(seed),
-            )  # fmt: skip
-        except (RuntimeError, ValueError) as error:
-            raise ArmweightError(str(error)) from None
+        self.link = _link(1, 1, [self.robot.torque_limit_Nm], port=port, bind=bind,
+                          rate_hz=rate_hz, faults=faults, seed=seed)  # fmt: skip
         self._native_plant = _core.AblePlant(self.plant.model, self.plant.data,
                                              self.plant.native_addresses())  # fmt: skip
         # The device's own measurement chain, as the offline loop's (armweight.sim.loop); the
@@ -115,6 +156,7 @@ class VirtualAble:
                                 2 * np.pi / (16384 * 70.7), 50.0,
                                 [self.robot.sensor.channel()])  # fmt: skip
         self._sensor_rng = np.random.default_rng([seed, 1])
+        self._sensor_width = 2
         self._relaxed = RelaxedUser(seed=seed)
         self._motor = sample_motor(self.participant.seed)
         self._make_pointing = lambda theta: PointingUser(self.participant, theta,
@@ -132,62 +174,117 @@ class VirtualAble:
         self._cue_changes = 0
 
     @property
-    def port(self) -> int:
-        """The UDP port the device listens on."""
-        return int(self.link.port)
-
-    @property
     def lever_arm_m(self) -> float:
         """l of V(8): robot axis to the cuff's slider at q = 0 [m], as an experimenter measures."""
         return float(self.participant.geometry(0.0, rail_offset_m=self.robot.rail_offset_m).s)
 
-    def _follow_cue(self) -> None:
-        """Switch the participant's behaviour when the host's cue changed."""
-        if self.link.cue_changes == self._cue_changes:
-            return
-        self._cue_changes = self.link.cue_changes
-        cue = int(self.link.cue)
+    def _draws(self, n):
+        return self._user.draws(n)
+
+    def _on_cue(self, cue, cue_time) -> None:
+        """A lit LED: point at it (from when the command carrying it arrived); else relax."""
         led = cue - 16
         if 0 <= led < len(self._led_theta):
             if self._pointing is None:
                 self._pointing = self._make_pointing(self.plant.theta_h)
                 self._pointing.reset()
             self._user = self._pointing
-            # The LED lit when the command carrying it arrived (its time on the device).
-            self._pointing.set_target(float(self.link.cue_time), self._led_theta[led])
+            self._pointing.set_target(cue_time, self._led_theta[led])
         else:
             self._user = self._relaxed
 
-    def run(self, duration_s=math.inf, *, stop=lambda: False) -> None:
-        """Serve in real time for ``duration_s`` seconds or until ``stop()`` is true."""
-        periods = math.inf if math.isinf(duration_s) else round(duration_s * self.rate_hz)
-        done = 0
-        while done < periods and not stop():
-            n = int(min(_CHUNK, periods - done))
-            draws = self._sensor_rng.standard_normal((n, 2))
-            human = self._user.draws(n)
-            try:
-                self._loop.run(self.link, self._user, n, draws, human, None, None)
-            except RuntimeError as error:
-                raise ArmweightError(f"the virtual device stopped: {error}") from None
-            done += n
-            self._follow_cue()
 
-    @property
-    def counters(self) -> dict:
-        """What the device's end of the wire counted."""
-        return dict(self.link.counters)
-
-
-def serve_able(participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
-               faults=DeviceFaults(), duration_s=math.inf, seed=0, announce=print):  # fmt: skip
-    """Serve the virtual ABLE-like device until Ctrl-C (or ``duration_s``).
+class VirtualArmin(_VirtualDevice):
+    """The ARMin-like arm with its participant (J), behind the UDP device protocol.
 
     Parameters
     ----------
     participant_seed : int
+        The virtual participant (:func:`~armweight.sim.arm_participant.sample_arm_participant`).
+    strap_pose : int, optional
+        J's sensitivity pose (1-27) at which the user's arm is strapped in (default 14, P1):
+        the robot starts there, braked.
+    reading : str, optional
+        How J's axis 3 maps to the robot (:data:`~armweight.sim.arm_protocols.POSE_READINGS`).
     port, bind, rate_hz, faults, seed
         As :class:`VirtualAble`.
+    """
+
+    def __init__(self, participant_seed, *, strap_pose=14, reading=None, port=0,
+                 bind="127.0.0.1", rate_hz=1000.0, faults=DeviceFaults(), seed=0):  # fmt: skip
+        from armweight.arm.robot import ArmRobot
+        from armweight.sim import arm_protocols as ap
+        from armweight.sim.arm_participant import sample_arm_participant
+        from armweight.sim.armin import ArmPlant, WrenchSensor
+
+        check_seed(participant_seed)
+        check_seed(seed)
+        if not 1 <= int(strap_pose) <= len(ap.J_SENSITIVITY_POSES_DEG):
+            raise ArmweightError(f"--strap-pose {strap_pose}: give one of J's poses, 1-27")
+        reading = ap.check_pose_reading(reading or ap.DEFAULT_POSE_READING)
+        self.participant = sample_arm_participant(int(participant_seed))
+        self.robot = ArmRobot()
+        strap = ap.anatomical_to_joints(ap.J_SENSITIVITY_POSES_DEG[int(strap_pose) - 1],
+                                        reading=reading)  # fmt: skip
+        self.plant = ArmPlant(self.robot, self.participant, strap_pose=strap)
+        substeps = round(1.0 / (rate_hz * self.plant.timestep))
+        if substeps < 1 or abs(substeps * self.plant.timestep * rate_hz - 1.0) > 1e-9:
+            raise ArmweightError(f"--rate-hz {rate_hz:g}: the period must be a multiple of 1 ms")
+        self.rate_hz = float(rate_hz)
+        limits = np.asarray(self.robot.model.effortLimit, dtype=float)
+        nq = len(limits)
+        self.link = _link(nq, 12, limits, port=port, bind=bind, rate_hz=rate_hz,
+                          faults=faults, seed=seed)  # fmt: skip
+        qpos, dof, actuators, ball, human_dof, hinges, sensors, upper_arm = (
+            self.plant.native_addresses()
+        )
+        ints = [np.asarray(a, dtype=np.int64) for a in (qpos, dof, actuators)]
+        self._native_plant = _core.ArmPlant(
+            self.plant.model, self.plant.data, *ints, limits, ball,
+            np.asarray(human_dof, dtype=np.int64), np.asarray(hinges, dtype=np.int64),
+            np.asarray(sensors, dtype=np.int64), upper_arm,
+        )  # fmt: skip
+        # As J's protocols offline (armweight.sim.arm_protocols): ideal encoders and velocity,
+        # each cuff's F/T sensor through the sensor chain; the wire brings the delay.
+        channels = WrenchSensor().channels() * 2
+        self._loop = _core.Loop(self._native_plant, 1.0 / rate_hz, substeps, 0, 0.0, 0.0,
+                                channels)  # fmt: skip
+        self._sensor_rng = np.random.default_rng([seed, 5])
+        self._sensor_width = 2 * 12
+        self._human_rng = np.random.default_rng([seed, 77])
+        self._user = ap._Human(self.participant.tone_Nm * np.array(ap._TONE_SHARE),
+                               self._human_rng).native  # fmt: skip
+        self._user.relax()
+        self._loop.start(self.link, self._user, self._sensor_rng.standard_normal(12))
+        self._cue_changes = 0
+
+    def _draws(self, n):
+        return self._human_rng.standard_normal((n, 5))
+
+    def _on_cue(self, cue, cue_time) -> None:
+        """``hold``: hold the arm where it is (J's active and support conditions); else relax."""
+        if cue == 2:
+            quat, hinges, _ = self.plant.human_state()
+            self._user.hold(np.ascontiguousarray(quat, dtype=float),
+                            np.ascontiguousarray(hinges, dtype=float))  # fmt: skip
+        else:
+            self._user.relax()
+
+
+def serve(plant, participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
+          faults=DeviceFaults(), duration_s=math.inf, seed=0, strap_pose=14,
+          announce=print):  # fmt: skip
+    """Serve a virtual device until Ctrl-C (or ``duration_s``).
+
+    Parameters
+    ----------
+    plant : {"able", "armin"}
+        V's ABLE-like elbow or J's ARMin-like arm.
+    participant_seed : int
+    port, bind, rate_hz, faults, seed
+        As :class:`VirtualAble`.
+    strap_pose : int, optional
+        The ARMin-like arm's strap pose (:class:`VirtualArmin`).
     duration_s : float, optional
         Serve this long [s] (inf: until interrupted).
     announce : callable, optional
@@ -198,14 +295,19 @@ def serve_able(participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
     dict
         The device's counters when it stopped.
     """
-    device = VirtualAble(participant_seed, port=port, bind=bind, rate_hz=rate_hz,
-                         faults=faults, seed=seed)  # fmt: skip
+    options = dict(port=port, bind=bind, rate_hz=rate_hz, faults=faults, seed=seed)
+    if plant == "able":
+        device = VirtualAble(participant_seed, **options)
+        facts = f"l = {device.lever_arm_m:.4f} m"
+    elif plant == "armin":
+        device = VirtualArmin(participant_seed, strap_pose=strap_pose, **options)
+        facts = f"strapped at J's pose {strap_pose}"
+    else:
+        raise ArmweightError(f"--plant {plant!r}: give able or armin")
     announce(
-        f"listening on udp://{bind}:{device.port} (plant able, participant {participant_seed}, "
-        f"l = {device.lever_arm_m:.4f} m, {rate_hz:g} Hz)"
+        f"listening on udp://{bind}:{device.port} (plant {plant}, participant "
+        f"{participant_seed}, {facts}, {rate_hz:g} Hz)"
     )
-    try:
+    with contextlib.suppress(KeyboardInterrupt):
         device.run(duration_s)
-    except KeyboardInterrupt:
-        pass
     return device.counters

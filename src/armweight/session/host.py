@@ -9,6 +9,7 @@ fault ends it. The sidecar keeps the protocol, the law, the device, the loop's t
 (period p50/p99.9/max, overruns, states lost) and why the session ended.
 """
 
+import contextlib
 import math
 import signal
 import sys
@@ -24,7 +25,15 @@ from armweight.io.protocol import Protocol
 from armweight.io.recording import RecordingMeta
 from armweight.session.schedule import CONTROLLERS, REFERENCES, check_schedule
 
-__all__ = ["DeviceSpec", "SessionResult", "column_names", "run_session", "sagittal_device"]
+__all__ = [
+    "DeviceSpec",
+    "SessionResult",
+    "arm_controller",
+    "arm_device",
+    "column_names",
+    "run_session",
+    "sagittal_device",
+]
 
 #: Why a session ended, as the host reports it: the ones that leave a complete protocol.
 COMPLETE = ("completed",)
@@ -36,6 +45,7 @@ _DRAIN_EVERY_S = 0.05
 #: Integer columns of a session recording (labels and codes).
 INTEGER_COLUMNS = ("pose", "movement", "segment", "cue", "phase", "law_mode", "saturated",
                    "fresh", "status", "state_sequence")  # fmt: skip
+
 
 @dataclass(frozen=True)
 class DeviceSpec:
@@ -76,6 +86,7 @@ class DeviceSpec:
     def forces(self) -> int:
         return len(self.force_names)
 
+
 def sagittal_device(*, rate_hz=1000.0, torque_limit_Nm=20.0, q_range_rad=None, description=""):
     """The 1-DoF sagittal elbow device of V (defaults: the ABLE-like robot's limits).
 
@@ -102,6 +113,61 @@ def sagittal_device(*, rate_hz=1000.0, torque_limit_Nm=20.0, q_range_rad=None, d
                       torque_limit_Nm=(float(torque_limit_Nm),), q_min_rad=(lo,),
                       q_max_rad=(hi,), rate_hz=float(rate_hz),
                       description=description or "sagittal elbow device")  # fmt: skip
+
+
+def arm_device(robot=None, *, rate_hz=1000.0, description=""):
+    """A multi-DoF arm device from its URDF and device file (default the ARMin-like robot).
+
+    Its joints and their ranges and torque limits are the URDF's; its force channels are the
+    two cuffs' wrenches, ``<cuff>_fx … <cuff>_tz`` in the device file's frames (upper arm,
+    then forearm), as J's recordings name them.
+
+    Parameters
+    ----------
+    robot : ArmRobot, optional
+    rate_hz : float, optional
+        The device's rate [Hz] (J's ARMin: 1800 Hz; the virtual device: 1 kHz).
+    description : str, optional
+
+    Returns
+    -------
+    DeviceSpec
+    """
+    from armweight.arm.robot import SEGMENTS, ArmRobot
+
+    robot = robot or ArmRobot()
+    model = robot.model
+    forces = tuple(f"{robot.cuffs[segment]}_{axis}" for segment in SEGMENTS
+                   for axis in ("fx", "fy", "fz", "tx", "ty", "tz"))  # fmt: skip
+    return DeviceSpec(kind="arm", joint_names=tuple(robot.joint_names), force_names=forces,
+                      torque_limit_Nm=tuple(float(v) for v in model.effortLimit),
+                      q_min_rad=tuple(float(v) for v in model.lowerPositionLimit),
+                      q_max_rad=tuple(float(v) for v in model.upperPositionLimit),
+                      rate_hz=float(rate_hz),
+                      description=description or f"{model.name} arm device")  # fmt: skip
+
+
+def arm_controller(robot=None, *, support=None):
+    """The arm's position mode (its URDF gravity plus PID), as J's protocols offline.
+
+    Gains per joint from the torque limits: ``kp = 10 τ_max`` [N·m/rad], ``kd = 0.05 kp``,
+    ``ki = 4 kp`` (:mod:`armweight.sim.arm_protocols`). With ``support`` (``"zero"``: the
+    robot transparent, or a native arm model) the controller is that support condition.
+
+    Returns
+    -------
+    armweight._core.ArmController
+    """
+    from armweight.arm.robot import ArmRobot
+
+    robot = robot or ArmRobot()
+    kp = 10.0 * np.asarray(robot.model.effortLimit, dtype=float)
+    controller = _core.ArmController(str(robot.urdf), tuple(float(g) for g in robot.gravity),
+                                     kp, 0.05 * kp, 4.0 * kp)  # fmt: skip
+    if support is not None:
+        controller.set_support(support)
+    return controller
+
 
 def column_names(layout: dict, device: DeviceSpec) -> list:
     """The recording's column names of the host's rows, in the host's order.
@@ -137,6 +203,7 @@ def column_names(layout: dict, device: DeviceSpec) -> list:
         out[offset : offset + size] = labels
     return out
 
+
 @dataclass(frozen=True)
 class SessionResult:
     """What a session did.
@@ -167,6 +234,7 @@ class SessionResult:
         """The protocol ran to its end."""
         return self.reason in COMPLETE
 
+
 def _segment_tuples(segments, joints, rate_hz, controllers):
     """The host's segment tuples, the concatenated reference table, and the phase names."""
     tables, rows, phases, out = [], 0, [], []
@@ -189,6 +257,7 @@ def _segment_tuples(segments, joints, rate_hz, controllers):
     table = np.concatenate(tables) if tables else np.zeros((0, 2 * joints))
     return out, np.ascontiguousarray(table, dtype=float), phases
 
+
 class _Stop:
     """SIGINT and SIGTERM ask the host to ramp out; restored on exit."""
 
@@ -197,10 +266,9 @@ class _Stop:
 
     def __enter__(self):
         for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
+            # Outside the main thread signals cannot be caught: the caller stops the host.
+            with contextlib.suppress(ValueError):
                 self.previous[sig] = signal.signal(sig, self._handle)
-            except ValueError:  # not the main thread: the caller stops the host itself
-                pass
         return self
 
     def _handle(self, signum, frame):
@@ -211,6 +279,7 @@ class _Stop:
         for sig, handler in self.previous.items():
             signal.signal(sig, handler)
         return False
+
 
 def run_session(
     segments,
@@ -287,7 +356,9 @@ def run_session(
             else f"the protocol needs a {missing[0]} controller"
         )
     native = [controllers[name] for name in CONTROLLERS[1:] if name in needed]
-    index = {"idle": -1} | {name: k for k, name in enumerate(n for n in CONTROLLERS[1:] if n in needed)}
+    index = {"idle": -1} | {
+        name: k for k, name in enumerate(n for n in CONTROLLERS[1:] if n in needed)
+    }
     tuples, table, phases = _segment_tuples(segments, device.joints, rate, index)
     try:
         host = _core.Host(
@@ -355,9 +426,11 @@ def run_session(
                          counters=summary["counters"], timing=summary["timing"],
                          notes=notes)  # fmt: skip
 
+
 def _json_float(value):
     value = float(value)
     return value if math.isfinite(value) else None
+
 
 def print_progress(done_s, total_s, segment, phase, *, stream=None):
     """One line of progress: simulated-and-real seconds of the protocol done."""

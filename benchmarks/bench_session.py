@@ -1,0 +1,89 @@
+"""The session host in real time (``cpp/bench/bench_host.cpp``), each as a ratio to a baseline
+measured in the same run on the same machine:
+
+- ``host_wakeup_jitter``: the host's real-time thread's wake-up latency (p99.9, median) over
+  an in-process device at 1 kHz, against an empty ``clock_nanosleep`` loop to the same
+  absolute deadlines: what the host adds to the machine's own jitter.
+- ``host_work_per_period``: the host's work per period (read the device, the controller, the
+  supervision, write the command, push the row), against the controller's step alone.
+- ``udp_round_trip``: a command and a state through the UDP codec and loopback sockets to an
+  echoing device thread and back, against a one-byte ping-pong through two pipes.
+
+The host asks for SCHED_FIFO; where the system refuses it (a container, no rtprio) both loops
+run at normal priority, as the ``note`` of each row says.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "out" / "bench" / "build"
+PERIODS = 5000  # 5 s at 1 kHz for each of the three measurements
+
+
+def _run(command):
+    result = subprocess.run(command, capture_output=True, text=True, check=False)
+    if result.returncode != 0:
+        raise RuntimeError(
+            f"{' '.join(map(str, command))} failed ({result.returncode}):\n"
+            f"{result.stdout[-4000:]}{result.stderr[-4000:]}"
+        )
+    return result.stdout
+
+
+def _build():
+    """Configure (once; later runs reuse the folder) and build cpp/bench/bench_host.cpp."""
+    tools = Path(sys.executable).parent
+    cmake, ninja = tools / "cmake", tools / "ninja"
+    for tool in (cmake, ninja):
+        if not tool.exists():
+            raise RuntimeError(f"{tool} is missing: `uv sync` installs the dev tools")
+    _run([
+        cmake, "-S", ROOT, "-B", BUILD, "-G", "Ninja", f"-DCMAKE_MAKE_PROGRAM={ninja}",
+        "-DARMWEIGHT_PYTHON=OFF", "-DARMWEIGHT_BENCH=ON", "-DCMAKE_BUILD_TYPE=Release",
+        f"-DPython_EXECUTABLE={sys.executable}",
+    ])  # fmt: skip
+    _run([cmake, "--build", BUILD, "--target", "bench_host"])
+    return BUILD / "bench_host"
+
+
+def _rows(case, measured, baseline_name, baseline, note):
+    rows = []
+    for label, key in (("median", "median_ns"), ("p99.9", "p999_ns")):
+        rows.append({
+            "case": f"{case}_{label}", "seconds": measured[key] * 1e-9,
+            "baseline": f"{baseline_name} ({label})", "baseline_seconds": baseline[key] * 1e-9,
+            "max_seconds": measured["max_ns"] * 1e-9, "periods": PERIODS, "note": note,
+        })  # fmt: skip
+    return rows
+
+
+def run():
+    measured = json.loads(_run([_build(), str(PERIODS)]))
+    fifo = {True: "SCHED_FIFO 80", False: "normal priority (SCHED_FIFO refused)"}
+    note = (f"{os.cpu_count()} cores; host {fifo[measured['host_fifo']]}, empty loop "
+            f"{fifo[measured['empty_fifo']]}")  # fmt: skip
+    rows = _rows(
+        "host_wakeup_jitter",
+        measured["host_wakeup"],
+        "empty clock_nanosleep loop, same deadlines",
+        measured["empty_wakeup"],
+        note,
+    )
+    rows += _rows(
+        "host_work_per_period",
+        measured["host_work"],
+        "the controller's step alone",
+        measured["step"],
+        note,
+    )
+    rows += _rows("udp_round_trip", measured["udp_rtt"], "one-byte ping-pong through two pipes",
+                  measured["pipe_rtt"], note)  # fmt: skip
+    for row in rows:
+        print(
+            f"  {row['case']}: {row['seconds'] * 1e6:.1f} µs (max {row['max_seconds'] * 1e6:.1f})"
+        )
+    return rows
