@@ -34,7 +34,7 @@ PARTICIPANT = 3
 @contextmanager
 def virtual_device(*options, port=0):
     """``armweight device serve`` in another process: yields (port, process, counters dict)."""
-    command = [sys.executable, "-m", "armweight", "device", "serve", "--participant",
+    command = [sys.executable, "-m", "armweight.cli", "device", "serve", "--participant",
                str(PARTICIPANT), "--port", str(port), *map(str, options)]  # fmt: skip
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)  # fmt: skip
