@@ -93,7 +93,8 @@ if(ARMWEIGHT_PYTHON)
                                                  INSTALL_RPATH_USE_LINK_PATH OFF)
   install(TARGETS _core LIBRARY DESTINATION armweight)
   install(TARGETS armweight armweight_arm LIBRARY DESTINATION armweight/lib NAMELINK_SKIP)
-  install(FILES cpp/include/armweight/armweight.h DESTINATION armweight/include/armweight)
+  install(FILES cpp/include/armweight/armweight.h cpp/include/armweight/device.h
+          DESTINATION armweight/include/armweight)
 endif()
 
 if(ARMWEIGHT_TESTS)

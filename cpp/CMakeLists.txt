@@ -209,7 +209,7 @@ if(ARMWEIGHT_INSTALL)
   # Two install components, as a packager would split them: `law` (the header, libarmweight,
   # the CMake package, armweight.pc) and `arm` (libarmweight_arm, armweight::arm,
   # armweight-arm.pc); `cmake --install build --component law` installs the first alone.
-  install(FILES include/armweight/armweight.h DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/armweight"
+  install(FILES include/armweight/armweight.h include/armweight/device.h DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/armweight"
           COMPONENT law)
   install(TARGETS armweight EXPORT armweightTargets
           LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT law

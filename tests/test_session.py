@@ -222,3 +222,61 @@ def test_a_killed_host_leaves_a_recoverable_recording_and_a_zeroed_drive(tmp_pat
     # Everything up to the last flushed block, in order, from the start.
     t = recovered.data["t"].to_numpy()
     assert len(t) > 1000 and t[0] == 0.0 and np.all(np.diff(t) > 0)
+
+
+# --- Equivalence: the same participant through the wire and offline ---------------------------
+
+
+def _cli(*argv):
+    return subprocess.run([sys.executable, "-m", "armweight.cli", *map(str, argv)],
+                          capture_output=True, text=True, check=False)  # fmt: skip
+
+
+def _calibration_through_the_wire(tmp_path, *, poses, hold_s, move_s):
+    from armweight.sim.participant import sample_participant
+
+    participant = sample_participant(PARTICIPANT)
+    lever = participant.geometry(0.0, rail_offset_m=AbleRobot().rail_offset_m).s
+    out = tmp_path / "calib.parquet"
+    with virtual_device():
+        pass  # the device's startup cost once, so that the timed one below starts warm
+    with virtual_device() as (port, _, _device):
+        done = _cli("session", "run", "v-calibration", "--device", f"udp://127.0.0.1:{port}",
+                    "--set", f"poses={poses}", "--set", f"hold_s={hold_s}", "--set",
+                    f"move_s={move_s}", "--l-m", f"{lever:.6f}", "--priority", 0,
+                    "--out", out)  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "ended: completed" in done.stdout
+    return participant, out
+
+
+def _identified(recording):
+    from armweight.identify import identify_sagittal
+
+    summary = identify_sagittal(recording).summary()
+    return summary[summary["model"] == "jm"].iloc[0]
+
+
+def _check_calibration(tmp_path, *, poses, hold_s, move_s):
+    from armweight.sim.protocols import simulate_calibration
+
+    participant, out = _calibration_through_the_wire(tmp_path, poses=poses, hold_s=hold_s,
+                                                     move_s=move_s)  # fmt: skip
+    wire = _identified(read_recording(out))
+    offline = _identified(simulate_calibration(participant, n_poses=poses, hold_s=hold_s,
+                                               move_s=move_s, seed=0))  # fmt: skip
+    # The session's m_eq and φ_h lie inside the offline identification's 95 % intervals.
+    assert offline["m_eq_lo"] <= wire["m_eq_kg"] <= offline["m_eq_hi"], (wire, offline)
+    assert offline["phi_lo"] <= wire["phi_rad"] <= offline["phi_hi"], (wire, offline)
+    return wire, offline
+
+
+def test_a_short_calibration_through_the_wire_identifies_as_offline(tmp_path):
+    # 8 poses of 2.5 s: 30 s of real time (V's whole protocol is the slow test below).
+    _check_calibration(tmp_path, poses=8, hold_s=2.5, move_s=1.0)
+
+
+@pytest.mark.slow
+def test_v_calibration_through_the_wire_identifies_as_offline(tmp_path):
+    # V section 2.1: 20 holds of 5 s over [-85.94°, 39.53°], 2 s moves (140 s of real time).
+    _check_calibration(tmp_path, poses=20, hold_s=5.0, move_s=2.0)

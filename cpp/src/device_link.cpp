@@ -135,10 +135,16 @@ void DeviceLink::receive(std::int64_t now) noexcept {
       case udp::Decode::ok: break;
     }
     ++counters_.commands;
+    const bool new_peer = !has_peer_ || peer_length_ != length ||
+                          std::memcmp(&peer_, &from, length) != 0;
     std::memcpy(&peer_, &from, sizeof from);
     peer_length_ = length;
     has_peer_ = true;
-    if (c.boot_id == 0) continue;  // a host's hello: it wants our states
+    if (c.boot_id == 0 || new_peer) {
+      // A hello, or a host at another address: a new session, whose commands count from 1.
+      last_command_ = 0;
+    }
+    if (c.boot_id == 0) continue;  // a hello: the host wants our states
     if (c.boot_id != boot_id_) {
       ++counters_.wrong_boot;  // armed to another start of this device
       continue;
@@ -178,6 +184,7 @@ void DeviceLink::send_state(const double *q, const double *dq, const double *for
   state.boot_id = boot_id_;
   state.sequence = ++sequence_;
   state.device_time_s = time_;
+  state.command_sequence = last_command_;
   state.joints = s.joints;
   state.forces = s.forces;
   state.status = commanded_ ? AW_STATUS_ENABLED : AW_STATUS_TORQUE_OFF;

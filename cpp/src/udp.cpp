@@ -83,7 +83,10 @@ Decode check_header(const unsigned char *in, std::size_t n, std::uint32_t magic,
       get_u16(in + 6) != size) {
     return Decode::version;
   }
-  if (get_u32(in + crc_at) != crc32(in, crc_at)) return Decode::corrupt;
+  // reserved2, after the CRC, must be 0: no flipped bit anywhere goes unnoticed.
+  if (get_u32(in + crc_at) != crc32(in, crc_at) || get_u32(in + crc_at + 4) != 0) {
+    return Decode::corrupt;
+  }
   return Decode::ok;
 }
 
@@ -105,7 +108,7 @@ void encode_state(const aw_device_state &s, unsigned char *out) noexcept {
   put_u32(out + 12, s.status);
   put_u64(out + 16, s.sequence);
   put_f64(out + 24, s.device_time_s);
-  put_u64(out + 32, 0);
+  put_u64(out + 32, s.command_sequence);
   put_u16(out + 40, static_cast<std::uint16_t>(s.joints));
   put_u16(out + 42, static_cast<std::uint16_t>(s.forces));
   for (int j = 0; j < s.joints && j < AW_DEVICE_MAX_JOINTS; ++j) {
@@ -149,6 +152,7 @@ Decode decode_state(const unsigned char *in, std::size_t n, aw_device_state &s) 
   out.status = get_u32(in + 12);
   out.sequence = get_u64(in + 16);
   out.device_time_s = get_f64(in + 24);
+  out.command_sequence = get_u64(in + 32);
   out.joints = joints;
   out.forces = forces;
   for (int j = 0; j < joints; ++j) {

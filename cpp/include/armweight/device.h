@@ -16,9 +16,12 @@
  * The device sends an aw_state_packet every period to the address of the last valid command it
  * received (before the first command it sends nothing); the host sends an aw_command_packet in
  * answer. Each starts with a magic number, the protocol version, its kind and its size, and
- * ends with a CRC-32 (IEEE 802.3, the polynomial of zlib's crc32) of every byte before it.
+ * ends with a CRC-32 (IEEE 802.3, the polynomial of zlib's crc32) of every byte before it,
+ * then a reserved word that must be 0. The magic tells a state from a command.
  * A receiver drops, and counts, any datagram that is short, oversized, of another version or
- * kind, or whose CRC does not match, and never acts on it.
+ * kind, or whose CRC does not match, and never acts on it. The host says hello (IDLE commands
+ * with boot_id 0) at every session start; a device starts counting a session's command
+ * sequence anew on a hello. Sequences start at 1.
  *
  * Arming: the state carries the device's boot_id, a random non-zero number drawn when the
  * device starts. A command applies torque only if its boot_id is the device's own: a device
@@ -55,6 +58,9 @@ enum {
     AW_STATUS_FAULT = 1u << 2,   /* the device reports a fault of its own */
     AW_STATUS_TORQUE_OFF = 1u << 3 /* the device's watchdog zeroed the torque (no command) */
 };
+
+/* A drive's own watchdog: no valid command for this long zeroes the torque [s]. */
+#define AW_DEVICE_WATCHDOG_S 0.020
 
 /* The command's mode. */
 enum {
@@ -130,8 +136,9 @@ enum {
 typedef struct aw_device_state {
     uint32_t boot_id;
     uint32_t status;          /* AW_STATUS_* */
-    uint64_t sequence;        /* increasing; the host counts gaps as lost states */
+    uint64_t sequence;        /* increasing from 1; the host counts gaps as lost states */
     double device_time_s;
+    uint64_t command_sequence; /* the last valid command's sequence the device applies */
     int joints, forces;
     double q[AW_DEVICE_MAX_JOINTS];
     double dq[AW_DEVICE_MAX_JOINTS];

@@ -343,7 +343,7 @@ def run_session(
     -------
     SessionResult
     """
-    from armweight.session.recorder import SessionRecorder
+    from armweight.session.recorder import SessionRecorder, journal_paths
 
     rate = float(device.rate_hz)
     check_schedule(segments, joints=device.joints, rate_hz=rate)
@@ -390,41 +390,67 @@ def run_session(
                                integer_columns=[c for c in INTEGER_COLUMNS if c in columns],
                                constant_text=text)  # fmt: skip
     total_s = host.scheduled_periods / rate
-    with recorder, _Stop(host) as stop:
-        host.start()
-        last_report = time.monotonic()
-        while True:
-            finished = host.finished
-            while (rows := host.drain(_DRAIN_ROWS)).shape[0]:
-                recorder.append(rows)
-            if finished:
-                break
-            if progress is not None and time.monotonic() - last_report >= 1.0:
-                last_report = time.monotonic()
-                segment = min(host.segment, len(segments) - 1)
-                progress(host.periods / rate, total_s, segment, segments[segment].phase)
-            time.sleep(_DRAIN_EVERY_S)
-        host.join()
-        counters, timing = host.counters, host.timing
-        notes = [line for line in host.notes.splitlines() if line]
-        reason = host.reason
-        if stop.signal is not None and reason == "stop_requested":
-            reason = "stop_requested"
-        summary = {
-            "reason": reason,
-            "complete": reason in COMPLETE,
-            "periods": int(host.periods),
-            "scheduled_periods": int(host.scheduled_periods),
-            "boot_id": int(host.boot_id),
-            "realtime_priority": bool(host.realtime_priority),
-            "notes": notes,
-            "counters": {k: int(v) for k, v in counters.items()},
-            "timing": {k: {n: _json_float(v) for n, v in d.items()} for k, d in timing.items()},
-        }
-        path = recorder.close(extra={"session_result": summary})
-    return SessionResult(path=Path(path), reason=reason, periods=int(host.periods),
+    try:
+        with recorder, _Stop(host):
+            host.start()
+            last_report = time.monotonic()
+            while True:
+                finished = host.finished
+                while (rows := host.drain(_DRAIN_ROWS)).shape[0]:
+                    recorder.append(rows)
+                if finished:
+                    break
+                if progress is not None and time.monotonic() - last_report >= 1.0:
+                    last_report = time.monotonic()
+                    segment = min(host.segment, len(segments) - 1)
+                    progress(host.periods / rate, total_s, segment, segments[segment].phase)
+                time.sleep(_DRAIN_EVERY_S)
+            host.join()
+            reason = host.reason
+            if host.periods == 0:
+                raise _NeverStartedError(reason)
+            summary = _summary(host, reason)
+            path = recorder.close(extra={"session_result": summary})
+    except _NeverStartedError as never:
+        # Nothing was recorded: leave no journal behind, and say why in one line.
+        for leftover in journal_paths(out):
+            leftover.unlink(missing_ok=True)
+        raise ArmweightError(_NEVER_STARTED.get(str(never), str(never)).format(uri=uri)) from None
+    notes = summary["notes"]
+    return SessionResult(path=Path(path), reason=reason, periods=summary["periods"],
                          counters=summary["counters"], timing=summary["timing"],
                          notes=notes)  # fmt: skip
+
+
+class _NeverStartedError(Exception):
+    """The loop ended before its first period (no device, another device)."""
+
+
+_NEVER_STARTED = {
+    "no_device": "no device answered at {uri} within the connect timeout: is it running "
+    "(armweight device serve, or your robot's UDP target) and reachable?",
+    "device_mismatch": "the device at {uri} reports other joint or force counts than the "
+    "protocol's device: check --device and the protocol",
+    "driver_error": "the driver failed on {uri} before the first period",
+    "stop_requested": "stopped before the device answered at {uri}",
+}
+
+
+def _summary(host, reason) -> dict:
+    """The sidecar's ``session_result``: why it ended, the counts, the timing figures."""
+    return {
+        "reason": reason,
+        "complete": reason in COMPLETE,
+        "periods": int(host.periods),
+        "scheduled_periods": int(host.scheduled_periods),
+        "boot_id": int(host.boot_id),
+        "realtime_priority": bool(host.realtime_priority),
+        "notes": [line for line in host.notes.splitlines() if line],
+        "counters": {k: int(v) for k, v in host.counters.items()},
+        "timing": {
+            k: {n: _json_float(v) for n, v in d.items()} for k, d in host.timing.items()
+        },
+    }
 
 
 def _json_float(value):
