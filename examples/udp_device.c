@@ -23,7 +23,8 @@
  * the last valid command, integrates, and sends one state to the address of the last valid
  * command (nothing before the first). Torque (clamped to +-10 N m) is applied only for a
  * TORQUE command that carries this device's boot_id; after 20 ms without a valid command the
- * torque is zero and AW_STATUS_TORQUE_OFF is set. ESTOP_AFTER_S (for tests) raises
+ * torque is zero and AW_STATUS_TORQUE_OFF is set. Each state reports, in tau, the torque
+ * applied over the period it ends (0 when the torque is off). ESTOP_AFTER_S (for tests) raises
  * AW_STATUS_ESTOP that many seconds of device time after the start, for good.
  *
  * On SIGINT or SIGTERM it prints its counters to stderr as one line of key=value pairs and
@@ -61,7 +62,8 @@
 enum { /* aw_state_packet, device -> host */
     ST_MAGIC = 0, ST_VERSION = 4, ST_SIZE = 6, ST_BOOT_ID = 8, ST_STATUS = 12, ST_SEQUENCE = 16,
     ST_DEVICE_TIME = 24, ST_COMMAND_SEQUENCE = 32, ST_JOINTS = 40, ST_FORCES = 42,
-    ST_RESERVED = 44, ST_Q = 48, ST_DQ = 112, ST_FORCE = 176, ST_CRC = 272, ST_RESERVED2 = 276
+    ST_RESERVED = 44, ST_Q = 48, ST_DQ = 112, ST_FORCE = 176, ST_TAU = 272, ST_CRC = 336,
+    ST_RESERVED2 = 340
 };
 enum { /* aw_command_packet, host -> device */
     CM_MAGIC = 0, CM_VERSION = 4, CM_SIZE = 6, CM_BOOT_ID = 8, CM_MODE = 12, CM_JOINTS = 14,
@@ -70,7 +72,7 @@ enum { /* aw_command_packet, host -> device */
 };
 
 STATIC_CHECK(sizeof(double) == 8 && sizeof(uint64_t) == 8); /* IEEE 754 binary64 assumed */
-STATIC_CHECK(sizeof(aw_state_packet) == AW_STATE_PACKET_SIZE && AW_STATE_PACKET_SIZE == 280);
+STATIC_CHECK(sizeof(aw_state_packet) == AW_STATE_PACKET_SIZE && AW_STATE_PACKET_SIZE == 344);
 STATIC_CHECK(offsetof(aw_state_packet, magic) == ST_MAGIC);
 STATIC_CHECK(offsetof(aw_state_packet, version) == ST_VERSION);
 STATIC_CHECK(offsetof(aw_state_packet, size) == ST_SIZE);
@@ -85,9 +87,14 @@ STATIC_CHECK(offsetof(aw_state_packet, reserved) == ST_RESERVED);
 STATIC_CHECK(offsetof(aw_state_packet, q) == ST_Q);
 STATIC_CHECK(offsetof(aw_state_packet, dq) == ST_DQ);
 STATIC_CHECK(offsetof(aw_state_packet, force) == ST_FORCE);
+STATIC_CHECK(offsetof(aw_state_packet, tau) == ST_TAU);
 STATIC_CHECK(offsetof(aw_state_packet, crc32) == ST_CRC);
 STATIC_CHECK(offsetof(aw_state_packet, reserved2) == ST_RESERVED2);
-STATIC_CHECK(ST_DQ - ST_Q == 8 * AW_DEVICE_MAX_JOINTS && ST_CRC - ST_FORCE == 8 * AW_DEVICE_MAX_FORCES);
+STATIC_CHECK(ST_DQ - ST_Q == 8 * AW_DEVICE_MAX_JOINTS);
+STATIC_CHECK(ST_FORCE - ST_DQ == 8 * AW_DEVICE_MAX_JOINTS);
+STATIC_CHECK(ST_TAU - ST_FORCE == 8 * AW_DEVICE_MAX_FORCES);
+STATIC_CHECK(ST_CRC - ST_TAU == 8 * AW_DEVICE_MAX_JOINTS);
+STATIC_CHECK(ST_RESERVED2 == ST_CRC + 4 && AW_STATE_PACKET_SIZE == ST_RESERVED2 + 4);
 STATIC_CHECK(sizeof(aw_command_packet) == AW_COMMAND_PACKET_SIZE && AW_COMMAND_PACKET_SIZE == 120);
 STATIC_CHECK(offsetof(aw_command_packet, magic) == CM_MAGIC);
 STATIC_CHECK(offsetof(aw_command_packet, version) == CM_VERSION);
@@ -153,7 +160,7 @@ static double get_f64(const unsigned char *p) {
 }
 
 /* CRC-32 as zlib's crc32(): polynomial 0xEDB88320 (reflected), initial value 0xFFFFFFFF,
- * final xor 0xFFFFFFFF. Bit by bit: 280 bytes a period need no table. */
+ * final xor 0xFFFFFFFF. Bit by bit: 344 bytes a period need no table. */
 static uint32_t crc32_ieee(const unsigned char *p, size_t n) {
     uint32_t crc = 0xffffffffu;
     for (size_t i = 0; i < n; ++i) {
@@ -225,7 +232,7 @@ static verdict decode_command(const unsigned char *b, size_t n, command *out) {
 
 static void encode_state(unsigned char *b, uint32_t boot_id, uint32_t status, uint64_t sequence,
                          double device_time_s, uint64_t command_sequence, double q, double dq,
-                         double force) {
+                         double force, double tau) {
     memset(b, 0, AW_STATE_PACKET_SIZE); /* reserved fields and unused slots are 0 */
     put_u32(b + ST_MAGIC, AW_STATE_MAGIC);
     put_u16(b + ST_VERSION, AW_DEVICE_PROTOCOL_VERSION);
@@ -240,6 +247,7 @@ static void encode_state(unsigned char *b, uint32_t boot_id, uint32_t status, ui
     put_f64(b + ST_Q, q);
     put_f64(b + ST_DQ, dq);
     put_f64(b + ST_FORCE, force);
+    put_f64(b + ST_TAU, tau); /* the torque applied this period: 0 when the torque is off */
     put_u32(b + ST_CRC, crc32_ieee(b, ST_CRC));
 }
 
@@ -433,7 +441,8 @@ int main(int argc, char **argv) {
                                 (torque_off ? AW_STATUS_TORQUE_OFF : 0u);
         unsigned char packet[AW_STATE_PACKET_SIZE];
         ++sequence; /* the first state is 1 */
-        encode_state(packet, boot_id, status, sequence, device_time_s, last.sequence, q, dq, 0.0);
+        encode_state(packet, boot_id, status, sequence, device_time_s, last.sequence, q, dq, 0.0,
+                     tau);
         if (sendto(fd, packet, sizeof packet, 0, (struct sockaddr *)&peer, sizeof peer) ==
             (ssize_t)sizeof packet)
             ++count.sent;

@@ -5,8 +5,9 @@ This file talks to it through a codec of its own, written from docs/device-proto
 :mod:`struct` and :func:`zlib.crc32`, not from the C: where the page and the example disagree,
 these tests fail. The pendulum's physics (docs/device-protocol.md, "The reference device") is
 checked through the torque each period implies, ``I Δdq/Δt + m g c cos q + b dq``, which must
-be the torque the protocol says the device applies. Timing is asserted only on the device's
-own clock and on counts: the machine is shared and noisy.
+be the torque the protocol says the device applies and the one the state reports in ``tau``.
+Timing is asserted only on the device's own clock and on counts: the machine is shared and
+noisy.
 """
 
 import itertools
@@ -35,9 +36,9 @@ STATE_MAGIC = 0x54535741  # "AWST"
 COMMAND_MAGIC = 0x4D435741  # "AWCM"
 VERSION = 1
 # Little-endian, no padding: the offset tables of the two packets, field by field.
-STATE = struct.Struct("<IHHIIQdQHHI8d8d12dII")
+STATE = struct.Struct("<IHHIIQdQHHI8d8d12d8dII")
 COMMAND = struct.Struct("<IHHIHHQQdiI8dII")
-STATE_CRC_AT, COMMAND_CRC_AT = 272, 112
+STATE_CRC_AT, COMMAND_CRC_AT = 336, 112
 ENABLED, ESTOP, FAULT, TORQUE_OFF = 0x1, 0x2, 0x4, 0x8
 IDLE, TORQUE = 0, 1
 CUE_TARGET = 16
@@ -66,7 +67,7 @@ def decode_state(data: bytes) -> dict:
     return {
         "boot_id": v[3], "status": v[4], "sequence": v[5], "device_time_s": v[6],
         "command_sequence": v[7], "joints": v[8], "forces": v[9], "reserved": v[10],
-        "q": v[11:19], "dq": v[19:27], "force": v[27:39],
+        "q": v[11:19], "dq": v[19:27], "force": v[27:39], "tau": v[39:47],
     }  # fmt: skip
 
 
@@ -83,9 +84,13 @@ def encode_command(*, boot_id, mode, sequence, tau=(), state_sequence=0, host_ti
 
 
 def test_the_codec_follows_the_pages_tables():
-    # The page's offsets: q at 48, dq at 112, force at 176, crc at 272 / 112; its CRC check value.
-    assert (STATE.size, COMMAND.size) == (280, 120)
+    # The page's offsets: q at 48, dq at 112, force at 176, tau at 272, crc at 336 / 112; its CRC
+    # check value.
+    assert (STATE.size, COMMAND.size) == (344, 120)
     assert struct.calcsize("<IHHIIQdQHHI") == 48 and struct.calcsize("<IHHIHHQQdiI") == 48
+    assert struct.calcsize("<IHHIIQdQHHI8d8d") == 176
+    assert struct.calcsize("<IHHIIQdQHHI8d8d12d") == 272
+    assert struct.calcsize("<IHHIIQdQHHI8d8d12d8d") == STATE_CRC_AT == STATE.size - 8
     assert zlib.crc32(b"123456789") == 0xCBF43926
     assert struct.pack("<I", STATE_MAGIC) == b"AWST" and struct.pack("<I", COMMAND_MAGIC) == b"AWCM"
     packet = encode_command(boot_id=7, mode=TORQUE, sequence=3, tau=(1.5,))
@@ -277,6 +282,7 @@ def test_states_follow_the_documented_layout_and_sequence(device):
         assert (s["joints"], s["forces"], s["reserved"]) == (1, 1, 0)
         assert s["q"][1:] == (0.0,) * 7 and s["dq"][1:] == (0.0,) * 7
         assert s["force"] == (0.0,) * 12  # F = 0: no user, and the unused slots
+        assert s["tau"] == (0.0,) * 8  # IDLE: no torque applied
         assert s["status"] & (ENABLED | ESTOP | FAULT) == 0  # idle
         assert s["command_sequence"] <= d.sequence
     assert first["sequence"] == 1  # the page: the first state is 1
@@ -300,7 +306,7 @@ def test_a_torque_for_another_boot_id_changes_nothing(device):
     states = d.run(0.3, lambda s: {"boot_id": other, "mode": TORQUE, "tau": (8.0,)})
     implied = implied_torques(states)
     assert len(implied) > 30
-    assert all(s["status"] & ENABLED == 0 for s in states)
+    assert all(s["status"] & ENABLED == 0 and s["tau"] == (0.0,) * 8 for s in states)
     assert max(abs(tau) for tau, _ in implied) < 0.1  # the pendulum falls as with no torque
     assert states[-1]["q"][0] < states[0]["q"][0] - 0.05 and states[-1]["dq"][0] < 0
     code, counters = d.stop()
@@ -334,10 +340,14 @@ def test_an_armed_torque_holds_the_pendulum_against_gravity(device):
             held.append(abs(s["q"][0] - hold))
     assert held, "the device was never enabled for 0.2 s on end"
     assert np.median(held) < 0.05
-    # Each period the device applied the torque of the command it says it applied.
+    # Each period the device applied the torque of the command it says it applied (clamped),
+    # and reports it: the physics implies the torque the state's tau says.
     for tau, s in implied_torques(states):
-        applied = d.sent_tau[s["command_sequence"]] if s["status"] & ENABLED else 0.0
+        sent = d.sent_tau[s["command_sequence"]]
+        applied = min(max(sent, -TAU_LIMIT_NM), TAU_LIMIT_NM) if s["status"] & ENABLED else 0.0
         assert tau == pytest.approx(applied, abs=0.05)
+        assert s["tau"] == (applied, *[0.0] * 7)
+        assert tau == pytest.approx(s["tau"][0], abs=0.05)
     code, counters = d.stop()
     assert code == 0 and counters["unarmed"] == 0 and counted(counters)
 
@@ -346,9 +356,10 @@ def test_the_torque_is_clamped_to_10_Nm(device):
     d = device()
     boot_id = d.hello()["boot_id"]
     states = d.run(0.15, lambda s: {"boot_id": boot_id, "mode": TORQUE, "tau": (-25.0,)})
-    enabled = [tau for tau, s in implied_torques(states) if s["status"] & ENABLED]
+    enabled = [(tau, s["tau"][0]) for tau, s in implied_torques(states) if s["status"] & ENABLED]
     assert len(enabled) > 20
-    assert np.allclose(enabled, -TAU_LIMIT_NM, atol=0.05)
+    assert np.allclose([tau for tau, _ in enabled], -TAU_LIMIT_NM, atol=0.05)
+    assert all(reported == -TAU_LIMIT_NM for _, reported in enabled)  # the clamped torque
     assert d.stop()[0] == 0
 
 
@@ -371,6 +382,13 @@ def test_the_watchdog_zeroes_the_torque_20_ms_after_the_last_command(device):
     assert all(s["status"] & TORQUE_OFF for s in silent if s["sequence"] > off[0]["sequence"])
     falling = [tau for tau, s in implied_torques(silent) if s["status"] & TORQUE_OFF]
     assert max(abs(t) for t in falling) < 0.1 and silent[-1]["dq"][0] < 0  # it falls
+    assert all(s["tau"] == (0.0,) * 8 for s in off)  # and reports no torque
+    # While armed and enabled, it reported the torque the physics implies: the lift's.
+    lifted = [(tau, s) for tau, s in implied_torques(held) if s["status"] & ENABLED]
+    assert lifted
+    for tau, s in lifted:
+        assert s["tau"] == (lift["tau"][0], *[0.0] * 7)
+        assert tau == pytest.approx(s["tau"][0], abs=0.05)
     # The next valid command clears the bit.
     again = d.run(0.1, lambda s: {"boot_id": boot_id, "mode": IDLE})
     assert any(s["status"] & TORQUE_OFF == 0 for s in again)
@@ -429,7 +447,7 @@ def test_malformed_commands_are_counted_and_never_acted_on(device):
             intruder.recv(2048)  # the states still come to us, none to the intruder
     assert len(states) > 50
     assert all(s["command_sequence"] < bad_sequence for s in states)
-    assert all(s["status"] & ENABLED == 0 for s in states)
+    assert all(s["status"] & ENABLED == 0 and s["tau"] == (0.0,) * 8 for s in states)
     assert max(abs(tau) for tau, _ in implied_torques(states)) < 0.1
     code, counters = d.stop()
     assert code == 0 and counted(counters)
@@ -455,6 +473,7 @@ def test_the_emergency_stop_appears_after_the_given_time_and_stays(device):
     assert any(s["status"] & ENABLED for s in states[: stopped[0]])
     after = [tau for tau, s in implied_torques(states) if s["status"] & ESTOP]
     assert all(s["status"] & ENABLED == 0 for s in states[stopped[0] :])
+    assert all(s["tau"] == (0.0,) * 8 for s in states[stopped[0] :])
     assert max(abs(t) for t in after) < 0.1  # no torque once it is pressed
     assert d.stop()[0] == 0
 
