@@ -486,6 +486,64 @@ CASES = [
     # session
     ("session-no-subcommand", ["session"], {}, 2, "required: SUBCOMMAND"),
     ("session-unknown", ["session", "go"], {}, 2, "invalid choice: 'go'"),
+    (
+        "session-run-unknown-protocol",
+        ["session", "run", "nonesuch", "--device", "udp://127.0.0.1:9", "--out", "{d}/o.parquet"],
+        {},
+        2,
+        "unknown protocol 'nonesuch'",
+    ),
+    (
+        "session-run-bad-device",
+        ["session", "run", "v-calibration", "--device", "tcp://x", "--out", "{d}/o.parquet"],
+        {},
+        2,
+        "give it as udp://HOST:PORT",
+    ),
+    (
+        "session-run-bad-override",
+        [
+            "session",
+            "run",
+            "v-calibration",
+            "--device",
+            "udp://127.0.0.1:9",
+            "--set",
+            "bogus=1",
+            "--out",
+            "{d}/o.parquet",
+        ],
+        {},
+        2,
+        "unknown override 'bogus'",
+    ),  # fmt: skip
+    (
+        "session-run-law-missing",
+        ["session", "run", "v-block", "--device", "udp://127.0.0.1:9", "--out", "{d}/o.parquet"],
+        {},
+        2,
+        "runs a law: give --law",
+    ),
+    (
+        "session-run-no-device",
+        [
+            "session",
+            "run",
+            "v-calibration",
+            "--device",
+            "udp://127.0.0.1:9",
+            "--out",
+            "{d}/o.parquet",
+        ],
+        {},
+        2,
+        "no device answered at udp://127.0.0.1:9",
+    ),  # fmt: skip
+    ("session-recover-nothing", ["session", "recover", "{d}/o.parquet"], {}, 2, "o.parquet"),
+    # device
+    ("device-loss", ["device", "serve", "--loss", "2"], {}, 2, "--loss 2.0: give a fraction"),
+    ("device-seed", ["device", "serve", "--participant", "-1"], {}, 2, "a seed is an integer"),
+    ("device-port", ["device", "serve", "--port", "70000"], {}, 2, "--port 70000"),
     # study (cheap argument errors only)
     (
         "study-participants",

@@ -210,9 +210,10 @@ def test_a_killed_host_leaves_a_recoverable_recording_and_a_zeroed_drive(tmp_pat
         host = subprocess.Popen([sys.executable, "-c", _HOST_SCRIPT, f"udp://127.0.0.1:{port}",
                                  str(out)], stdout=subprocess.PIPE, text=True)  # fmt: skip
         assert host.stdout.readline().strip() == "running"
-        time.sleep(3.0)
+        time.sleep(5.0)
         os.kill(host.pid, signal.SIGKILL)
         host.wait()
+        host.stdout.close()
         time.sleep(0.5)
     # The drive's own watchdog zeroed the torque, within its 20 ms (and a period).
     assert device["watchdog_trips"] == 1

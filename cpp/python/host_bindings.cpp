@@ -246,15 +246,17 @@ void bind_host(nb::module_ &m) {
             out["periods"] = c.periods;
             out["fresh"] = c.fresh;
             out["missed"] = c.missed;
-            out["lost"] = c.lost;
+            aw_driver_counters d{};
+            if (h.driver.driver.counters != nullptr) h.driver.driver.counters(h.driver.device, &d);
+            // The sequence's gaps less the states the driver skipped for a newer one: lost.
+            out["lost"] = c.lost >= d.superseded ? c.lost - d.superseded : 0;
+            out["superseded"] = d.superseded;
             out["invalid"] = c.invalid;
             out["overruns"] = c.overruns;
             out["clamped"] = c.clamped;
             out["ring_overflows"] = c.ring_overflows;
             out["torque_off"] = c.torque_off;
             out["longest_gap"] = c.longest_gap;
-            aw_driver_counters d{};
-            if (h.driver.driver.counters != nullptr) h.driver.driver.counters(h.driver.device, &d);
             out["driver_received"] = d.received;
             out["driver_accepted"] = d.accepted;
             out["driver_sent"] = d.sent;

@@ -430,10 +430,15 @@ void Host::run() noexcept {
     if (!first) {
       int rc;
       if (device_clocked) {
-        rc = driver_.read_state(device_, &state_, wait_ns);
+        // Wait for the device's next state, due one period after the last; when it does not
+        // come within wait_ratio periods the period is missed, and the next is due one
+        // period later still: missed periods keep the nominal rate.
+        deadline += period_ns;
+        const std::int64_t left = deadline + wait_ns - period_ns - now_ns();
+        rc = driver_.read_state(device_, &state_, std::max<std::int64_t>(0, left));
         wake = now_ns();
         latency = kNaN;
-        deadline = wake;
+        if (rc == AW_DRIVER_OK) deadline = wake;
       } else {
         deadline += period_ns;
         sleep_until(deadline);
@@ -566,11 +571,13 @@ void Host::run() noexcept {
     r[L.saturated.offset] = (clamped || (active != nullptr && active->saturated())) ? 1.0 : 0.0;
     r[L.force_target.offset] = active != nullptr ? active->force_target() : kNaN;
     r[L.segment.offset] = static_cast<double>(index);
-    r[L.pose.offset] = seg.pose;
-    r[L.movement.offset] = seg.movement;
-    r[L.target.offset] = seg.target;
+    // The ramp-out belongs to no step of the protocol: its rows carry no labels (phase -1), so
+    // that a falling arm never counts as a held pose.
+    r[L.pose.offset] = ramping_out_ ? -1 : seg.pose;
+    r[L.movement.offset] = ramping_out_ ? -1 : seg.movement;
+    r[L.target.offset] = ramping_out_ ? kNaN : seg.target;
     r[L.cue.offset] = seg.cue;
-    r[L.phase.offset] = seg.phase;
+    r[L.phase.offset] = ramping_out_ ? -1 : seg.phase;
     r[L.ramp.offset] = ramp_;
     r[L.latency.offset] = latency;
     r[L.period.offset] = dt;

@@ -314,6 +314,7 @@ int read_state(void *handle, aw_device_state *state, std::int64_t timeout_ns) {
               decoded.sequence <= d->last_sequence) {
             ++d->counters.dropped_stale;
           } else {
+            if (got) ++d->counters.superseded;  // a newer state came in the same read
             *state = decoded;
             d->last_sequence = decoded.sequence;
             d->last_boot = decoded.boot_id;

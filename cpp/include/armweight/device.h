@@ -170,6 +170,8 @@ typedef struct aw_driver_counters {
     uint64_t dropped_stale;   /* a sequence not newer than the last accepted one */
     uint64_t send_errors;
     uint64_t dropped_foreign; /* from another address than the device's */
+    uint64_t superseded;      /* valid, fresh states that a newer one arrived with in the same
+                                 read (the host was late): skipped, not lost */
 } aw_driver_counters;
 
 typedef struct aw_driver {

@@ -18,6 +18,8 @@
 // wait_ratio periods. It asks for SCHED_FIFO and locks the process's memory where the system
 // allows it; Host::notes() says in one line each what it could not get.
 //
+// Rows of a ramp-out carry no labels: pose and movement -1, target NaN, phase -1.
+//
 // Safe torques (docs/session.md): the ramp-out, from the torque of the moment to zero over
 // ramp_out_s, then IDLE commands, ends a completed protocol, a stop request (Ctrl-C,
 // SIGTERM), the watchdog (no fresh state for watchdog_periods: the last command is held until
@@ -151,7 +153,9 @@ struct Counters {
   std::uint64_t periods = 0;         //!< periods run
   std::uint64_t fresh = 0;           //!< periods with a fresh state
   std::uint64_t missed = 0;          //!< periods without one
-  std::uint64_t lost = 0;            //!< gaps in the states' sequence numbers
+  //! Gaps in the states' sequence numbers (a driver's superseded states included: the Python
+  //! binding reports lost = gaps - aw_driver_counters.superseded).
+  std::uint64_t lost = 0;
   std::uint64_t invalid = 0;         //!< states with non-finite values (dropped)
   std::uint64_t overruns = 0;        //!< periods whose work ended after the next deadline
   std::uint64_t clamped = 0;         //!< periods with a torque clamped to its limit

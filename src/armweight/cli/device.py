@@ -14,6 +14,7 @@ example:
   armweight device serve --plant able --participant 3 --port 47000
   armweight device serve --participant 3 --port 47000 --loss 0.01 --delay-ms 2
   armweight device serve --plant armin --participant 3 --port 47001
+  armweight device serve --no-user --port 47002    # the robot alone, for identify-robot
 """
 
 import argparse
@@ -136,6 +137,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="seed of the sensor noise, the user's variability and the faults",
     )
     serve.add_argument(
+        "--no-user",
+        action="store_true",
+        help="able: the robot alone, no arm in it (V(14)'s excitation for identify-robot)",
+    )
+    serve.add_argument(
         "--strap-pose",
         type=int,
         default=14,
@@ -201,6 +207,7 @@ def run(args) -> int:
         duration_s=args.duration,
         seed=args.seed,
         strap_pose=args.strap_pose,
+        user=not args.no_user,
         announce=lambda line: print(line, flush=True),
     )
     print("stopped: " + " ".join(f"{k}={v}" for k, v in counters.items()), flush=True)

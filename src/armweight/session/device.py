@@ -125,12 +125,14 @@ class VirtualAble(_VirtualDevice):
     faults : DeviceFaults, optional
     q0 : float, optional
         The robot's angle at start [rad].
+    user : bool, optional
+        False: the robot alone, no arm in it (for V(14)'s excitation, ``identify-robot``).
     seed : int, optional
         Seed of the sensor noise, the participant's variability and the injected faults.
     """
 
     def __init__(self, participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
-                 faults=DeviceFaults(), q0=0.0, seed=0):  # fmt: skip
+                 faults=DeviceFaults(), q0=0.0, seed=0, user=True):  # fmt: skip
         from armweight.sim.able import AblePlant, AbleRobot
         from armweight.sim.human import PointingUser, RelaxedUser, sample_motor
         from armweight.sim.participant import sample_participant
@@ -140,7 +142,8 @@ class VirtualAble(_VirtualDevice):
         check_seed(seed)
         self.participant = sample_participant(int(participant_seed))
         self.robot = AbleRobot()
-        self.plant = AblePlant(self.robot, self.participant, timestep=2.5e-4)
+        self.has_user = bool(user)
+        self.plant = AblePlant(self.robot, self.participant if user else None, timestep=2.5e-4)
         substeps = round(1.0 / (rate_hz * self.plant.timestep))
         if substeps < 1 or abs(substeps * self.plant.timestep * rate_hz - 1.0) > 1e-9:
             raise ArmweightError(f"--rate-hz {rate_hz:g}: the period must be a multiple of 0.25 ms")
@@ -157,7 +160,7 @@ class VirtualAble(_VirtualDevice):
                                 [self.robot.sensor.channel()])  # fmt: skip
         self._sensor_rng = np.random.default_rng([seed, 1])
         self._sensor_width = 2
-        self._relaxed = RelaxedUser(seed=seed)
+        self._relaxed = RelaxedUser(seed=seed) if user else RelaxedUser(sway_Nm=0.0)
         self._motor = sample_motor(self.participant.seed)
         self._make_pointing = lambda theta: PointingUser(self.participant, theta,
                                                          motor=self._motor, seed=seed)  # fmt: skip
@@ -184,7 +187,7 @@ class VirtualAble(_VirtualDevice):
     def _on_cue(self, cue, cue_time) -> None:
         """A lit LED: point at it (from when the command carrying it arrived); else relax."""
         led = cue - 16
-        if 0 <= led < len(self._led_theta):
+        if self.has_user and 0 <= led < len(self._led_theta):
             if self._pointing is None:
                 self._pointing = self._make_pointing(self.plant.theta_h)
                 self._pointing.reset()
@@ -272,7 +275,7 @@ class VirtualArmin(_VirtualDevice):
 
 
 def serve(plant, participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
-          faults=DeviceFaults(), duration_s=math.inf, seed=0, strap_pose=14,
+          faults=DeviceFaults(), duration_s=math.inf, seed=0, strap_pose=14, user=True,
           announce=print):  # fmt: skip
     """Serve a virtual device until Ctrl-C (or ``duration_s``).
 
@@ -285,6 +288,8 @@ def serve(plant, participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
         As :class:`VirtualAble`.
     strap_pose : int, optional
         The ARMin-like arm's strap pose (:class:`VirtualArmin`).
+    user : bool, optional
+        False: the ABLE-like robot alone, without the participant's arm.
     duration_s : float, optional
         Serve this long [s] (inf: until interrupted).
     announce : callable, optional
@@ -297,8 +302,8 @@ def serve(plant, participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
     """
     options = dict(port=port, bind=bind, rate_hz=rate_hz, faults=faults, seed=seed)
     if plant == "able":
-        device = VirtualAble(participant_seed, **options)
-        facts = f"l = {device.lever_arm_m:.4f} m"
+        device = VirtualAble(participant_seed, user=user, **options)
+        facts = f"l = {device.lever_arm_m:.4f} m" if user else "no user"
     elif plant == "armin":
         device = VirtualArmin(participant_seed, strap_pose=strap_pose, **options)
         facts = f"strapped at J's pose {strap_pose}"

@@ -377,6 +377,7 @@ def run_session(
         "device_uri": uri,
         "driver": driver or "udp",
         "phases": phases,
+        "phases_note": "phase k names phases[k]; -1 is the ramp-out (no labels)",
         "columns_note": "tau_cmd: the host's command; tau_motor: the torque the device reports "
         "applying; q_ref: the position mode's reference",
     }
@@ -447,9 +448,7 @@ def _summary(host, reason) -> dict:
         "realtime_priority": bool(host.realtime_priority),
         "notes": [line for line in host.notes.splitlines() if line],
         "counters": {k: int(v) for k, v in host.counters.items()},
-        "timing": {
-            k: {n: _json_float(v) for n, v in d.items()} for k, d in host.timing.items()
-        },
+        "timing": {k: {n: _json_float(v) for n, v in d.items()} for k, d in host.timing.items()},
     }
 
 
@@ -460,5 +459,5 @@ def _json_float(value):
 
 def print_progress(done_s, total_s, segment, phase, *, stream=None):
     """One line of progress: simulated-and-real seconds of the protocol done."""
-    stream = stream or sys.stderr
+    stream = stream or sys.stdout
     print(f"  {done_s:7.1f} / {total_s:.1f} s  segment {segment} ({phase})", file=stream)
