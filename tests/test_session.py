@@ -157,11 +157,11 @@ def test_malformed_datagrams_are_counted_and_never_acted_on(tmp_path):
     assert result.reason == "completed"
     c = result.counters
     bad = c["dropped_short"] + c["dropped_oversized"] + c["dropped_version"] + c["dropped_corrupt"]
-    # Every malformed datagram the device sent was dropped by its kind (the last few may still
-    # be on their way when the session ends).
-    assert device["bad_sent"] - 10 <= bad <= device["bad_sent"]
+    # A malformed datagram follows a fifth of the states (the device goes on sending them after
+    # the session, to a closed port): all were dropped, by their kind, in turns.
+    assert 0.2 * c["periods"] - 5 * math.sqrt(0.16 * c["periods"]) <= bad <= device["bad_sent"]
     for kind in ("dropped_short", "dropped_oversized", "dropped_version", "dropped_corrupt"):
-        assert c[kind] >= 0.15 * device["bad_sent"]
+        assert c[kind] >= 0.2 * bad
     # Half of them carried a newer sequence number: taken for fresh, the real state that
     # followed would have been dropped as stale, and a state counted lost.
     assert c["dropped_stale"] == 0 and c["lost"] == 0 and c["invalid"] == 0
@@ -281,3 +281,72 @@ def test_a_short_calibration_through_the_wire_identifies_as_offline(tmp_path):
 def test_v_calibration_through_the_wire_identifies_as_offline(tmp_path):
     # V section 2.1: 20 holds of 5 s over [-85.94°, 39.53°], 2 s moves (140 s of real time).
     _check_calibration(tmp_path, poses=20, hold_s=5.0, move_s=2.0)
+
+
+@pytest.mark.slow
+def test_a_bc_block_through_the_wire_tracks_as_offline(tmp_path):
+    # V section 2.3.1: a block of 30 pointing movements under BC, the participant pointing at
+    # the LEDs the host lights (115 s of real time). The dynamic tracking MAE is within 10 % of
+    # the offline block's, with the same law built from the same files.
+    from armweight.control import make_law
+    from armweight.evaluate.tracking import tracking_errors
+    from armweight.identify import identify_sagittal
+    from armweight.io import write_params
+    from armweight.sim.participant import sample_participant
+    from armweight.sim.protocols import simulate_block, simulate_calibration
+
+    participant = sample_participant(PARTICIPANT)
+    lever = participant.geometry(0.0, rail_offset_m=AbleRobot().rail_offset_m).s
+    calibration = simulate_calibration(participant, seed=0)
+    params = identify_sagittal(calibration).to_params(l_m=float(lever))
+    robot = nominal_compensation(AbleRobot()).to_dict()
+    write_params(tmp_path / "p.json", params)
+    write_params(tmp_path / "robot.json", robot)
+    offline, _ = simulate_block(participant, make_law("bc", params=params, robot=robot),
+                                law_name="bc", seed=0)  # fmt: skip
+    out = tmp_path / "block.parquet"
+    with virtual_device() as (port, _, _device):
+        done = _cli("session", "run", "v-block", "--device", f"udp://127.0.0.1:{port}",
+                    "--law", "bc", "--params", tmp_path / "p.json", "--robot",
+                    tmp_path / "robot.json", "--l-m", f"{lever:.6f}", "--priority", 0,
+                    "--out", out)  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+
+    def dynamic_mae(recording):
+        table = tracking_errors(recording, participant="P03", law="bc")
+        return float(table.loc[table["condition"] == "dynamic", "mae_N"].iloc[0])
+
+    wire, reference = dynamic_mae(read_recording(out)), dynamic_mae(offline)
+    assert abs(wire - reference) <= 0.10 * reference, (wire, reference)
+
+
+@pytest.mark.slow
+def test_j_estimation_through_the_wire_identifies_as_offline(tmp_path):
+    # J's P1/P2 calibration (sensitivity poses 14 and 20) on the ARMin-like device, the user
+    # strapped in at P1 and relaxed (28 s of real time): Full's torques at J's five efficacy
+    # poses are within 2 % of the offline calibration's.
+    from armweight.arm.model import ArmWeightModel, identify_arm
+    from armweight.arm.robot import ArmRobot
+    from armweight.sim import arm_protocols as ap
+    from armweight.sim.arm_participant import sample_arm_participant
+
+    robot = ArmRobot()
+    participant = sample_arm_participant(PARTICIPANT)
+    poses = [ap.J_SENSITIVITY_POSES_DEG[13], ap.J_SENSITIVITY_POSES_DEG[19]]
+    offline = ap.simulate_arm_calibration(participant, robot, poses=poses, labels=[14, 20],
+                                          seed=0)  # fmt: skip
+    out = tmp_path / "arm.parquet"
+    with virtual_device("--plant", "armin", "--strap-pose", 14) as (port, _, _device):
+        done = _cli("session", "run", "j-estimation", "--device", f"udp://127.0.0.1:{port}",
+                    "--priority", 0, "--out", out)  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+
+    def torques(recording):
+        fit = identify_arm(recording, robot, method="full", poses=[14, 20])
+        model = ArmWeightModel(fit.to_params(), robot)
+        targets = [ap.anatomical_to_joints(p) for p in ap.J_EFFICACY_POSES_DEG.values()]
+        return np.array([model.torque(q) for q in targets])
+
+    wire, reference = torques(read_recording(out, required=("t",))), torques(offline)
+    scale = np.abs(reference).max(axis=1, keepdims=True)
+    assert np.all(np.abs(wire - reference) <= 0.02 * scale), (wire, reference)

@@ -125,8 +125,9 @@ def _add_run(commands) -> None:
     parser.add_argument(
         "--law",
         default=None,
-        choices=("transparent", "bc", "fftf", "ffcm", "ffdyn"),
-        help="the law of the protocol's law steps",
+        choices=("transparent", "bc", "fftf", "ffcm", "ffdyn", "arm"),
+        help="the law of the protocol's law steps (arm: an identify-arm model on an arm "
+        "device, with --params)",
     )
     parser.add_argument("--params", default=None, help="the user's sagittal_weight file")
     parser.add_argument(
@@ -241,10 +242,18 @@ def _run_run(args) -> int:
             )
         elif args.law == "transparent":
             controllers["law"] = arm_controller(robot, support="zero")
+        elif args.law == "arm":
+            if args.params is None:
+                raise ArmweightError("--law arm needs --params ARM.json (identify-arm)")
+            from armweight.arm.model import ArmWeightModel
+            from armweight.io import read_params
+
+            model = ArmWeightModel(read_params(args.params, kind="arm_weight"), robot)
+            controllers["law"] = arm_controller(robot, support=model.native)
         else:
             raise ArmweightError(
-                f"--law {args.law}: on an arm device the host runs the transparent condition "
-                "so far; J's methods run offline (armweight simulate efficacy)"
+                f"--law {args.law}: on an arm device give transparent (J's active condition) "
+                "or arm --params ARM.json (an identify-arm file: J(2), J(4), J(5))"
             )
     law = args.law if "law" in controllers else None
     meta = RecordingMeta(
