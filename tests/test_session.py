@@ -17,6 +17,7 @@ import sys
 import threading
 import time
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -266,6 +267,11 @@ def _check_calibration(tmp_path, *, poses, hold_s, move_s):
     wire = _identified(read_recording(out))
     offline = _identified(simulate_calibration(participant, n_poses=poses, hold_s=hold_s,
                                                move_s=move_s, seed=0))  # fmt: skip
+    print(
+        f"\nwire: m_eq {wire['m_eq_kg']:.4f} kg, phi {wire['phi_rad']:.4f} rad; offline: m_eq "
+        f"{offline['m_eq_kg']:.4f} [{offline['m_eq_lo']:.4f}, {offline['m_eq_hi']:.4f}], phi "
+        f"{offline['phi_rad']:.4f} [{offline['phi_lo']:.4f}, {offline['phi_hi']:.4f}]"
+    )
     # The session's m_eq and φ_h lie inside the offline identification's 95 % intervals.
     assert offline["m_eq_lo"] <= wire["m_eq_kg"] <= offline["m_eq_hi"], (wire, offline)
     assert offline["phi_lo"] <= wire["phi_rad"] <= offline["phi_hi"], (wire, offline)
@@ -299,7 +305,8 @@ def test_a_bc_block_through_the_wire_tracks_as_offline(tmp_path):
     lever = participant.geometry(0.0, rail_offset_m=AbleRobot().rail_offset_m).s
     calibration = simulate_calibration(participant, seed=0)
     params = identify_sagittal(calibration).to_params(l_m=float(lever))
-    robot = nominal_compensation(AbleRobot()).to_dict()
+    robot = {"schema_version": 1, "kind": "robot_dynamics", "provenance": {},
+             **nominal_compensation(AbleRobot()).to_dict()}  # fmt: skip
     write_params(tmp_path / "p.json", params)
     write_params(tmp_path / "robot.json", robot)
     offline, _ = simulate_block(participant, make_law("bc", params=params, robot=robot),
@@ -317,6 +324,7 @@ def test_a_bc_block_through_the_wire_tracks_as_offline(tmp_path):
         return float(table.loc[table["condition"] == "dynamic", "mae_N"].iloc[0])
 
     wire, reference = dynamic_mae(read_recording(out)), dynamic_mae(offline)
+    print(f"\nBC dynamic MAE: wire {wire:.4f} N, offline {reference:.4f} N")
     assert abs(wire - reference) <= 0.10 * reference, (wire, reference)
 
 
@@ -349,4 +357,105 @@ def test_j_estimation_through_the_wire_identifies_as_offline(tmp_path):
 
     wire, reference = torques(read_recording(out, required=("t",))), torques(offline)
     scale = np.abs(reference).max(axis=1, keepdims=True)
+    print(
+        f"\nFull torques at J's efficacy poses, largest deviation: "
+        f"{np.max(np.abs(wire - reference) / scale):.4%} of each pose's largest torque"
+    )
     assert np.all(np.abs(wire - reference) <= 0.02 * scale), (wire, reference)
+
+
+# --- A lab's own driver, loaded by path -------------------------------------------------------
+
+
+def _compile_driver(tmp_path, source, name):
+    import shutil
+
+    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    if cc is None:
+        pytest.skip("no C compiler (cc, gcc or clang) to build the driver library")
+    root = Path(__file__).resolve().parent.parent
+    library = tmp_path / name
+    done = subprocess.run([cc, "-std=c99", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra",
+                           "-Werror", f"-I{root / 'cpp' / 'include'}", str(source), "-lm", "-o",
+                           str(library)], capture_output=True, text=True, check=False)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return library
+
+
+def test_a_driver_library_loaded_by_path_runs_a_host_clocked_session(tmp_path):
+    root = Path(__file__).resolve().parent.parent
+    library = _compile_driver(tmp_path, root / "examples" / "pendulum_driver.c", "libpend.so")
+    out = tmp_path / "calib.parquet"
+    done = _cli("session", "run", "v-calibration", "--driver", library, "--device",
+                "pendulum:q0=0.3", "--set", "poses=4", "--set", "hold_s=1", "--set", "move_s=0.5",
+                "--set", "approach_s=1", "--priority", 0, "--out", out)  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+    recording = read_recording(out)
+    result = recording.meta.extra["session_result"]
+    assert result["reason"] == "completed"
+    # Host-clocked: the host slept to its own deadlines (a wake-up latency per period), and
+    # the driver's state was fresh every period.
+    assert result["timing"]["latency"]["count"] == result["periods"] - 1  # all but the first
+    assert result["counters"]["fresh"] == result["periods"]
+    # The four holds held the pendulum at V's poses.
+    poses = np.linspace(np.deg2rad(-85.94), np.deg2rad(39.53), 4)
+    data = recording.data
+    for k, pose in enumerate(poses):
+        held = data[
+            (data["pose"] == k) & (data["t"] > data.loc[data["pose"] == k, "t"].min() + 0.5)
+        ]
+        assert abs(held["q"].mean() - pose) < 0.01
+
+
+def test_a_driver_library_without_the_entry_point_is_refused_in_one_line(tmp_path):
+    source = tmp_path / "empty.c"
+    source.write_text("int not_a_driver(void) { return 0; }\n")
+    library = _compile_driver(tmp_path, source, "libempty.so")
+    done = _cli("session", "run", "v-calibration", "--driver", library, "--device", "x",
+                "--out", tmp_path / "o.parquet")  # fmt: skip
+    assert done.returncode == 2
+    assert done.stderr.strip().endswith("it exports no aw_driver_entry (armweight/device.h)")
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o.parquet").exists()
+
+
+def test_ctrl_c_ramps_out_and_keeps_a_complete_recording(tmp_path):
+    out = tmp_path / "stopped.parquet"
+    with virtual_device() as (port, _, _device):
+        session = subprocess.Popen(
+            [sys.executable, "-m", "armweight.cli", "session", "run", "v-calibration",
+             "--device", f"udp://127.0.0.1:{port}", "--priority", "0", "--out", str(out)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        time.sleep(6.0)
+        session.send_signal(signal.SIGINT)
+        stdout, stderr = session.communicate(timeout=30)
+    assert session.returncode == 130, stdout + stderr
+    assert "ended: stop_requested" in stdout
+    recording = read_recording(out)
+    assert recording.meta.extra["session_result"]["reason"] == "stop_requested"
+    data = recording.data
+    # The last 0.5 s are the ramp-out, unlabelled, its torque falling to zero.
+    tail = data[data["phase"] == -1]
+    assert 490 <= len(tail) <= 510 and abs(tail["tau_cmd"].iloc[-1]) < 1e-9
+    assert not Path(str(out) + ".journal").exists()
+
+
+@pytest.mark.slow
+def test_v_excitation_on_the_robot_alone_identifies_its_dynamics(tmp_path):
+    # V(14) from the robot run through the wire: the ABLE-like robot without a user, 30 s of
+    # its five-sine excitation; identify-robot reads the recording unchanged and finds the
+    # robot's design values (armweight.sim.able.AbleRobot) within 10 %.
+    from armweight.io import read_params
+
+    out, params = tmp_path / "robot_run.parquet", tmp_path / "robot.json"
+    with virtual_device("--no-user") as (port, _, _device):
+        done = _cli("session", "run", "v-excitation", "--device", f"udp://127.0.0.1:{port}",
+                    "--set", "duration_s=30", "--priority", 0, "--out", out)  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+    identified = _cli("identify-robot", out, "--out", params)
+    assert identified.returncode == 0, identified.stdout + identified.stderr
+    fitted = read_params(params, kind="robot_dynamics")
+    truth = nominal_compensation(AbleRobot())
+    print(f"\nV(14) through the wire: {fitted}\ndesign: {truth}")
+    assert abs(fitted["gravity_cos_Nm"] - truth.gravity_cos_Nm) < 0.10 * abs(truth.gravity_cos_Nm)

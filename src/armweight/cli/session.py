@@ -265,7 +265,7 @@ def _run_run(args) -> int:
     print(f"session {protocol.name}: {len(segments)} segments, {total:.1f} s, on {args.device}")
     result = run_session(
         segments,
-        device=sagittal_device(rate_hz=args.rate_hz),
+        device=device,
         uri=args.device,
         out=out,
         controllers=controllers,

@@ -186,12 +186,12 @@ def column_names(layout: dict, device: DeviceSpec) -> list:
     }  # fmt: skip
     if device.kind == "sagittal":
         per_joint = {"q": ["q"], "dq": ["dq"], "tau_motor": ["tau_motor"], "tau": ["tau_cmd"],
-                     "q_ref": ["q_ref"]}  # fmt: skip
+                     "q_ref": ["reference_q"]}  # fmt: skip
     else:
         per_joint = {
             key: [f"{prefix}_{joint}" for joint in device.joint_names]
             for key, prefix in (("q", "q"), ("dq", "dq"), ("tau_motor", "tau_motor"),
-                                ("tau", "tau_cmd"), ("q_ref", "q_ref"))
+                                ("tau", "tau_cmd"), ("q_ref", "reference_q"))
         }  # fmt: skip
     names.update(per_joint)
     names["force"] = list(device.force_names)
@@ -379,7 +379,7 @@ def run_session(
         "phases": phases,
         "phases_note": "phase k names phases[k]; -1 is the ramp-out (no labels)",
         "columns_note": "tau_cmd: the host's command; tau_motor: the torque the device reports "
-        "applying; q_ref: the position mode's reference",
+        "applying; reference_q: the position mode's reference (NaN outside it)",
     }
     meta = RecordingMeta(
         sample_rate_hz=rate, l_m=meta.l_m, subject=meta.subject,
@@ -389,6 +389,7 @@ def run_session(
     text = {"law": law_name} if law_name else None
     recorder = SessionRecorder(out, columns, meta=meta,
                                integer_columns=[c for c in INTEGER_COLUMNS if c in columns],
+                               required=("t", "q", "F") if device.kind == "sagittal" else ("t",),
                                constant_text=text)  # fmt: skip
     total_s = host.scheduled_periods / rate
     try:
