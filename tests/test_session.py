@@ -278,8 +278,9 @@ def _check_calibration(tmp_path, *, poses, hold_s, move_s):
     return wire, offline
 
 
+@pytest.mark.slow
 def test_a_short_calibration_through_the_wire_identifies_as_offline(tmp_path):
-    # 8 poses of 2.5 s: 30 s of real time (V's whole protocol is the slow test below).
+    # 8 poses of 2.5 s: 30 s of real time, then V's whole protocol below.
     _check_calibration(tmp_path, poses=8, hold_s=2.5, move_s=1.0)
 
 

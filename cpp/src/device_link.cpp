@@ -15,24 +15,16 @@
 #include <string>
 
 #include "armweight/udp.hpp"
+#include "monotonic.hpp"
 
 namespace armweight::sim {
 
 namespace {
 
-constexpr std::int64_t kNs = 1000000000;
+constexpr std::int64_t kNs = monotonic::kNs;
 
-std::int64_t now_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * kNs + ts.tv_nsec;
-}
-
-void sleep_until(std::int64_t deadline_ns) noexcept {
-  timespec ts{static_cast<time_t>(deadline_ns / kNs), static_cast<long>(deadline_ns % kNs)};
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-  }
-}
+using monotonic::now_ns;
+using monotonic::sleep_until;
 
 [[noreturn]] void fail(const std::string &message) { throw std::runtime_error(message); }
 

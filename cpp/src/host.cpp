@@ -1,5 +1,6 @@
 // The session host's real-time loop (armweight/host.hpp).
 #include "armweight/host.hpp"
+#include "monotonic.hpp"
 
 #include <pthread.h>
 #include <sched.h>
@@ -18,25 +19,14 @@ namespace armweight::host {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr std::int64_t kNs = 1000000000;
+constexpr std::int64_t kNs = monotonic::kNs;
 // IDLE commands sent after the loop ends, so that a device that loses one still sees zero.
 constexpr int kFinalIdle = 5;
 // Histogram bins: 1 us each, up to 50 ms.
 constexpr std::size_t kBins = 50000;
 
-std::int64_t now_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * kNs + ts.tv_nsec;
-}
-
-void sleep_until(std::int64_t deadline_ns) noexcept {
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(deadline_ns / kNs);
-  ts.tv_nsec = static_cast<long>(deadline_ns % kNs);
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-  }
-}
+using monotonic::now_ns;
+using monotonic::sleep_until;
 
 void require(bool condition, const char *message) {
   if (!condition) throw std::invalid_argument(message);

@@ -370,6 +370,10 @@ def run_session(
     except (ValueError, TypeError) as error:
         raise ArmweightError(str(error)) from None
     columns = column_names(host.layout, device)
+    if protocol.name == "robot-excitation":
+        # The robot alone: its force channels read no user, and a recording with an F column
+        # claims one (identify-robot refuses it). They are kept, as sensor_<name>.
+        columns = [f"sensor_{c}" if c in device.force_names else c for c in columns]
     meta = meta or RecordingMeta()
     extra = dict(meta.extra)
     extra["session"] = {
