@@ -516,7 +516,7 @@ CASES = [
         {},
         2,
         "unknown override 'bogus'",
-    ),  # fmt: skip
+    ),
     (
         "session-run-law-missing",
         ["session", "run", "v-block", "--device", "udp://127.0.0.1:9", "--out", "{d}/o.parquet"],
@@ -538,7 +538,7 @@ CASES = [
         {},
         2,
         "no device answered at udp://127.0.0.1:9",
-    ),  # fmt: skip
+    ),
     ("session-recover-nothing", ["session", "recover", "{d}/o.parquet"], {}, 2, "o.parquet"),
     # device
     ("device-loss", ["device", "serve", "--loss", "2"], {}, 2, "--loss 2.0: give a fraction"),

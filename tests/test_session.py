@@ -445,18 +445,26 @@ def test_ctrl_c_ramps_out_and_keeps_a_complete_recording(tmp_path):
 @pytest.mark.slow
 def test_v_excitation_on_the_robot_alone_identifies_its_dynamics(tmp_path):
     # V(14) from the robot run through the wire: the ABLE-like robot without a user, 30 s of
-    # its five-sine excitation; identify-robot reads the recording unchanged and finds the
-    # robot's design values (armweight.sim.able.AbleRobot) within 10 %.
-    from armweight.io import read_params
+    # its five-sine excitation; identify-robot reads the recording unchanged, and finds the
+    # gravity terms of the offline run of the same protocol (simulate_robot_excitation) within
+    # 3 % of the gravity torque.
+    from armweight.io import read_params, write_recording
+    from armweight.sim.protocols import simulate_robot_excitation
 
-    out, params = tmp_path / "robot_run.parquet", tmp_path / "robot.json"
+    out = tmp_path / "robot_run.parquet"
     with virtual_device("--no-user") as (port, _, _device):
         done = _cli("session", "run", "v-excitation", "--device", f"udp://127.0.0.1:{port}",
                     "--set", "duration_s=30", "--priority", 0, "--out", out)  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
-    identified = _cli("identify-robot", out, "--out", params)
-    assert identified.returncode == 0, identified.stdout + identified.stderr
-    fitted = read_params(params, kind="robot_dynamics")
-    truth = nominal_compensation(AbleRobot())
-    print(f"\nV(14) through the wire: {fitted}\ndesign: {truth}")
-    assert abs(fitted["gravity_cos_Nm"] - truth.gravity_cos_Nm) < 0.10 * abs(truth.gravity_cos_Nm)
+    offline = write_recording(simulate_robot_excitation(duration_s=30.0, seed=0),
+                              tmp_path / "offline_run.parquet")  # fmt: skip
+    fits = {}
+    for name, recording in (("wire", out), ("offline", offline)):
+        params = tmp_path / f"{name}.json"
+        identified = _cli("identify-robot", recording, "--out", params)
+        assert identified.returncode == 0, identified.stdout + identified.stderr
+        fits[name] = read_params(params, kind="robot_dynamics")
+    wire, reference = fits["wire"], fits["offline"]
+    for key in ("gravity_cos_Nm", "gravity_sin_Nm"):
+        print(f"\nV(14) {key}: wire {wire[key]:.4f}, offline {reference[key]:.4f} N m")
+        assert abs(wire[key] - reference[key]) <= 0.03 * abs(reference["gravity_cos_Nm"])

@@ -393,7 +393,7 @@ def run_session(
     text = {"law": law_name} if law_name else None
     recorder = SessionRecorder(out, columns, meta=meta,
                                integer_columns=[c for c in INTEGER_COLUMNS if c in columns],
-                               required=("t", "q", "F") if device.kind == "sagittal" else ("t",),
+                               required=("t", "q", "F") if "F" in columns else ("t",),
                                constant_text=text)  # fmt: skip
     total_s = host.scheduled_periods / rate
     try:
