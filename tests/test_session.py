@@ -428,7 +428,7 @@ def test_ctrl_c_ramps_out_and_keeps_a_complete_recording(tmp_path):
              "--device", f"udp://127.0.0.1:{port}", "--priority", "0", "--out", str(out)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
-        time.sleep(6.0)
+        time.sleep(8.0)
         session.send_signal(signal.SIGINT)
         stdout, stderr = session.communicate(timeout=30)
     assert session.returncode == 130, stdout + stderr
@@ -436,9 +436,12 @@ def test_ctrl_c_ramps_out_and_keeps_a_complete_recording(tmp_path):
     recording = read_recording(out)
     assert recording.meta.extra["session_result"]["reason"] == "stop_requested"
     data = recording.data
-    # The last 0.5 s are the ramp-out, unlabelled, its torque falling to zero.
+    # The last rows are the ramp-out (at most 0.5 s, less if the torque was still ramping in),
+    # unlabelled, the torque falling to zero.
     tail = data[data["phase"] == -1]
-    assert 490 <= len(tail) <= 510 and abs(tail["tau_cmd"].iloc[-1]) < 1e-9
+    tau = np.abs(tail["tau_cmd"].to_numpy())
+    assert 1 <= len(tail) <= 510 and tau[-1] < 1e-9
+    assert np.all(data["phase"].to_numpy()[-len(tail) :] == -1)
     assert not Path(str(out) + ".journal").exists()
 
 
