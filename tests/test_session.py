@@ -105,6 +105,11 @@ def test_lost_datagrams_are_counted_and_the_session_goes_on(tmp_path, loss):
         result = _session(port, tmp_path, _hold(2.0))
     assert result.reason == "completed"
     periods = result.counters["periods"]
+    print(
+        f"\nloss {loss:.0%}: {result.counters['lost']} of {periods} states lost, "
+        f"{device['commands_lost']:.0f} of {device['commands']:.0f} commands, longest gap "
+        f"{result.counters['longest_gap']} periods"
+    )
     # The host counts every state lost by its sequence gap: about `loss` of them (a binomial
     # count, within 5 standard deviations).
     lost = result.counters["lost"]
@@ -123,6 +128,10 @@ def test_delay_spikes_are_held_through_below_the_watchdog(tmp_path):
     with virtual_device("--spike-ms", 5, "--spike-every", 0.5) as (port, _, _device):
         result = _session(port, tmp_path, _hold(2.0))
     assert result.reason == "completed"
+    print(
+        f"\n5 ms spikes: longest gap {result.counters['longest_gap']} periods, "
+        f"{result.counters['missed']} periods without a state"
+    )
     # A 5 ms stall is 4-6 periods without a state, held through (K = 20).
     assert 3 <= result.counters["longest_gap"] < 20
     data = read_recording(result.path).data
@@ -136,6 +145,10 @@ def test_a_device_that_stops_answering_fires_the_watchdog(tmp_path):
     data = read_recording(result.path).data
     fresh = np.flatnonzero(data["fresh"].to_numpy() == 1)
     after = data.iloc[fresh[-1] + 1 :]
+    print(
+        f"\nsilent device: watchdog after {len(after)} periods without a state "
+        f"(K = 20, then the 0.5 s ramp-out)"
+    )
     # K = 20 periods holding the last torque, then the ramp to zero over 0.5 s.
     assert 20 <= len(after) <= 20 + 510
     tau = np.abs(after["tau_cmd"].to_numpy())
@@ -158,6 +171,11 @@ def test_malformed_datagrams_are_counted_and_never_acted_on(tmp_path):
     assert result.reason == "completed"
     c = result.counters
     bad = c["dropped_short"] + c["dropped_oversized"] + c["dropped_version"] + c["dropped_corrupt"]
+    print(
+        f"\nmalformed: {bad} dropped of {device['bad_sent']:.0f} sent (short "
+        f"{c['dropped_short']}, oversized {c['dropped_oversized']}, version "
+        f"{c['dropped_version']}, corrupt {c['dropped_corrupt']}), stale {c['dropped_stale']}"
+    )
     # A malformed datagram follows a fifth of the states (the device goes on sending them after
     # the session, to a closed port): all were dropped, by their kind, in turns.
     assert 0.2 * c["periods"] - 5 * math.sqrt(0.16 * c["periods"]) <= bad <= device["bad_sent"]
@@ -218,6 +236,10 @@ def test_a_killed_host_leaves_a_recoverable_recording_and_a_zeroed_drive(tmp_pat
         time.sleep(0.5)
     # The drive's own watchdog zeroed the torque, within its 20 ms (and a period).
     assert device["watchdog_trips"] == 1
+    print(
+        f"\nhost killed: the device zeroed its torque {device['longest_trip_s'] * 1e3:.2f} ms "
+        f"after the last command"
+    )
     assert 0.019 <= device["longest_trip_s"] <= 0.0225
     assert not out.exists()
     recovered = read_recording(recover_recording(out))

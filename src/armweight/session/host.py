@@ -151,8 +151,15 @@ def arm_controller(robot=None, *, support=None):
     """The arm's position mode (its URDF gravity plus PID), as J's protocols offline.
 
     Gains per joint from the torque limits: ``kp = 10 τ_max`` [N·m/rad], ``kd = 0.05 kp``,
-    ``ki = 4 kp`` (:mod:`armweight.sim.arm_protocols`). With ``support`` (``"zero"``: the
-    robot transparent, or a native arm model) the controller is that support condition.
+    ``ki = 4 kp`` (:mod:`armweight.sim.arm_protocols`).
+
+    Parameters
+    ----------
+    robot : ArmRobot, optional
+        Default the shipped ARMin-like robot.
+    support : str or armweight._core.ArmModel, optional
+        None: the position mode; ``"zero"``: the robot transparent (J's active condition); a
+        native arm model (:attr:`armweight.arm.model.ArmWeightModel.native`): that support.
 
     Returns
     -------
@@ -175,6 +182,16 @@ def column_names(layout: dict, device: DeviceSpec) -> list:
     A sagittal device's quantities keep the format's names (``q``, ``dq``, ``F``,
     ``tau_motor``); an arm's are suffixed by joint (``q_<joint>``) and its force channels named
     as the device names them (``<cuff>_fx``...).
+
+    Parameters
+    ----------
+    layout : dict
+        The host's row layout, name → (offset, size) (``armweight._core.Host.layout``).
+    device : DeviceSpec
+
+    Returns
+    -------
+    list of str
     """
     names = {
         "t": ["t"], "device_time": ["device_time"], "state_sequence": ["state_sequence"],
