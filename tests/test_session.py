@@ -265,7 +265,7 @@ def _calibration_through_the_wire(tmp_path, *, poses, hold_s, move_s):
     with virtual_device():
         pass  # the device's startup cost once, so that the timed one below starts warm
     with virtual_device() as (port, _, _device):
-        done = _cli("session", "run", "v-calibration", "--device", f"udp://127.0.0.1:{port}",
+        done = _cli("session", "run", "v-calibration", "--subject", "P03", "--device", f"udp://127.0.0.1:{port}",
                     "--set", f"poses={poses}", "--set", f"hold_s={hold_s}", "--set",
                     f"move_s={move_s}", "--l-m", f"{lever:.6f}", "--priority", 0,
                     "--out", out)  # fmt: skip
@@ -336,7 +336,7 @@ def test_a_bc_block_through_the_wire_tracks_as_offline(tmp_path):
                                 law_name="bc", seed=0)  # fmt: skip
     out = tmp_path / "block.parquet"
     with virtual_device() as (port, _, _device):
-        done = _cli("session", "run", "v-block", "--device", f"udp://127.0.0.1:{port}",
+        done = _cli("session", "run", "v-block", "--subject", "P03", "--device", f"udp://127.0.0.1:{port}",
                     "--law", "bc", "--params", tmp_path / "p.json", "--robot",
                     tmp_path / "robot.json", "--l-m", f"{lever:.6f}", "--priority", 0,
                     "--out", out)  # fmt: skip
@@ -368,7 +368,7 @@ def test_j_estimation_through_the_wire_identifies_as_offline(tmp_path):
                                           seed=0)  # fmt: skip
     out = tmp_path / "arm.parquet"
     with virtual_device("--plant", "armin", "--strap-pose", 14) as (port, _, _device):
-        done = _cli("session", "run", "j-estimation", "--device", f"udp://127.0.0.1:{port}",
+        done = _cli("session", "run", "j-estimation", "--subject", "P03", "--device", f"udp://127.0.0.1:{port}",
                     "--priority", 0, "--out", out)  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
 
@@ -409,9 +409,9 @@ def test_a_driver_library_loaded_by_path_runs_a_host_clocked_session(tmp_path):
     root = Path(__file__).resolve().parent.parent
     library = _compile_driver(tmp_path, root / "examples" / "pendulum_driver.c", "libpend.so")
     out = tmp_path / "calib.parquet"
-    done = _cli("session", "run", "v-calibration", "--driver", library, "--device",
-                "pendulum:q0=0.3", "--set", "poses=4", "--set", "hold_s=1", "--set", "move_s=0.5",
-                "--set", "approach_s=1", "--priority", 0, "--out", out)  # fmt: skip
+    done = _cli("session", "run", "v-calibration", "--subject", "P03", "--driver", library,
+                "--device", "pendulum:q0=0.3", "--set", "poses=4", "--set", "hold_s=1", "--set",
+                "move_s=0.5", "--set", "approach_s=1", "--priority", 0, "--out", out)  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
     recording = read_recording(out)
     result = recording.meta.extra["session_result"]
@@ -434,8 +434,8 @@ def test_a_driver_library_without_the_entry_point_is_refused_in_one_line(tmp_pat
     source = tmp_path / "empty.c"
     source.write_text("int not_a_driver(void) { return 0; }\n")
     library = _compile_driver(tmp_path, source, "libempty.so")
-    done = _cli("session", "run", "v-calibration", "--driver", library, "--device", "x",
-                "--out", tmp_path / "o.parquet")  # fmt: skip
+    done = _cli("session", "run", "v-calibration", "--subject", "P03", "--driver", library,
+                "--device", "x", "--out", tmp_path / "o.parquet")  # fmt: skip
     assert done.returncode == 2
     assert done.stderr.strip().endswith("it exports no aw_driver_entry (armweight/device.h)")
     assert len(done.stderr.strip().splitlines()) == 1
@@ -447,7 +447,8 @@ def test_ctrl_c_ramps_out_and_keeps_a_complete_recording(tmp_path):
     with virtual_device() as (port, _, _device):
         session = subprocess.Popen(
             [sys.executable, "-m", "armweight.cli", "session", "run", "v-calibration",
-             "--device", f"udp://127.0.0.1:{port}", "--priority", "0", "--out", str(out)],
+             "--subject", "P03", "--device", f"udp://127.0.0.1:{port}", "--priority", "0",
+             "--out", str(out)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
         time.sleep(8.0)

@@ -165,7 +165,8 @@ struct PyHost {
 nb::dict layout_dict(const host::Layout &l) {
   nb::dict out;
   const std::pair<const char *, const host::Section *> named[] = {
-      {"t", &l.t},           {"device_time", &l.device_time},
+      {"t", &l.t},           {"host_time", &l.host_time},
+      {"device_time", &l.device_time},
       {"state_sequence", &l.state_sequence}, {"fresh", &l.fresh},
       {"status", &l.status}, {"q", &l.q},
       {"dq", &l.dq},         {"force", &l.force},

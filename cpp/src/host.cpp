@@ -83,6 +83,7 @@ Layout make_layout(int joints, int forces) noexcept {
     at += size;
   };
   take(l.t, 1);
+  take(l.host_time, 1);
   take(l.device_time, 1);
   take(l.state_sequence, 1);
   take(l.fresh, 1);
@@ -544,7 +545,10 @@ void Host::run() noexcept {
 
     // The row: what the host saw and sent this period.
     double *r = row_.data();
-    r[L.t.offset] = now_s;
+    // The sample clock is the period's index: uniform, as analyses expect; when the host woke
+    // is host_time, and period and latency say how far it was from the schedule.
+    r[L.t.offset] = static_cast<double>(counters_.periods - 1) * S.period_s;
+    r[L.host_time.offset] = now_s;
     r[L.device_time.offset] = last.device_time_s;
     r[L.state_sequence.offset] = static_cast<double>(last.sequence);
     r[L.fresh.offset] = fresh ? 1.0 : 0.0;

@@ -18,6 +18,9 @@
 // wait_ratio periods. It asks for SCHED_FIFO and locks the process's memory where the system
 // allows it; Host::notes() says in one line each what it could not get.
 //
+// A row's t is its period's index times the nominal period (the recording's uniform sample
+// clock); host_time is when the host woke for it, device_time the device's own clock.
+//
 // Rows of a ramp-out carry no labels: pose and movement -1, target NaN, phase -1.
 //
 // Safe torques (docs/session.md): the ramp-out, from the torque of the moment to zero over
@@ -107,7 +110,7 @@ struct Section {
 
 //! The columns of one row, in order; sizes from the settings' joints and forces.
 struct Layout {
-  Section t, device_time, state_sequence, fresh, status, q, dq, force, tau_motor, tau, q_ref, law_mode,
+  Section t, host_time, device_time, state_sequence, fresh, status, q, dq, force, tau_motor, tau, q_ref, law_mode,
       saturated, force_target, segment, pose, movement, target, cue, phase, ramp, latency,
       period, work;
   int columns = 0;

@@ -105,7 +105,7 @@ def _add_run(commands) -> None:
         "loop's timing and counts, why it ended). Ctrl-C or SIGTERM ramps the torque out and "
         "keeps a complete recording up to the stop; if the host dies, `armweight session "
         "recover OUT` writes it from its journal.\n\nexample:\n  armweight session run "
-        "v-calibration --device udp://127.0.0.1:47000 --l-m 0.16 --out calib.parquet",
+        "v-calibration --device udp://127.0.0.1:47000 --subject P01 --l-m 0.16 --out calib.parquet",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("protocol", metavar="PROTOCOL", help="shipped name or a .toml file")
@@ -155,7 +155,13 @@ def _add_run(commands) -> None:
         metavar="M",
         help="lever arm l of V(8), robot axis to the cuff's slider [m]",
     )
-    parser.add_argument("--subject", default=None, help="participant id for the sidecar")
+    parser.add_argument(
+        "--subject",
+        default=None,
+        metavar="ID",
+        help="the participant's id (e.g. P01), for the sidecar: needed by every "
+        "protocol with a user",
+    )
     parser.add_argument(
         "--reading",
         default=None,
@@ -255,6 +261,11 @@ def _run_run(args) -> int:
                 f"--law {args.law}: on an arm device give transparent (J's active condition) "
                 "or arm --params ARM.json (an identify-arm file: J(2), J(4), J(5))"
             )
+    if args.subject is None and protocol.produces != "robot-excitation":
+        raise ArmweightError(
+            f"give --subject ID (e.g. P01): {protocol.name}'s recording is grouped by participant "
+            "in analyze, identify and learn-ff"
+        )
     law = args.law if "law" in controllers else None
     meta = RecordingMeta(
         l_m=args.l_m,

@@ -194,7 +194,8 @@ def column_names(layout: dict, device: DeviceSpec) -> list:
     list of str
     """
     names = {
-        "t": ["t"], "device_time": ["device_time"], "state_sequence": ["state_sequence"],
+        "t": ["t"], "host_time": ["host_time"], "device_time": ["device_time"],
+        "state_sequence": ["state_sequence"],
         "fresh": ["fresh"], "status": ["status"], "law_mode": ["law_mode"],
         "saturated": ["saturated"], "force_target": ["F_target"], "segment": ["segment"],
         "pose": ["pose"], "movement": ["movement"], "target": ["target"], "cue": ["cue"],
