@@ -30,6 +30,9 @@ from armweight.sim.able import AbleRobot
 from armweight.sim.protocols import PositionLaw, nominal_compensation
 
 PARTICIPANT = 3
+# session run's options in the tests but the watchdog's own: normal priority, and K = 250 so that
+# a stall of this shared machine (the device is an ordinary process) does not end the session.
+_TOLERANT = ("--priority", 0, "--watchdog-periods", 250)
 
 
 @contextmanager
@@ -67,6 +70,9 @@ def _hold(duration_s=1.5, *, approach_s=0.5, q=0.0):
 
 
 def _session(port, tmp_path, segments, name="rec.parquet", **options):
+    # Only the watchdog's own test keeps K = 20: elsewhere a stall of this shared machine (the
+    # device is an ordinary process) must not end the session the test is about.
+    options.setdefault("watchdog_periods", 250)
     robot = AbleRobot()
     position = PositionLaw(nominal_compensation(robot))
     return run_session(
@@ -140,7 +146,7 @@ def test_delay_spikes_are_held_through_below_the_watchdog(tmp_path):
 
 def test_a_device_that_stops_answering_fires_the_watchdog(tmp_path):
     with virtual_device("--silent-after", 1.2) as (port, _, _device):
-        result = _session(port, tmp_path, _hold(5.0))
+        result = _session(port, tmp_path, _hold(5.0), watchdog_periods=20)
     assert result.reason == "watchdog"
     data = read_recording(result.path).data
     fresh = np.flatnonzero(data["fresh"].to_numpy() == 1)
@@ -267,7 +273,7 @@ def _calibration_through_the_wire(tmp_path, *, poses, hold_s, move_s):
     with virtual_device() as (port, _, _device):
         done = _cli("session", "run", "v-calibration", "--subject", "P03", "--device", f"udp://127.0.0.1:{port}",
                     "--set", f"poses={poses}", "--set", f"hold_s={hold_s}", "--set",
-                    f"move_s={move_s}", "--l-m", f"{lever:.6f}", "--priority", 0,
+                    f"move_s={move_s}", "--l-m", f"{lever:.6f}", *_TOLERANT,
                     "--out", out)  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
     assert "ended: completed" in done.stdout
@@ -338,7 +344,7 @@ def test_a_bc_block_through_the_wire_tracks_as_offline(tmp_path):
     with virtual_device() as (port, _, _device):
         done = _cli("session", "run", "v-block", "--subject", "P03", "--device", f"udp://127.0.0.1:{port}",
                     "--law", "bc", "--params", tmp_path / "p.json", "--robot",
-                    tmp_path / "robot.json", "--l-m", f"{lever:.6f}", "--priority", 0,
+                    tmp_path / "robot.json", "--l-m", f"{lever:.6f}", *_TOLERANT,
                     "--out", out)  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
 
@@ -369,7 +375,7 @@ def test_j_estimation_through_the_wire_identifies_as_offline(tmp_path):
     out = tmp_path / "arm.parquet"
     with virtual_device("--plant", "armin", "--strap-pose", 14) as (port, _, _device):
         done = _cli("session", "run", "j-estimation", "--subject", "P03", "--device", f"udp://127.0.0.1:{port}",
-                    "--priority", 0, "--out", out)  # fmt: skip
+                    *_TOLERANT, "--out", out)  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
 
     def torques(recording):
@@ -411,7 +417,7 @@ def test_a_driver_library_loaded_by_path_runs_a_host_clocked_session(tmp_path):
     out = tmp_path / "calib.parquet"
     done = _cli("session", "run", "v-calibration", "--subject", "P03", "--driver", library,
                 "--device", "pendulum:q0=0.3", "--set", "poses=4", "--set", "hold_s=1", "--set",
-                "move_s=0.5", "--set", "approach_s=1", "--priority", 0, "--out", out)  # fmt: skip
+                "move_s=0.5", "--set", "approach_s=1", *_TOLERANT, "--out", out)  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
     recording = read_recording(out)
     result = recording.meta.extra["session_result"]
@@ -447,7 +453,7 @@ def test_ctrl_c_ramps_out_and_keeps_a_complete_recording(tmp_path):
     with virtual_device() as (port, _, _device):
         session = subprocess.Popen(
             [sys.executable, "-m", "armweight.cli", "session", "run", "v-calibration",
-             "--subject", "P03", "--device", f"udp://127.0.0.1:{port}", "--priority", "0",
+             "--subject", "P03", "--device", f"udp://127.0.0.1:{port}", *map(str, _TOLERANT),
              "--out", str(out)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
@@ -480,7 +486,7 @@ def test_v_excitation_on_the_robot_alone_identifies_its_dynamics(tmp_path):
     out = tmp_path / "robot_run.parquet"
     with virtual_device("--no-user") as (port, _, _device):
         done = _cli("session", "run", "v-excitation", "--device", f"udp://127.0.0.1:{port}",
-                    "--set", "duration_s=30", "--priority", 0, "--out", out)  # fmt: skip
+                    "--set", "duration_s=30", *_TOLERANT, "--out", out)  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
     offline = write_recording(simulate_robot_excitation(duration_s=30.0, seed=0),
                               tmp_path / "offline_run.parquet")  # fmt: skip
