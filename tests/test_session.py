@@ -404,7 +404,9 @@ def _compile_driver(tmp_path, source, name):
 
     cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
     if cc is None:
-        pytest.fail("no C compiler (cc, gcc or clang): make test needs one (the native core does too)")
+        pytest.fail(
+            "no C compiler (cc, gcc or clang): make test needs one (the native core does too)"
+        )
     root = Path(__file__).resolve().parent.parent
     library = tmp_path / name
     done = subprocess.run([cc, "-std=c99", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra",
