@@ -108,7 +108,7 @@ def device_program(tmp_path_factory):
     cc = next((found for found in tools if found is not None), None)
     if cc is None:
         pytest.fail(
-            "no C compiler (cc, gcc or clang) on PATH: make test needs one (the native core does too)"
+            "no C compiler (cc, gcc or clang) on PATH: make test needs one"
         )
     out = tmp_path_factory.mktemp("udp_device") / "udp_device"
     compiled = subprocess.run([
