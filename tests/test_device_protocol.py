@@ -107,9 +107,7 @@ def device_program(tmp_path_factory):
     tools = (shutil.which(name, path=str(BIN)) or shutil.which(name) for name in COMPILERS)
     cc = next((found for found in tools if found is not None), None)
     if cc is None:
-        pytest.fail(
-            "no C compiler (cc, gcc or clang) on PATH: make test needs one"
-        )
+        pytest.fail("no C compiler (cc, gcc or clang) on PATH: make test needs one")
     out = tmp_path_factory.mktemp("udp_device") / "udp_device"
     compiled = subprocess.run([
         cc, "-std=c99", "-D_POSIX_C_SOURCE=200809L", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
