@@ -24,6 +24,7 @@ import pytest
 
 from armweight.io.protocol import Protocol
 from armweight.io.recording import RecordingMeta, read_recording
+from armweight.session.companion import Companion
 from armweight.session.host import run_session, sagittal_device
 from armweight.session.schedule import CUES, Segment
 from armweight.sim.able import AbleRobot
@@ -103,6 +104,56 @@ def test_a_clean_session_completes_and_records_every_period(tmp_path):
     assert np.abs(hold["q"]).max() < 0.02
     assert recording.meta.extra["session_result"]["reason"] == "completed"
     assert device["commands"] > 2400
+
+
+class _Counting(Companion):
+    """Counts the rows it is given and checks they come in order."""
+
+    name = "counting"
+
+    def start(self, session):
+        self.session, self.rows_seen, self.polls, self.last_t = session, 0, 0, -math.inf
+
+    def rows(self, rows):
+        t = self.session.column(rows, "t")
+        assert t[0] > self.last_t and np.all(np.diff(t) > 0)
+        self.last_t = t[-1]
+        self.rows_seen += len(rows)
+
+    def poll(self):
+        self.polls += 1
+
+    def stop(self, reason):
+        return {"rows": self.rows_seen, "polls": self.polls, "reason": reason}
+
+
+class _Failing(Companion):
+    name = "failing"
+
+    def __init__(self):
+        self.stopped = False
+
+    def rows(self, rows):
+        raise RuntimeError("a live view that died")
+
+    def stop(self, reason):
+        self.stopped = True
+
+
+def test_companions_see_every_row_and_one_that_fails_does_not_end_the_session(tmp_path):
+    counting, failing = _Counting(), _Failing()
+    with virtual_device() as (port, _, _device):
+        result = _session(port, tmp_path, _hold(1.0), companions=[counting, failing])
+    assert result.reason == "completed"
+    entries = read_recording(result.path).meta.extra["companions"]
+    # Every recorded row went to the companion, in order, and its end reached the sidecar.
+    assert entries["counting"]["rows"] == result.periods == counting.rows_seen
+    assert entries["counting"]["reason"] == "completed"
+    # 1.5 s of protocol and a 0.5 s ramp-out, drained every 50 ms: tens of polls.
+    assert entries["counting"]["polls"] >= 10
+    # The failing one was cut off at its first batch, reported, and still closed.
+    assert entries["failing"] == {"failed": "RuntimeError: a live view that died"}
+    assert failing.stopped
 
 
 @pytest.mark.parametrize("loss", [0.01, 0.10])
@@ -214,6 +265,7 @@ _HOST_SCRIPT = """
 import sys
 from pathlib import Path
 from armweight.io.protocol import Protocol
+from armweight.session.companion import Companion
 from armweight.session.host import run_session, sagittal_device
 from armweight.session.schedule import Segment
 from armweight.sim.able import AbleRobot

@@ -318,6 +318,7 @@ def run_session(
     connect_timeout_s=2.0,
     priority=80,
     progress=None,
+    companions=(),
 ) -> SessionResult:
     """Drive a device through compiled segments in real time and record the session.
 
@@ -356,11 +357,15 @@ def run_session(
         SCHED_FIFO priority of the loop (0: do not ask).
     progress : callable, optional
         ``progress(done_s, total_s, segment, phase)`` about once a second.
+    companions : iterable of Companion, optional
+        What runs beside the loop (:mod:`armweight.session.companion`): each sees every row;
+        what each returns at the end joins the sidecar's ``companions``.
 
     Returns
     -------
     SessionResult
     """
+    from armweight.session.companion import SessionContext, run_companions
     from armweight.session.recorder import SessionRecorder, journal_paths
 
     rate = float(device.rate_hz)
@@ -414,14 +419,22 @@ def run_session(
                                required=("t", "q", "F") if "F" in columns else ("t",),
                                constant_text=text)  # fmt: skip
     total_s = host.scheduled_periods / rate
+    context = SessionContext(
+        host=host, columns=tuple(columns), rate_hz=rate, phases=tuple(phases),
+        segments=tuple(segments), out=Path(out), device=device, protocol_name=protocol_name,
+        law_name=law_name,
+    )  # fmt: skip
+    beside = run_companions(companions, context)
     try:
-        with recorder, _Stop(host):
+        with recorder, _Stop(host), beside:
             host.start()
             last_report = time.monotonic()
             while True:
                 finished = host.finished
                 while (rows := host.drain(_DRAIN_ROWS)).shape[0]:
                     recorder.append(rows)
+                    beside.rows(rows)
+                beside.poll()
                 if finished:
                     break
                 if progress is not None and time.monotonic() - last_report >= 1.0:
@@ -434,7 +447,10 @@ def run_session(
             if host.periods == 0:
                 raise _NeverStartedError(reason)
             summary = _summary(host, reason)
-            path = recorder.close(extra={"session_result": summary})
+            extra = {"session_result": summary}
+            if entries := beside.stop(reason):
+                extra["companions"] = entries
+            path = recorder.close(extra=extra)
     except _NeverStartedError as never:
         # Nothing was recorded: leave no journal behind, and say why in one line.
         for leftover in journal_paths(out):
