@@ -9,6 +9,7 @@ A companion that fails is stopped and its error reported in the sidecar; the ses
 because a live view that dies must not end a participant's calibration halfway.
 """
 
+import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -112,7 +113,7 @@ class run_companions:  # noqa: N801 - used as a context manager, like contextlib
             return None
         try:
             return getattr(companion, method)(*args)
-        except Exception as error:  # noqa: BLE001 - a companion must not end the session
+        except Exception as error:  # a companion must not end the session
             self.failed[companion.name] = f"{type(error).__name__}: {error}"
             self.warn(f"warning: {companion.name} stopped ({error}); the session goes on")
             return None
@@ -141,10 +142,8 @@ class run_companions:  # noqa: N801 - used as a context manager, like contextlib
             if companion.name in self.failed:
                 # A failed companion still gets its stop, to close what it opened.
                 if failed_before:
-                    try:
+                    with contextlib.suppress(Exception):  # already reported
                         companion.stop(reason)
-                    except Exception:  # noqa: BLE001, S110 - already reported
-                        pass
                 out[companion.name] = {"failed": self.failed[companion.name]}
             elif entries:
                 out[companion.name] = entries
