@@ -113,12 +113,17 @@ class _Counting(Companion):
 
     def start(self, session):
         self.session, self.rows_seen, self.polls, self.last_t = session, 0, 0, -math.inf
+        assert session.host.start_monotonic_s is None  # the loop has not started yet
 
     def rows(self, rows):
         t = self.session.column(rows, "t")
         assert t[0] > self.last_t and np.all(np.diff(t) > 0)
         self.last_t = t[-1]
         self.rows_seen += len(rows)
+        # host_time is CLOCK_MONOTONIC since the loop's start: a row was recorded before now.
+        start = self.session.host.start_monotonic_s
+        behind = time.monotonic() - start - self.session.column(rows, "host_time")[-1]
+        assert 0.0 <= behind < 10.0
 
     def poll(self):
         self.polls += 1

@@ -237,6 +237,15 @@ void bind_host(nb::module_ &m) {
                    [](const PyHost &h) { return h.instance->realtime_priority(); })
       .def_prop_ro("notes", [](const PyHost &h) { return h.instance->notes(); })
       .def_prop_ro(
+          "start_monotonic_s",
+          [](const PyHost &h) -> std::optional<double> {
+            const std::int64_t ns = h.instance->start_ns();
+            if (ns == 0) return std::nullopt;
+            return static_cast<double>(ns) * 1e-9;
+          },
+          "CLOCK_MONOTONIC [s] at the loop's first period (host_time 0), None before it: "
+          "time.monotonic() and pylsl.local_clock() map onto host_time by subtracting it.")
+      .def_prop_ro(
           "counters",
           [](const PyHost &h) {
             if (!h.instance->finished()) {

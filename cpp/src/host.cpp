@@ -402,6 +402,7 @@ void Host::run() noexcept {
     return;
   }
   start = now_ns();
+  start_ns_.store(start, std::memory_order_release);
   aw_device_state last = state_;
   std::uint64_t last_sequence = state_.sequence;
   ramp_ = 0.0;

@@ -203,6 +203,10 @@ class Host {
   //! What the system refused (SCHED_FIFO, mlockall), one line each; "" when none.
   std::string notes() const;
   std::uint32_t boot_id() const noexcept { return boot_id_; }
+  //! CLOCK_MONOTONIC [ns] at the loop's first period (host_time 0); 0 until it starts. Other
+  //! clocks on CLOCK_MONOTONIC (LSL's local_clock, Python's time.monotonic) map onto
+  //! host_time by subtracting it.
+  std::int64_t start_ns() const noexcept { return start_ns_.load(std::memory_order_acquire); }
   bool realtime_priority() const noexcept { return fifo_; }
 
  private:
@@ -231,6 +235,7 @@ class Host {
   std::atomic<int> reason_{0};
   std::atomic<std::int64_t> segment_{0};
   std::atomic<std::uint64_t> periods_{0};
+  std::atomic<std::int64_t> start_ns_{0};
 
   // The real-time thread's own state, preallocated.
   Counters counters_;
