@@ -248,13 +248,32 @@ def test_malformed_datagrams_are_counted_and_never_acted_on(tmp_path):
     assert c["dropped_stale"] == 0 and c["lost"] == 0 and c["invalid"] == 0
 
 
+class _Reached(Companion):
+    """Sets ``event`` once the session's rows pass ``t_s``."""
+
+    name = "reached"
+
+    def __init__(self, t_s):
+        self.t_s, self.event = t_s, threading.Event()
+
+    def start(self, session):
+        self.session = session
+
+    def rows(self, rows):
+        if self.session.column(rows, "t")[-1] >= self.t_s:
+            self.event.set()
+
+
 def test_a_restarted_device_is_not_driven_without_re_arming(tmp_path):
+    reached = _Reached(1.5)
     with virtual_device() as (port, first, _):
         outcome = {}
+        options = dict(watchdog_periods=20000, companions=[reached])
         thread = threading.Thread(target=lambda: outcome.update(result=_session(
-            port, tmp_path, _hold(30.0), watchdog_periods=20000)))  # fmt: skip
+            port, tmp_path, _hold(30.0), **options)))  # fmt: skip
         thread.start()
-        time.sleep(2.5)
+        # The session is under way (ramped in, holding) when the device dies.
+        assert reached.event.wait(timeout=60)
         first.kill()
         first.wait()
         with virtual_device(port=port) as (_, _second, second_counters):
@@ -280,7 +299,8 @@ segments = [Segment("position", 60.0, reference="hold", q_to=(0.0,), pose=0, pha
 print("running", flush=True)
 run_session(segments, device=sagittal_device(), uri=sys.argv[1], out=Path(sys.argv[2]),
             controllers={"position": position}, protocol=Protocol("calibration"),
-            protocol_name="kill", priority=0)
+            protocol_name="kill", priority=0,
+            progress=lambda done_s, *_: print(f"at {done_s:.3f}", flush=True))
 """
 
 
@@ -292,7 +312,9 @@ def test_a_killed_host_leaves_a_recoverable_recording_and_a_zeroed_drive(tmp_pat
         host = subprocess.Popen([sys.executable, "-c", _HOST_SCRIPT, f"udp://127.0.0.1:{port}",
                                  str(out)], stdout=subprocess.PIPE, text=True)  # fmt: skip
         assert host.stdout.readline().strip() == "running"
-        time.sleep(5.0)
+        # Killed 3 s into the session: its journal has flushed blocks by then (every 0.25 s).
+        while float(host.stdout.readline().split()[1]) < 3.0:
+            pass
         os.kill(host.pid, signal.SIGKILL)
         host.wait()
         host.stdout.close()
@@ -518,10 +540,19 @@ def test_ctrl_c_ramps_out_and_keeps_a_complete_recording(tmp_path):
              "--subject", "P03", "--device", f"udp://127.0.0.1:{port}", *map(str, _TOLERANT),
              "--out", str(out)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            env=os.environ | {"PYTHONUNBUFFERED": "1"},
         )  # fmt: skip
-        time.sleep(8.0)
+        # Stopped once the session reports 5 s done (ramped in, in its first holds).
+        seen, done_s = [], 0.0
+        while done_s < 5.0:
+            line = session.stdout.readline()
+            assert line, "".join(seen) + session.stderr.read()
+            seen.append(line)
+            if progress := re.match(r"\s+(\d+\.\d) / ", line):
+                done_s = float(progress.group(1))
         session.send_signal(signal.SIGINT)
         stdout, stderr = session.communicate(timeout=30)
+        stdout = "".join(seen) + stdout
     assert session.returncode == 130, stdout + stderr
     assert "ended: stop_requested" in stdout
     recording = read_recording(out)
