@@ -24,11 +24,9 @@ the baseline's) and its fraction of the 1 ms control period.
 """
 
 import json
-import subprocess
-import sys
 import time
-from pathlib import Path
 
+import _native  # benchmarks/_native.py: run.py runs from benchmarks/
 import numpy as np
 
 from armweight.control import Feedforward, ForceLaw, RobotCompensation, SupportModel
@@ -36,8 +34,6 @@ from armweight.control import Feedforward, ForceLaw, RobotCompensation, SupportM
 N_STEPS = 1_000_000
 ARM_STEPS = 200_000  # bench_law.cpp times the arm law over at most this many steps
 PERIOD_S = 1e-3
-ROOT = Path(__file__).resolve().parent.parent
-BUILD = ROOT / "out" / "bench" / "build"
 # The quantiles reported, as (row label, quantile).
 QUANTILES = (("median", 0.5), ("p99.9", 0.999))
 
@@ -113,38 +109,13 @@ def _python_rows():
     return _rows("law_step_python", law_ns, "no-op Python function, same kwargs", base_ns, aims)
 
 
-def _run(command):
-    result = subprocess.run(command, capture_output=True, text=True, check=False)
-    if result.returncode != 0:
-        raise RuntimeError(
-            f"{' '.join(map(str, command))} failed ({result.returncode}):\n"
-            f"{result.stdout[-4000:]}{result.stderr[-4000:]}"
-        )
-    return result.stdout
-
-
-def _build_native():
-    """Configure (once; later runs reuse the folder) and build cpp/bench/bench_law.cpp."""
-    tools = Path(sys.executable).parent
-    cmake, ninja = tools / "cmake", tools / "ninja"
-    for tool in (cmake, ninja):
-        if not tool.exists():
-            raise RuntimeError(f"{tool} is missing: `uv sync` installs the dev tools")
-    _run([
-        cmake, "-S", ROOT, "-B", BUILD, "-G", "Ninja", f"-DCMAKE_MAKE_PROGRAM={ninja}",
-        "-DARMWEIGHT_PYTHON=OFF", "-DARMWEIGHT_BENCH=ON", "-DCMAKE_BUILD_TYPE=Release",
-        f"-DPython_EXECUTABLE={sys.executable}",
-    ])  # fmt: skip
-    _run([cmake, "--build", BUILD, "--target", "bench_law"])
-    return BUILD / "bench_law"
-
-
 def _native_rows():
     from armweight.arm import ArmRobot
 
     robot = ArmRobot()
     cuffs = [robot.cuffs["upper_arm"], robot.cuffs["forearm"]]
-    measured = json.loads(_run([_build_native(), str(N_STEPS), str(robot.urdf), *cuffs]))
+    command = [_native.build_target("bench_law"), str(N_STEPS), str(robot.urdf), *cuffs]
+    measured = json.loads(_native.run(command))
 
     def quantiles(key):
         return {"median": measured[key]["median_ns"], "p99.9": measured[key]["p999_ns"]}

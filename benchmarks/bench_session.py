@@ -15,39 +15,10 @@ run at normal priority, as the ``note`` of each row says.
 
 import json
 import os
-import subprocess
-import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-BUILD = ROOT / "out" / "bench" / "build"
+import _native  # benchmarks/_native.py: run.py runs from benchmarks/
+
 PERIODS = 5000  # 5 s at 1 kHz for each of the three measurements
-
-
-def _run(command):
-    result = subprocess.run(command, capture_output=True, text=True, check=False)
-    if result.returncode != 0:
-        raise RuntimeError(
-            f"{' '.join(map(str, command))} failed ({result.returncode}):\n"
-            f"{result.stdout[-4000:]}{result.stderr[-4000:]}"
-        )
-    return result.stdout
-
-
-def _build():
-    """Configure (once; later runs reuse the folder) and build cpp/bench/bench_host.cpp."""
-    tools = Path(sys.executable).parent
-    cmake, ninja = tools / "cmake", tools / "ninja"
-    for tool in (cmake, ninja):
-        if not tool.exists():
-            raise RuntimeError(f"{tool} is missing: `uv sync` installs the dev tools")
-    _run([
-        cmake, "-S", ROOT, "-B", BUILD, "-G", "Ninja", f"-DCMAKE_MAKE_PROGRAM={ninja}",
-        "-DARMWEIGHT_PYTHON=OFF", "-DARMWEIGHT_BENCH=ON", "-DCMAKE_BUILD_TYPE=Release",
-        f"-DPython_EXECUTABLE={sys.executable}",
-    ])  # fmt: skip
-    _run([cmake, "--build", BUILD, "--target", "bench_host"])
-    return BUILD / "bench_host"
 
 
 def _rows(case, measured, baseline_name, baseline, note):
@@ -62,7 +33,7 @@ def _rows(case, measured, baseline_name, baseline, note):
 
 
 def run():
-    measured = json.loads(_run([_build(), str(PERIODS)]))
+    measured = json.loads(_native.run([_native.build_target("bench_host"), str(PERIODS)]))
     fifo = {True: "SCHED_FIFO 80", False: "normal priority (SCHED_FIFO refused)"}
     note = (f"{os.cpu_count()} cores; host {fifo[measured['host_fifo']]}, empty loop "
             f"{fifo[measured['empty_fifo']]}")  # fmt: skip
