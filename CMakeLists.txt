@@ -66,7 +66,8 @@ endif()
 add_subdirectory(cpp)
 
 # The simulator's closed loop (armweight.sim) over MuJoCo's C API.
-add_library(armweight_sim STATIC cpp/src/sim.cpp cpp/src/device_link.cpp)
+add_library(armweight_sim STATIC cpp/src/sim.cpp cpp/src/sim_users.cpp cpp/src/sim_mujoco.cpp
+            cpp/src/device_link.cpp)
 target_link_libraries(armweight_sim PUBLIC armweight_arm_core armweight_host_core mujoco::mujoco)
 target_compile_options(armweight_sim PRIVATE ${ARMWEIGHT_WARNINGS} ${ARMWEIGHT_SANITIZERS})
 
