@@ -49,9 +49,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("calib", metavar="CALIB", help="calibration recording (.csv or .parquet)")
     parser.add_argument(
         "--model",
-        choices=("jm", "nojm"),
+        choices=("jm", "no_jm"),
+        type=lambda name: "no_jm" if name == "nojm" else name,
         default="jm",
-        help="model written to --out: with joint misalignment (default) or without (φ ≡ 0)",
+        help="model written to --out: jm, with joint misalignment (default), or no_jm, without "
+        "(φ ≡ 0; the tables' name; nojm is read as no_jm)",
     )
     parser.add_argument(
         "--phi-order",
@@ -260,7 +262,7 @@ def run(args) -> int:
     phi_order = args.phi_order if args.phi_order == "auto" else int(args.phi_order)
     ident = identify_sagittal(
         recording,
-        model=args.model,
+        model="nojm" if args.model == "no_jm" else args.model,
         phi_order=phi_order,
         robust=args.robust,
         ci=args.ci,

@@ -40,13 +40,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     """
     parser = add_subcommand(subparsers, "identify-arm", sys.modules[__name__])
     parser.add_argument("calib", metavar="CALIB", help="multi-DoF calibration recording")
-    parser.add_argument("--method", choices=("average", "full", "equilibrium"), required=True)
+    parser.add_argument("--method", choices=("average", "full", "equilibrium"), required=True,
+                        help="J's method: average (anthropometric tables, J(1)-J(3)), full (two "
+                             "poses, J(4)-J(6)) or equilibrium (one pose, J(7))")  # fmt: skip
     parser.add_argument("--robot", metavar="ROBOT.urdf", help="default: the shipped ARMin-like")
     parser.add_argument("--device", metavar="DEVICE.toml", help="frames of the cuffs, segments")
     parser.add_argument("--height-m", type=positive_float, help="stature [m] (average)")
     parser.add_argument("--mass-kg", type=positive_float, help="body mass [kg] (average)")
     parser.add_argument("--sex", choices=("male", "female"), help="(average)")
-    parser.add_argument("--table", choices=("de_leva", "winter"), default="de_leva")
+    parser.add_argument("--table", choices=("de_leva", "winter"), default="de_leva",
+                        help="the anthropometric table of the average method: de_leva (default) "
+                             "or winter")  # fmt: skip
     parser.add_argument("--poses", type=int, nargs="+", metavar="K",
                         help="the holds to use, by their pose label (full: two, equilibrium: "
                              "one)")  # fmt: skip

@@ -41,7 +41,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     """
     parser = add_subcommand(subparsers, "learn-ff", sys.modules[__name__])
     parser.add_argument("logs", nargs="+", metavar="LOG", help="block recordings")
-    parser.add_argument("--stage", choices=("fftf", "ffcm", "ffdyn"), required=True)
+    parser.add_argument("--stage", choices=("fftf", "ffcm", "ffdyn"), required=True,
+                        help="what to learn: fftf (from BC blocks), ffcm (from FFTF blocks, "
+                             "with --fftf) or ffdyn (from FFCM blocks, with --ffcm)")  # fmt: skip
     parser.add_argument("--fftf", metavar="FF.json", help="the FFTF terms (for --stage ffcm)")
     parser.add_argument(
         "--ffcm",

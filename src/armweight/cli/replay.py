@@ -59,7 +59,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser = add_subcommand(subparsers, "replay", sys.modules[__name__])
     parser.add_argument("log", metavar="LOG", help="block recording (t, q, dq, F, tau_motor)")
     parser.add_argument("--law", required=True, metavar="NAME",
-                        help="transparent, bc, fftf or ffcm")  # fmt: skip
+                        help="transparent, bc, fftf, ffcm or ffdyn")  # fmt: skip
     parser.add_argument("--params", metavar="PARAMS.json",
                         help="identified weight, for laws bc, fftf, ffcm, ffdyn")  # fmt: skip
     parser.add_argument("--robot", required=True, metavar="ROBOT.json",

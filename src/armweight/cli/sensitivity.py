@@ -36,13 +36,22 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser = add_subcommand(subparsers, "sensitivity", sys.modules[__name__])
     parser.add_argument("calib", metavar="CALIB", help="multi-DoF calibration with pose labels")
     parser.add_argument("--robot", metavar="ROBOT.urdf", help="default: the shipped ARMin-like")
-    parser.add_argument("--device", metavar="DEVICE.toml")
+    parser.add_argument("--device", metavar="DEVICE.toml",
+                        help="the robot's device file (cuff frames, segments); default the "
+                             "ARMin-like robot's")  # fmt: skip
     parser.add_argument("--window", type=positive_float, default=1.0, metavar="S",
                         help="window of the temporal analysis (default 1 s)")  # fmt: skip
     parser.add_argument("--delta-f", type=positive_float, default=4.0, metavar="N",
                         help="J's force threshold (default 4 N)")  # fmt: skip
-    parser.add_argument("--out", required=True, metavar="TABLE.csv")
-    parser.add_argument("--figure", metavar="FIGURE.png")
+    parser.add_argument(
+        "--out",
+        required=True,
+        metavar="TABLE.csv",
+        help="the sensitivity table to write, one row per pose and axis",
+    )
+    parser.add_argument(
+        "--figure", metavar="FIGURE.png", help="also draw the table as a figure (PNG)"
+    )
     return parser
 
 

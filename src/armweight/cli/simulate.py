@@ -1,4 +1,4 @@
-"""Simulate a protocol on the MuJoCo ABLE-like device and a virtual participant.
+"""Simulate a protocol on a MuJoCo device (V's ABLE-like elbow, J's ARMin-like arm), with a user.
 
 Protocols (V sections 2.1 and 2.3.1):
   calibration        20 poses over [-85.94°, 39.53°], 5 s each, robot position-controlled,

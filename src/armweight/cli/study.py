@@ -65,7 +65,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         default="",
         metavar="NAME[,NAME]",
         help="conditions beyond the papers to add, comma-separated: offset (an untared "
-        "sensor, identified without and with --offset); their headline rows say so",
+        "sensor, identified without and with --offset), partial (partial support against "
+        "full), ffdyn (FFDYN against FFCM), arm-feedback (J's methods with V's force feedback "
+        "per joint); their headline rows say so",
     )
     parser.add_argument(
         "--scheduler",

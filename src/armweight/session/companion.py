@@ -40,6 +40,8 @@ class SessionContext:
         The :class:`~armweight.session.host.DeviceSpec`.
     protocol_name : str
     law_name : str or None
+    index : dict
+        Column name → its position in a row (from ``columns``).
     """
 
     host: object
