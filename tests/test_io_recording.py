@@ -798,3 +798,21 @@ def test_semicolon_export_with_decimal_points_is_read(tmp_path):
     with pytest.warns(RecordingNote, match=r"';'-separated table \("):
         recording = read_recording(path)
     assert recording.F.tolist() == [5.25, 5.5]
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_exactly_duplicated_columns_in_a_file_are_refused(tmp_path, suffix):
+    # pandas reads a CSV header t,q,F,F as t,q,F,F.1 and a reader would use the first F without
+    # a word (issue 31); a Parquet file can hold two columns of one name too.
+    path = tmp_path / f"rec{suffix}"
+    if suffix == ".csv":
+        path.write_text("t,q,F,F\n0,0,1,2\n0.001,0,1,2\n")
+    else:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.table([pa.array([0.0, 0.001]), pa.array([0.0, 0.0]), pa.array([1.0, 1.0]),
+                          pa.array([2.0, 2.0])], names=["t", "q", "F", "F"])  # fmt: skip
+        pq.write_table(table, path)
+    with pytest.raises(RecordingError, match=r"duplicated column\(s\) \['F'\]"):
+        read_recording(path)

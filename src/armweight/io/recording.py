@@ -12,6 +12,7 @@ the file name, the problem and the fix. Nothing downstream knows whether a recor
 robot or from the simulator.
 """
 
+import csv
 import json
 import math
 import re
@@ -256,9 +257,11 @@ def _scan_csv(path: Path) -> dict:
         text = head[: error.start].decode("utf-8-sig")
     rows = text.splitlines()
     header = rows[0] if rows else ""
-    if "," in header or not (";" in header or "\t" in header):
+    comma = "," in header or not (";" in header or "\t" in header)
+    sep = "," if comma else ";" if ";" in header else "\t"
+    _check_unique(next(csv.reader([header], delimiter=sep), []), path.name)
+    if comma:
         return {}
-    sep = ";" if ";" in header else "\t"
     cells = [cell for row in rows[1:50] for cell in row.split(sep)]
     options = {"sep": sep}
     if any(_DECIMAL_COMMA.match(cell) for cell in cells):
@@ -268,6 +271,16 @@ def _scan_csv(path: Path) -> dict:
     note = f"{path.name}: read as a {shown}-separated table{mark} (a spreadsheet's export)"
     warnings.warn(note, RecordingNote, stacklevel=4)
     return options
+
+
+def _check_unique(names, name: str) -> None:
+    """Refuse a header that names a column twice (surrounding spaces stripped), before pandas
+    renames the second copy (``F.1``) and the first is used without a word."""
+    columns = [str(n).strip() for n in names]
+    duplicated = sorted({c for c in columns if columns.count(c) > 1})
+    if duplicated:
+        shown = ", ".join(_quote(c) for c in duplicated[:4])
+        _fail(name, f"duplicated column(s) [{shown}]; each channel appears once")
 
 
 def _read_table(path: Path) -> pd.DataFrame:
@@ -282,6 +295,9 @@ def _read_table(path: Path) -> pd.DataFrame:
         if suffix in _CSV_SUFFIXES:
             return pd.read_csv(path, **options)
         if suffix in _PARQUET_SUFFIXES:
+            import pyarrow.parquet as pq
+
+            _check_unique(pq.read_schema(path).names, path.name)
             return pd.read_parquet(path)
     except pd.errors.EmptyDataError:
         _fail(path.name, "the file is empty; it needs a header row with t, q, F and data rows")
@@ -390,12 +406,8 @@ def _checked_columns(data, *, required, name) -> pd.DataFrame:
     """The table with stripped column names: each required one, none twice, two rows or more."""
     if not isinstance(data, pd.DataFrame):
         _fail(name, "a recording must be a pandas DataFrame")
-    columns = [str(c).strip() for c in data.columns]
-    duplicated = sorted({c for c in columns if columns.count(c) > 1})
-    if duplicated:
-        shown = ", ".join(_quote(c) for c in duplicated[:4])
-        _fail(name, f"duplicated column(s) [{shown}]; each channel appears once")
-    data = data.set_axis(columns, axis=1)
+    _check_unique(data.columns, name)
+    data = data.set_axis([str(c).strip() for c in data.columns], axis=1)
     missing = [c for c in required if c not in data.columns]
     if missing:
         found = ", ".join(_quote(c) for c in columns[:5]) + (", ..." if len(columns) > 5 else "")
