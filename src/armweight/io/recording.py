@@ -407,7 +407,8 @@ def _checked_columns(data, *, required, name) -> pd.DataFrame:
     if not isinstance(data, pd.DataFrame):
         _fail(name, "a recording must be a pandas DataFrame")
     _check_unique(data.columns, name)
-    data = data.set_axis([str(c).strip() for c in data.columns], axis=1)
+    columns = [str(c).strip() for c in data.columns]
+    data = data.set_axis(columns, axis=1)
     missing = [c for c in required if c not in data.columns]
     if missing:
         found = ", ".join(_quote(c) for c in columns[:5]) + (", ..." if len(columns) > 5 else "")
