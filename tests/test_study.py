@@ -105,7 +105,7 @@ def test_study_refuses_a_file_as_its_folder(tmp_path, capsys):
     target = tmp_path / "taken"
     target.write_text("x")
     assert main(["study", "--out", str(target)]) == 2
-    assert "not a directory" in capsys.readouterr().err
+    assert "is a file; give a folder" in capsys.readouterr().err
 
 
 def test_study_refuses_an_empty_out_and_a_folder_under_a_file(tmp_path, capsys, monkeypatch):

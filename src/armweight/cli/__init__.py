@@ -64,7 +64,7 @@ from armweight.cli import (
     study,
     synth_calibration,
 )
-from armweight.errors import ArmweightError
+from armweight.errors import ArmweightError, path_problem, shown_path
 
 __all__ = ["main"]
 
@@ -127,7 +127,8 @@ def main(argv=None) -> int:
     Returns
     -------
     int
-        Exit code: 0 on success, 2 on a user error, 130 when interrupted.
+        Exit code: 0 on success, 2 on a user error, 1 when the system refused a file (a full
+        disk), 130 when interrupted.
     """
     parser = _parser()
     try:
@@ -157,6 +158,12 @@ def main(argv=None) -> int:
         # The reader went away (`armweight identify ... | head`): not an error of ours.
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silences the flush at exit
         return 0
+    except OSError as error:
+        # The system refused a file (a full disk, a name too long, a link loop) where no check
+        # of ours foresaw it: one line, not a traceback.
+        where = f"{shown_path(error.filename)}: " if error.filename else ""
+        print(f"armweight {args.command}: error: {where}{path_problem(error)}", file=sys.stderr)
+        return 1
 
 
 # The longest error message printed; the sources keep theirs shorter, this is a safety net.

@@ -1,14 +1,16 @@
 """Helpers shared by the subcommands: argument types and output checks."""
 
 import argparse
+import contextlib
 import json
 import os
 from pathlib import Path
 
-from armweight.errors import ArmweightError
+from armweight.errors import ArmweightError, path_problem, shown_path
 
 __all__ = [
     "add_subcommand",
+    "check_output_folder",
     "check_output_path",
     "help_from_doc",
     "non_negative_float",
@@ -44,6 +46,59 @@ def check_output_path(path, *, suffixes, protect=(), kind=None) -> Path:
     overwrite one of the ``protect`` files (an input, its sidecar), or (with ``kind``) would
     replace an existing JSON file that is not a parameter file of that kind."""
     path = Path(path)
+    try:
+        return _check_output_path(path, suffixes=suffixes, protect=protect, kind=kind)
+    except (OSError, RuntimeError) as error:  # a symlink loop, a name too long for the disk
+        raise ArmweightError(
+            f"output {shown_path(path)} cannot be used: {path_problem(error)}; choose another name"
+        ) from None
+
+
+def _refuse_link_loop(path: Path) -> None:
+    """A symbolic link that never reaches a file or folder raises ELOOP here (one that points
+    nowhere yet, a dangling link, is written through as before)."""
+    if path.is_symlink():
+        with contextlib.suppress(FileNotFoundError):
+            os.stat(path)
+
+
+def check_output_folder(path, *, what="--out") -> Path:
+    """Fail before any work if folder ``path`` cannot be used: a file, a symbolic link loop, a
+    name too long for the disk, or under a file. Missing folders are fine (created later).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    what : str, optional
+        How the message names the option.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    path = Path(path)
+    try:
+        _refuse_link_loop(path)
+        if path.exists() and not path.is_dir():
+            raise ArmweightError(f"{what} {shown_path(path)} is a file; give a folder")
+        for parent in path.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise ArmweightError(
+                        f"{what} {shown_path(path)} is under the file {shown_path(parent)}; "
+                        f"choose another {what}"
+                    )
+                break
+    except (OSError, RuntimeError) as error:
+        raise ArmweightError(
+            f"{what} {shown_path(path)} cannot be used: {path_problem(error)}; "
+            "choose another folder"
+        ) from None
+    return path
+
+
+def _check_output_path(path: Path, *, suffixes, protect, kind) -> Path:
+    _refuse_link_loop(path)
     for other in protect:
         if Path(other).resolve() == path.resolve():
             raise ArmweightError(

@@ -18,7 +18,7 @@ example:
 import argparse
 import sys
 
-from armweight.cli._common import add_subcommand
+from armweight.cli._common import add_subcommand, check_output_folder
 
 __all__ = ["add_parser", "run"]
 
@@ -76,9 +76,7 @@ def _output_dir(out, recordings):
     from armweight.errors import ArmweightError
     from armweight.io import sidecar_path
 
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ArmweightError(f"--out {out} is a file; give a folder")
+    out = check_output_folder(out)
     parent = out.parent if str(out.parent) else Path(".")
     if not out.exists():
         if not parent.is_dir():

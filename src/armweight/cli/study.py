@@ -18,7 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from armweight.cli._common import add_subcommand
+from armweight.cli._common import add_subcommand, check_output_folder
 
 __all__ = ["add_parser", "run"]
 
@@ -144,17 +144,7 @@ def _check_out(text) -> Path:
 
     if not str(text).strip():
         raise ArmweightError("--out is empty; give the study's folder (e.g. --out out/study)")
-    out = Path(text)
-    if out.exists() and not out.is_dir():
-        raise ArmweightError(f"{out} exists and is not a directory; choose another --out")
-    for parent in out.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise ArmweightError(
-                    f"--out {out} is under the file {parent}; choose another --out"
-                )
-            break
-    return out
+    return check_output_folder(text)
 
 
 def _make_out(out: Path) -> list:

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from armweight.errors import ArmweightError, RecordingError
+from armweight.errors import ArmweightError, RecordingError, path_problem, shown_path
 from armweight.io.atomic import atomic_path, file_sha256, write_json_atomic
 from armweight.io.protocol import Protocol, split_legacy
 
@@ -285,9 +285,13 @@ def _check_unique(names, name: str) -> None:
 
 def _read_table(path: Path) -> pd.DataFrame:
     suffix = path.suffix.lower()
-    if not path.exists():
+    try:
+        found, folder = path.exists(), path.is_dir()
+    except (OSError, RuntimeError) as error:  # a path too long for the system, a link loop
+        _fail(shown_path(path.name), f"cannot be read: {path_problem(error)}; check the path")
+    if not found:
         _fail(path.name, f"no such file ({path}); check the path")
-    if path.is_dir():
+    if folder:
         _fail(path.name, "is a folder, not a recording; give a .csv or .parquet file")
     kind = "CSV" if suffix in _CSV_SUFFIXES else "Parquet"
     options = _scan_csv(path) if suffix in _CSV_SUFFIXES else {}
