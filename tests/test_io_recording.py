@@ -634,6 +634,36 @@ def test_write_into_a_missing_folder_is_an_armweight_error(tmp_path, table):
     assert listing(tmp_path) == []
 
 
+def test_a_writer_killed_midway_leaves_a_temporary_file_the_next_write_removes(tmp_path):
+    # Issue 31: SIGKILL during synth-calibration left `.big.csv.<random>~.csv` (24-59 MB) that
+    # no later run removed. The temporary file names its process; the next write of the same
+    # destination removes those of processes that are gone, and keeps a live one's.
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "big.csv"
+    writer = subprocess.Popen([sys.executable, "-m", "armweight.cli", "synth-calibration",
+                               str(out), "--poses", "400", "--hold", "20"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not (left := [p for p in tmp_path.iterdir() if p.name.startswith(".big.csv.")]):
+        assert writer.poll() is None and time.monotonic() < deadline, "no temporary file seen"
+        time.sleep(0.01)
+    writer.send_signal(signal.SIGKILL)
+    writer.wait()
+    assert not out.exists() and [p.exists() for p in left] == [True]
+    assert left[0].name.startswith(f".big.csv.armweight-{writer.pid}-")
+    # A live process's temporary file (this one's) is not touched.
+    mine = tmp_path / f".big.csv.armweight-{os.getpid()}-x~.csv"
+    mine.write_text("in progress")
+    write_recording(synthetic_calibration(n_poses=4, hold_s=1.0, seed=0).data, out)
+    assert not left[0].exists() and mine.exists()
+    assert read_recording(out).data.shape[0] > 0
+
+
 # ------------------------------------------------------------------------ parameter files
 
 

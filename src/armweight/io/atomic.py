@@ -3,9 +3,13 @@
 Every writer in armweight goes through :func:`atomic_path`: the content is written to a temporary
 file in the destination folder, flushed to disk, then renamed over the destination, which POSIX
 makes atomic. An exception while writing removes the temporary file and leaves any previous
-version of the destination untouched.
+version of the destination untouched. A process killed while writing (SIGKILL, a power cut)
+cannot remove its temporary file: the name says whose it was
+(``.<name>.armweight-<pid>-<random>~<suffix>``), and the next write of the same destination
+removes those whose process is gone.
 """
 
+import contextlib
 import hashlib
 import json
 import os
@@ -46,9 +50,10 @@ def atomic_path(path) -> Iterator[Path]:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise ArmweightError(f"cannot write {path}: folder {folder} does not exist; create it")
+    _remove_stale(folder, path)
     try:
         fd, tmp_name = tempfile.mkstemp(
-            prefix=f".{path.name}.", suffix=f"~{path.suffix}", dir=folder
+            prefix=f".{path.name}.armweight-{os.getpid()}-", suffix=f"~{path.suffix}", dir=folder
         )
     except OSError as error:
         raise ArmweightError(f"cannot write in {folder}: {error.strerror}") from None
@@ -69,6 +74,31 @@ def atomic_path(path) -> Iterator[Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _remove_stale(folder: Path, path: Path) -> None:
+    """Remove the temporary files of ``path`` left by processes that no longer run."""
+    prefix = f".{path.name}.armweight-"
+    try:
+        leftovers = [p for p in folder.iterdir() if p.name.startswith(prefix)]
+    except OSError:
+        return
+    for leftover in leftovers:
+        pid = leftover.name[len(prefix) :].partition("-")[0]
+        if not pid.isdigit() or _alive(int(pid)):
+            continue
+        with contextlib.suppress(OSError):
+            leftover.unlink()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def write_text_atomic(path, text: str) -> None:
