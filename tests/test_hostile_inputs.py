@@ -406,6 +406,14 @@ CASES = [
     ("synth-suffix", ["synth-calibration", "{d}/c.txt"], {}, 2, "must end in .csv or .parquet"),
     ("synth-out-folder", ["synth-calibration", "{d}/no/c.csv"], {}, 2, "does not exist"),
     ("synth-poses", ["synth-calibration", "{d}/c.csv", "--poses", "x"], {}, 2, "invalid int value"),
+    # Issue 31: one pose was written, and identify then refused the file ("need at least 4").
+    (
+        "synth-one-pose",
+        ["synth-calibration", "{d}/c.csv", "--poses", "1"],
+        {},
+        2,
+        "identify needs at least 4 holds",
+    ),
     # analyze
     (
         "analyze-empty",

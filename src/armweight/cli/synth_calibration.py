@@ -79,10 +79,17 @@ def run(args) -> int:
     int
         Exit code 0; a user error raises :class:`~armweight.errors.ArmweightError`.
     """
+    from armweight.errors import ArmweightError
+    from armweight.identify.sagittal import MIN_HOLDS
     from armweight.io import write_recording
     from armweight.sim import synthetic_calibration
 
     out = check_output_path(args.out, suffixes={".csv", ".parquet", ".pq"})
+    if args.poses < MIN_HOLDS:
+        raise ArmweightError(
+            f"--poses {args.poses}: identify needs at least {MIN_HOLDS} holds; give "
+            f"--poses {MIN_HOLDS} or more (V: 20)"
+        )
     phi = args.phi[0] if len(args.phi) == 1 else tuple(args.phi)
     recording = synthetic_calibration(
         m_eq=args.m_eq,

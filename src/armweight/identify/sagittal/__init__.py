@@ -57,9 +57,14 @@ Parts
 """
 
 from armweight.identify.sagittal._fit import POSE_COLUMNS, SagittalFit, fit_sagittal
-from armweight.identify.sagittal._identify import SagittalIdentification, identify_sagittal
+from armweight.identify.sagittal._identify import (
+    MIN_HOLDS,
+    SagittalIdentification,
+    identify_sagittal,
+)
 
 __all__ = [
+    "MIN_HOLDS",
     "POSE_COLUMNS",
     "SagittalFit",
     "SagittalIdentification",

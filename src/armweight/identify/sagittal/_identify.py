@@ -22,9 +22,10 @@ from armweight.identify.sagittal._fit import (
 )
 from armweight.io.sagittal_params import sagittal_weight_params
 
-__all__ = ["SagittalIdentification", "identify_sagittal"]
+__all__ = ["MIN_HOLDS", "SagittalIdentification", "identify_sagittal"]
 
-_MIN_HOLDS = 4
+#: The fewest holds identify_sagittal fits: two parameters (m_eq, φ_h) and their residual spread.
+MIN_HOLDS = 4
 _MIN_SPAN_RAD = np.deg2rad(30.0)
 # Share of the hold-mean variance the JM model must explain before a lack-of-fit warning.
 _MIN_EXPLAINED = 0.9
@@ -145,9 +146,9 @@ def _few_holds_hint(recording, holds) -> str:
 def _check_holds(recording, holds) -> None:
     """Raise when the holds cannot identify (m_eq, φ_h): too few, too narrow, wrong force sign."""
     name = recording.name
-    if holds.n_holds < _MIN_HOLDS:
+    if holds.n_holds < MIN_HOLDS:
         raise IdentificationError(
-            f"{name}: found {holds.n_holds} hold(s), need at least {_MIN_HOLDS}; "
+            f"{name}: found {holds.n_holds} hold(s), need at least {MIN_HOLDS}; "
             f"{_few_holds_hint(recording, holds)}"
         )
     if holds.span_rad < _MIN_SPAN_RAD:
