@@ -8,6 +8,7 @@ computations from the recordings themselves, and closed-form circle areas.
 
 import dataclasses
 import json
+import pathlib
 import re
 
 import numpy as np
@@ -451,6 +452,37 @@ def test_analyze_removes_the_tables_its_previous_run_listed(tmp_path, one_calibr
     (out / "tracking.csv").write_text("subject\n1\n", encoding="utf-8")
     assert main(["analyze", str(one_calibration), "--out", str(out)]) == 0
     assert not (out / "tracking.csv").exists()
+
+
+def test_analyze_on_a_full_disk_leaves_the_folder_as_it_was(tmp_path, one_calibration,
+                                                            capsys, monkeypatch):  # fmt: skip
+    # Issue 31: a full disk during analyze left 5 of the 11 tables and no analysis.json. The
+    # disk fills at the second table of the second run: the first run's files stay, bit for
+    # bit, and no temporary file is left.
+    out = tmp_path / "results"
+    assert main(["analyze", str(one_calibration), "--out", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert "analysis.json" in before and len(before) >= 3
+    real, calls = pd.DataFrame.to_csv, []
+
+    def fills_up(self, path, *args, **kwargs):
+        calls.append(path)
+        if len(calls) == 2:
+            pathlib.Path(path).write_bytes(b"subject,m_eq")
+            raise OSError(28, "No space left on device")
+        return real(self, path, *args, **kwargs)
+
+    # Another participant's calibration: every table of the second run differs from the first.
+    from armweight.sim.participant import sample_participant
+    from armweight.sim.protocols import simulate_calibration
+
+    other = tmp_path / "calib_P2.csv"
+    write_recording(simulate_calibration(sample_participant(2), n_poses=8, hold_s=2.0,
+                                         move_s=1.0, seed=2), other)  # fmt: skip
+    monkeypatch.setattr(pd.DataFrame, "to_csv", fills_up)
+    assert main(["analyze", str(other), "--out", str(out)]) == 2
+    assert "No space left" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
 def test_analyze_that_fails_leaves_no_empty_folder(tmp_path, capsys):

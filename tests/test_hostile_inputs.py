@@ -20,6 +20,8 @@ from armweight.cli import main
 DOC = Path(__file__).resolve().parents[1] / "docs" / "hostile-inputs.md"
 TINY = "t,q,F\n0,0.1,5\n0.001,0.2,5.1\n0.002,0.3,5.2\n"
 NOT_XML = "this is not xml\n"
+CALIBRATION_SIDECAR = '{"protocol": "calibration", "subject": "P01"}'
+
 BARE_URDF = (
     '<robot name="bare"><link name="base"/><link name="arm"/><joint name="j1" type="revolute">'
     '<parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
@@ -428,6 +430,19 @@ CASES = [
         {"c.csv": TINY},
         2,
         "is given twice",
+    ),
+    (
+        # Issue 31: a copy under another name listed the subject twice in identification.csv.
+        "analyze-copy",
+        ["analyze", "{d}/c.csv", "{d}/copy.csv", "--out", "{d}/res"],
+        {
+            "c.csv": TINY,
+            "c.json": CALIBRATION_SIDECAR,
+            "copy.csv": TINY,
+            "copy.json": CALIBRATION_SIDECAR,
+        },
+        2,
+        "has the same content as",
     ),
     (
         "analyze-out-file",

@@ -8,6 +8,7 @@ tables (CSV, :func:`output_paths`) and ``analysis.json`` (provenance, notes), ea
 atomically.
 """
 
+import contextlib
 import dataclasses
 import json
 from datetime import UTC, datetime
@@ -292,12 +293,21 @@ def _read_all(paths, *, progress):
     """
     companions = _listed_companions(paths)
     loaded, inputs, listing = [], [], []
+    first_of = {}
     for path in paths:
         if path.resolve() in companions:
             if progress is not None:
                 progress(f"skip {path.name}: the EMG of {companions[path.resolve()].name}")
             continue
         recording, kind, emg = load_recording(path)
+        # A copy under another name would be counted twice (a subject listed twice in the
+        # identification table, its blocks pooled twice): the same bytes are one recording.
+        earlier = first_of.setdefault(recording.sha256, path)
+        if earlier is not path:
+            raise ArmweightError(
+                f"{path} has the same content as {earlier} (a copy?): it would be counted "
+                "twice; give each recording once"
+            )
         loaded.append((recording, kind, emg))
         inputs += _inputs_of(path, recording, emg)
         listing.append({"path": str(path), "protocol": kind, "subject": recording.meta.subject})
@@ -405,20 +415,12 @@ def write_analysis(analysis, directory) -> list:
         The files written.
     """
     from armweight import __version__
-    from armweight.io import atomic_path, write_json_atomic
+    from armweight.io import atomic_path
     from armweight.io.params import provenance
 
     directory = Path(directory)
     paths = output_paths(directory)
     previous = _previous_tables(paths["analysis"])
-    written = []
-    for name, table in analysis.tables.items():
-        with atomic_path(paths[name]) as tmp:
-            table.to_csv(tmp, index=False)
-        written.append(paths[name])
-    for name in TABLE_COLUMNS:
-        if name in previous and name not in analysis.tables and paths[name].is_file():
-            paths[name].unlink()
     summary = {
         "kind": "analysis",
         "schema_version": 1,
@@ -432,6 +434,18 @@ def write_analysis(analysis, directory) -> list:
         "notes": list(analysis.notes),
         "provenance": provenance(analysis.inputs),
     }
-    write_json_atomic(paths["analysis"], json.loads(json.dumps(summary, default=str)))
-    written.append(paths["analysis"])
+    text = json.dumps(json.loads(json.dumps(summary, default=str)), indent=2, allow_nan=False,
+                      ensure_ascii=False) + "\n"  # fmt: skip
+    written = [*(paths[name] for name in analysis.tables), paths["analysis"]]
+    # Every file is written to its temporary name first, and only once all are complete are
+    # they renamed into place: a failure midway (a full disk) leaves the folder as it was, not
+    # 5 of 11 tables and no analysis.json.
+    # The stack renames in reverse: the tables, then analysis.json, which lists them, last.
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(atomic_path(paths["analysis"])).write_text(text, encoding="utf-8")
+        for name, table in analysis.tables.items():
+            table.to_csv(stack.enter_context(atomic_path(paths[name])), index=False)
+    for name in TABLE_COLUMNS:
+        if name in previous and name not in analysis.tables and paths[name].is_file():
+            paths[name].unlink()
     return written
