@@ -170,3 +170,21 @@ def test_workers_started_before_the_threads_do_not_inherit_a_held_import_lock(
             process.terminate()
         pool.close()
         sys.modules.pop("slow_module_for_fork", None)
+
+
+def test_without_a_terminal_progress_is_plain_lines_not_redraws(capsys, monkeypatch):
+    # Issue 31: with stderr a log file, the bars wrote 33 KB of carriage returns and escape
+    # codes per study. Without a terminal: a plain line at most every PLAIN_EVERY_S, and one
+    # at the end with the count.
+    import armweight.executor as module
+
+    monkeypatch.setattr(module._Progress, "PLAIN_EVERY_S", 0.5)
+    out = SerialExecutor(progress=True).map(_two_part_task, [0, 1], desc="sessions",
+                                            seconds=lambda r: r.simulated_s)  # fmt: skip
+    assert out == [_Simulated(0, 3.0), _Simulated(1, 3.0)]
+    err = capsys.readouterr().err
+    assert "\r" not in err and "\x1b" not in err
+    lines = err.splitlines()
+    # Each task sleeps 1.2 s between its reports: a line or two per task, and the last one.
+    assert 2 <= len(lines) <= 6, lines
+    assert lines[-1] == "sessions: 6/6 s, 2/2 tasks"

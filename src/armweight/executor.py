@@ -24,6 +24,7 @@ import os
 import queue
 import sys
 import threading
+import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextvars import ContextVar
 from itertools import count
@@ -79,9 +80,17 @@ class _Progress:
     completes it (its ``seconds(result)`` less what it reported) and re-estimates the total.
     """
 
+    #: Without a terminal (a log file, CI), a plain line at most this often [s], no bar.
+    PLAIN_EVERY_S = 10.0
+
     def __init__(self, n, desc, enabled, seconds):
         from tqdm import tqdm
 
+        # A bar redraws with carriage returns and escape codes: on a terminal only. A log
+        # gets a plain line now and then instead (33 KB of redraws per study before).
+        self.plain = enabled and not _is_terminal(sys.stderr)
+        self.desc, self.last_line = desc, time.monotonic()
+        enabled = enabled and not self.plain
         self.n, self.seconds, self.finished = n, seconds, []
         self.reported = [0.0] * n
         # The bar's own count and total (a disabled tqdm keeps neither).
@@ -113,12 +122,30 @@ class _Progress:
     def _add(self, amount):
         self.count += amount
         self.bar.update(round(self.count) - self.bar.n)  # whole seconds on the bar
+        if self.plain and time.monotonic() - self.last_line >= self.PLAIN_EVERY_S:
+            self._line()
+
+    def _line(self):
+        self.last_line = time.monotonic()
+        total = "" if self.total is None else f"/{round(self.total)}"
+        tasks = f", {len(self.finished)}/{self.n} tasks" if self.seconds is not None else ""
+        print(f"{self.desc}: {round(self.count)}{total} {self.unit}{tasks}", file=sys.stderr,
+              flush=True)  # fmt: skip
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
         self.bar.close()
+        if self.plain and exc[0] is None:
+            self._line()
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):  # no isatty, or a closed stream
+        return False
 
 
 class SerialExecutor:
