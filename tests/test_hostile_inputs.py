@@ -20,6 +20,13 @@ from armweight.cli import main
 DOC = Path(__file__).resolve().parents[1] / "docs" / "hostile-inputs.md"
 TINY = "t,q,F\n0,0.1,5\n0.001,0.2,5.1\n0.002,0.3,5.2\n"
 NOT_XML = "this is not xml\n"
+# j3 makes the root a child: no root link, urdfdom's "not a valid tree".
+LOOP_URDF = (
+    '<robot name="loop"><link name="base"/><link name="a"/><link name="b"/>'
+    '<joint name="j1" type="fixed"><parent link="base"/><child link="a"/></joint>'
+    '<joint name="j2" type="fixed"><parent link="a"/><child link="b"/></joint>'
+    '<joint name="j3" type="fixed"><parent link="b"/><child link="base"/></joint></robot>'
+)
 CALIBRATION_SIDECAR = '{"protocol": "calibration", "subject": "P01"}'
 
 BARE_URDF = (
@@ -334,6 +341,14 @@ CASES = [
         {"a.csv": TINY},
         2,
         "no such URDF file",
+    ),
+    (
+        # Issue 31: urdfdom's own three lines came on stderr before armweight's one.
+        "arm-urdf-loop",
+        ["identify-arm", "{d}/a.csv", "--method", "full", "--robot", "{d}/r.urdf"],
+        {"a.csv": TINY, "r.urdf": LOOP_URDF},
+        2,
+        "not a valid tree",
     ),
     (
         "arm-urdf-frames",

@@ -14,7 +14,11 @@ The shipped ARMin-like 5-DoF robot (``armweight/data/armin5.urdf`` and ``armin5.
 default device.
 """
 
+import contextlib
 import json
+import os
+import sys
+import tempfile
 import tomllib
 from importlib.resources import files
 from pathlib import Path
@@ -47,6 +51,37 @@ def _check_xml(urdf: Path) -> None:
         raise ArmweightError(f"{urdf.name}: not a readable URDF (not XML: {text})") from None
 
 
+class _Captured:
+    text = ""
+
+
+@contextlib.contextmanager
+def _captured_stderr():
+    """Capture what C++ code writes on file descriptor 2 (urdfdom's console_bridge) while the
+    block runs; the text is in the yielded object's ``text`` afterwards."""
+    captured = _Captured()
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            captured.text = sink.read(4096).decode("utf-8", "replace")
+
+
+def _first_error(text: str) -> str:
+    """The first line of urdfdom's message without its ``Error:`` tag, or ""."""
+    for line in text.splitlines():
+        line = line.strip()
+        if line.startswith("Error:"):
+            return line.removeprefix("Error:").strip()[:120]
+    return ""
+
+
 class ArmRobot:
     """Kinematics and Jacobians of a URDF robot, with the frames of its device file.
 
@@ -77,10 +112,15 @@ class ArmRobot:
             raise ArmweightError(f"{urdf}: no such URDF file; check the path")
         _check_xml(urdf)
         try:
-            self.model = pinocchio.buildModelFromUrdf(str(urdf))
+            with _captured_stderr() as said:
+                self.model = pinocchio.buildModelFromUrdf(str(urdf))
         except (RuntimeError, ValueError) as error:
-            first = str(error).strip().splitlines()[0] if str(error).strip() else "invalid"
+            # urdfdom's own message (its console_bridge writes it on the process's stderr) says
+            # more than Pinocchio's: it becomes the one line, and nothing else is printed.
+            first = _first_error(said.text) or (str(error).strip() or "invalid").splitlines()[0]
             raise ArmweightError(f"{urdf.name}: not a readable URDF ({first})") from None
+        if said.text:  # a parse that succeeded with warnings: they are the user's to see
+            sys.stderr.write(said.text)
         self.data = self.model.createData()
         self.urdf = urdf
         try:
