@@ -16,6 +16,10 @@ Control
 learn-ff           -- the FFTF (V(15)) or FFCM (V(16)) feedforward line from logged blocks
 replay             -- a law run open-loop over a recorded block, beside the recorded torque
 
+Recordings in
+-------------
+convert            -- lab files (C3D, Vicon, Delsys, XDF, EDF/BDF, ROS 2 bags) to a recording
+
 Simulation
 ----------
 simulate           -- a protocol on a MuJoCo device with a virtual participant
@@ -51,6 +55,7 @@ import warnings
 
 from armweight.cli import (
     analyze,
+    convert,
     device,
     identify,
     identify_arm,
@@ -70,6 +75,7 @@ __all__ = ["main"]
 
 _COMMANDS = (
     analyze,
+    convert,
     device,
     identify,
     identify_arm,
