@@ -41,6 +41,38 @@ def _robot_run(torque: float) -> str:
 
 TEXT_F = _parquet(t=[0.0, 0.001, 0.002], q=[0.1, 0.2, 0.3], F=["5.0", "5.1", "5.2"])
 NUL = b"\0" * (1 << 20)
+
+
+def _edf(start_year: int) -> bytes:
+    """A 2-s EDF+ file of one 100 Hz channel, written by pyedflib, starting on 1 Jan of a year."""
+    import datetime
+    import tempfile
+
+    import pyedflib
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "x.edf"
+        writer = pyedflib.EdfWriter(str(path), 1, file_type=pyedflib.FILETYPE_EDFPLUS)
+        writer.setSignalHeaders(
+            [
+                {
+                    "label": "EMG1",
+                    "dimension": "uV",
+                    "sample_frequency": 100,
+                    "physical_max": 100,
+                    "physical_min": -100,
+                    "digital_max": 32767,
+                    "digital_min": -32768,
+                }
+            ]
+        )
+        writer.setStartdatetime(datetime.datetime(start_year, 1, 1))
+        writer.writeSamples([np.zeros(200)])
+        writer.close()
+        return path.read_bytes()
+
+
+DELSYS = "X[s],EMG 1 (mV),X[s],Force (N)\n0,1,0,5\n0.0005,2,0.0005,5\n0.001,3,0.001,5\n"
 HEAVY = "subject,model,m_eq_kg,m_eq_ci95_low_kg,m_eq_ci95_high_kg,phi_rad,phi_ci95_low_rad,"
 HEAVY += "phi_ci95_high_rad,mae_N,n_poses,recording\nP1,jm,heavy,1,2,0.2,0.1,0.3,0.4,8,c.csv\n"
 
@@ -586,6 +618,152 @@ CASES = [
         {},
         2,
         "unknown condition 'bogus'",
+    ),
+    # convert
+    (
+        "convert-unknown-format",
+        ["convert", "{d}/x.txt", "--map", "a=emg_a", "--out", "{d}/o.parquet"],
+        {"x.txt": TINY},
+        2,
+        "unknown lab format '.txt'",
+    ),
+    (
+        "convert-csv-neither",
+        ["convert", "{d}/x.csv", "--list"],
+        {"x.csv": TINY},
+        2,
+        "neither a Vicon Nexus export",
+    ),
+    ("convert-no-file", ["convert", "{d}/none.xdf", "--list"], {}, 2, "no such file"),
+    (
+        "convert-no-map",
+        ["convert", "{d}/d.csv", "--out", "{d}/o.parquet"],
+        {"d.csv": DELSYS},
+        2,
+        "give --map SRC=DST",
+    ),
+    (
+        "convert-map-form",
+        ["convert", "{d}/d.csv", "--map", "EMG 1", "--out", "{d}/o.parquet"],
+        {"d.csv": DELSYS},
+        2,
+        "give SRC=DST",
+    ),
+    (
+        "convert-map-missing",
+        ["convert", "{d}/d.csv", "--map", "EMG9=emg_biceps", "--out", "{d}/o.parquet"],
+        {"d.csv": DELSYS},
+        2,
+        "no channel 'EMG9'",
+    ),
+    (
+        "convert-emg-in-newtons",
+        ["convert", "{d}/d.csv", "--map", "Force=emg_biceps", "--out", "{d}/o.parquet"],
+        {"d.csv": DELSYS},
+        2,
+        "emg_biceps is in V",
+    ),
+    (
+        "convert-out-suffix",
+        ["convert", "{d}/d.csv", "--map", "EMG 1=emg_b", "--out", "{d}/o.txt"],
+        {"d.csv": DELSYS},
+        2,
+        "must end in .csv or .parquet or .pq",
+    ),
+    (
+        "convert-edf-corrupt",
+        ["convert", "{d}/x.edf", "--list"],
+        {"x.edf": b"0       garbage"},
+        2,
+        "cannot be read as EDF/BDF",
+    ),
+    (
+        "convert-c3d-corrupt",
+        ["convert", "{d}/x.c3d", "--list"],
+        {"x.c3d": b"\x02P" + NUL[:600]},
+        2,
+        "x.c3d",
+    ),
+    (
+        "convert-xdf-corrupt",
+        ["convert", "{d}/x.xdf", "--list"],
+        {"x.xdf": b"XDF:\x01\xff"},
+        2,
+        "cannot be read as XDF",
+    ),
+    (
+        "convert-vicon-truncated",
+        ["convert", "{d}/v.csv", "--list"],
+        {"v.csv": "Devices\n2000\n"},
+        2,
+        "lacks its rate and three header rows",
+    ),
+    (
+        "convert-bag-no-metadata",
+        ["convert", "{d}/bag", "--list"],
+        {"bag/x.db3": b"SQLite"},
+        2,
+        "without metadata.yaml",
+    ),
+    (
+        "convert-ambiguous",
+        ["convert", "{d}/a.csv", "{d}/b.csv", "--map", "EMG 1=emg_a", "--out", "{d}/o.parquet"],
+        {"a.csv": DELSYS, "b.csv": DELSYS},
+        2,
+        "in several inputs",
+    ),
+    (
+        "convert-no-shared-clock",
+        [
+            "convert",
+            "{d}/a.csv",
+            "{d}/b.edf",
+            "--map",
+            "EMG 1=emg_a",
+            "--map",
+            "edf.EMG1=emg_b",
+            "--out",
+            "{d}/o.parquet",
+        ],
+        {"a.csv": DELSYS, "b.edf": _edf(2020)},
+        2,
+        "share no clock; give --sync",
+    ),
+    (
+        "convert-never-overlap",
+        [
+            "convert",
+            "{d}/a.edf",
+            "{d}/b.edf",
+            "--map",
+            "a.edf:EMG1=emg_a",
+            "--map",
+            "b.edf:EMG1=emg_b",
+            "--out",
+            "{d}/o.parquet",
+        ],
+        {"a.edf": _edf(2020), "b.edf": _edf(2021)},
+        2,
+        "never overlap in time",
+    ),
+    (
+        "convert-sync-flat",
+        [
+            "convert",
+            "{d}/a.csv",
+            "{d}/b.edf",
+            "--map",
+            "EMG 1=emg_a",
+            "--sync",
+            "Force",
+            "--sync",
+            "EMG1",
+            "--out",
+            "{d}/o.parquet",
+        ],
+        {"a.csv": DELSYS, "b.edf": _edf(2020)},
+        2,
+        "has no edge",
     ),
     (
         "identify-offset-narrow",

@@ -127,7 +127,13 @@ def list_channels(inputs) -> pd.DataFrame:
 
 
 def _find(source, labs):
-    """(file index, Channel) of a source name across the inputs."""
+    """(file index, Channel) of a source name across the inputs (``FILE:CHANNEL`` picks one
+    input by its file name)."""
+    prefix, _, rest = source.partition(":")
+    named = [k for k, lab in enumerate(labs) if lab.path.name == prefix and rest]
+    if named:
+        lab = labs[named[0]]
+        return named[0], match_channel(rest, lab.channels, file=lab.path.name)
     found, errors = [], []
     for k, lab in enumerate(labs):
         try:
@@ -138,7 +144,9 @@ def _find(source, labs):
         return found[0]
     if found:
         names = ", ".join(labs[k].path.name for k, _ in found)
-        raise ArmweightError(f"channel '{source}' is in several inputs ({names}); give one file")
+        raise ArmweightError(
+            f"channel '{source}' is in several inputs ({names}); name one: FILE:{source}"
+        )
     if len(labs) == 1:
         raise errors[0]
     names = ", ".join(lab.path.name for lab in labs)
@@ -344,10 +352,13 @@ def convert_lab(
     start = max(e[1][0] for e in entries)
     end = min(e[1][-1] for e in entries)
     if not start < end:
-        spans = "; ".join(f"{e[3]} [{e[1][0]:.6g}, {e[1][-1]:.6g}] s" for e in entries[:3])
+        first = min(e[1][0] for e in entries)
+        spans = "; ".join(
+            f"{e[3]} [{e[1][0] - first:.6g}, {e[1][-1] - first:.6g}] s" for e in entries[:3]
+        )
         raise ArmweightError(
-            f"the mapped channels never overlap in time on the reference "
-            f"clock ({spans}); check the files or --sync"
+            "the mapped channels never overlap in time on the reference clock (from the "
+            f"earliest sample: {spans}); check the files or --sync"
         )
     tables, rates = {}, {}
     for kind in ("robot", "emg"):

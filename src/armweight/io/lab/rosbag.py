@@ -36,8 +36,18 @@ __all__ = ["list_rosbag", "read_rosbag"]
 _JOINT = "sensor_msgs/msg/JointState"
 _WRENCH = ("geometry_msgs/msg/WrenchStamped", "geometry_msgs/msg/Wrench")
 # The numeric std_msgs types: a scalar ``data`` field, or an array one for the MultiArrays.
-_NUMBERS = ("Float64", "Float32", "Int8", "Int16", "Int32", "Int64", "UInt8", "UInt16", "UInt32",
-            "UInt64")  # fmt: skip
+_NUMBERS = (
+    "Float64",
+    "Float32",
+    "Int8",
+    "Int16",
+    "Int32",
+    "Int64",
+    "UInt8",
+    "UInt16",
+    "UInt32",
+    "UInt64",
+)
 _SCALARS = {f"std_msgs/msg/{t}" for t in (*_NUMBERS, "Bool")}
 _ARRAYS = {f"std_msgs/msg/{t}MultiArray" for t in _NUMBERS}
 _JOINT_UNITS = {"position": "rad", "velocity": "rad/s", "effort": "N·m"}

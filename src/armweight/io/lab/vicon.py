@@ -83,7 +83,7 @@ def _scan(path: Path) -> list[_Section]:
                 continue
             try:
                 rate = float(_cells(next(lines))[0])
-                groups, labels, units = (_cells(next(lines)) for _ in range(3))
+                groups, labels, units = [_cells(next(lines)) for _ in range(3)]
             except (StopIteration, ValueError):
                 raise ArmweightError(
                     f"{bad} (section '{name[:24]}' at line {row} lacks its rate "
