@@ -765,6 +765,29 @@ CASES = [
         2,
         "has no edge",
     ),
+    # emg
+    ("emg-no-emg-column", ["emg", "{d}/c.csv"], {"c.csv": TINY}, 2, "no emg_<muscle> column"),
+    (
+        "emg-too-short",
+        ["emg", "{d}/e.csv"],
+        {"e.csv": "t,emg_b\n0,1\n0.0005,2\n0.001,1\n"},
+        2,
+        "too short for this filter",
+    ),
+    (
+        "emg-out-suffix",
+        ["emg", "{d}/e.csv", "--out", "{d}/o.txt"],
+        {"e.csv": TINY},
+        2,
+        "must end in",
+    ),
+    (
+        "emg-nan",
+        ["emg", "{d}/e.csv"],
+        {"e.csv": "t,emg_b\n0,1\n0.0005,\n"},
+        2,
+        "non-finite value(s)",
+    ),
     (
         "identify-offset-narrow",
         ["identify", "{d}/c.csv", "--offset"],

@@ -19,6 +19,7 @@ replay             -- a law run open-loop over a recorded block, beside the reco
 Recordings in
 -------------
 convert            -- lab files (C3D, Vicon, Delsys, XDF, EDF/BDF, ROS 2 bags) to a recording
+emg                -- V's normalised EMG envelope and J's SRE of a recording's EMG
 
 Simulation
 ----------
@@ -57,6 +58,7 @@ from armweight.cli import (
     analyze,
     convert,
     device,
+    emg,
     identify,
     identify_arm,
     identify_robot,
@@ -77,6 +79,7 @@ _COMMANDS = (
     analyze,
     convert,
     device,
+    emg,
     identify,
     identify_arm,
     identify_robot,

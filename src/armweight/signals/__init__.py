@@ -21,6 +21,11 @@ agonist_burst         -- the same over each movement's acceleration phase, agoni
 remove_outliers       -- the 3-SD rule, with the number of rows removed
 FLEXORS, EXTENSORS, GROUPS -- V's muscle groups
 
+Both pipelines on one recording (:mod:`armweight.signals.emg_pipelines`, ``armweight emg``)
+-----------------------------------------------------------------------------------------
+emg_pipelines         -- V's normalised envelope and J's SRE per muscle, with a summary table
+EmgPipelines          -- what it returns
+
 EMG, J "EMG signal processing"
 ------------------------------
 linear_envelope       -- smooth rectified EMG (SRE): band-pass, rectify, low-pass
@@ -56,6 +61,7 @@ from armweight.signals.emg import (
     v_rectify,
     window_activity,
 )
+from armweight.signals.emg_pipelines import EmgPipelines, emg_pipelines
 from armweight.signals.kinematics import (
     acceleration,
     movement_kinematics,
@@ -67,10 +73,12 @@ __all__ = [
     "EXTENSORS",
     "FLEXORS",
     "GROUPS",
+    "EmgPipelines",
     "Signals",
     "acceleration",
     "agonist_burst",
     "band_pass",
+    "emg_pipelines",
     "experiment_maxima",
     "j_sre",
     "linear_envelope",

@@ -36,9 +36,26 @@ class ClockMap:
     n_edges: int
     residual_s: float
 
-    def apply(self, t):
-        """The reference clock's times of times ``t`` [s] (array)."""
-        return self.offset_s + (1.0 + self.drift) * np.asarray(t, dtype=float)
+    def apply(self, t, *, epoch_s=0.0, to_epoch_s=0.0):
+        """The reference clock's times of times ``t`` [s] after ``epoch_s``, after
+        ``to_epoch_s`` (epochs keep unix times' precision: they are subtracted first).
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s] after ``epoch_s`` on this clock.
+        epoch_s, to_epoch_s : float, optional
+            This clock's epoch and the reference clock's time the result counts from [s].
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        t = np.asarray(t, dtype=float)
+        if self.offset_s == 0.0 and self.drift == 0.0:
+            return (epoch_s - to_epoch_s) + t
+        start = self.offset_s + (1.0 + self.drift) * epoch_s - to_epoch_s
+        return start + (1.0 + self.drift) * t
 
     def to_dict(self) -> dict:
         """The map as a JSON-ready dict."""

@@ -95,16 +95,20 @@ class Samples:
     Attributes
     ----------
     time_s : numpy.ndarray, shape (n,)
-        Sample times [s] on the channel's clock, float64.
+        Sample times [s] on the channel's clock after ``epoch_s``, float64.
     values : numpy.ndarray, shape (n,)
         Values in the file's unit, float64.
     channel : Channel
         What was read.
+    epoch_s : float, optional
+        The clock's time of ``time_s = 0`` [s]: a unix time (1.7e9 s) is kept apart from the
+        times after it, which float64 then holds to far better than 0.1 µs.
     """
 
     time_s: np.ndarray
     values: np.ndarray
     channel: Channel
+    epoch_s: float = 0.0
 
 
 def match_channel(source: str, channels, *, file: str) -> Channel:

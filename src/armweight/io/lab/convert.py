@@ -209,7 +209,9 @@ def _clock_maps(labs, sync, read, notes):
         edges[k] = (
             channel.name,
             rising_edges(
-                samples.time_s, samples.values, name=f"{labs[k].path.name}: {channel.name}"
+                samples.epoch_s + samples.time_s,
+                samples.values,
+                name=f"{labs[k].path.name}: {channel.name}",
             ),
         )
     if sync and len(edges) < 2:
@@ -333,12 +335,15 @@ def convert_lab(
             read[(k, samples.channel.name)] = samples
     notes: list[str] = []
     maps, alignment = _clock_maps(labs, sync, read, notes)
-    entries, record = [], []
+    entries, record, epoch = [], [], None
     for k, channel, destination in wanted:
         samples = read[(k, channel.name)]
         values, units = _si(samples, destination, notes)
         name = f"{labs[k].path.name}: {channel.name}"
-        t, v = _increasing(maps[k].apply(samples.time_s), values, name, notes)
+        if epoch is None:  # the reference clock's time of the first channel's epoch
+            epoch = float(maps[k].apply(0.0, epoch_s=samples.epoch_s))
+        times = maps[k].apply(samples.time_s, epoch_s=samples.epoch_s, to_epoch_s=epoch)
+        t, v = _increasing(times, values, name, notes)
         entries.append((destination, t, v, channel.name, channel, k))
         record.append(
             {
@@ -378,7 +383,7 @@ def convert_lab(
             for lab in labs
         ],
         "mapping": record,
-        "alignment": {**alignment, "t0_reference_s": float(start)},
+        "alignment": {**alignment, "t0_reference_s": float(epoch + start)},
         "notes": list(notes),
     }
     base = {

@@ -21,6 +21,8 @@ import numpy as np
 import pandas as pd
 
 from armweight.errors import ArmweightError
+from armweight.io.lab._csvtext import cells as split_cells
+from armweight.io.lab._csvtext import is_number
 from armweight.io.lab.channels import Channel, Samples, numeric_column
 
 __all__ = ["is_delsys_csv", "list_delsys", "read_delsys"]
@@ -31,18 +33,6 @@ _HEAD_LINES = 64
 _RATE_ROWS = 200
 
 
-def _cells(line: str) -> list[str]:
-    return [cell.strip().strip('"').strip() for cell in line.rstrip("\r\n").split(",")]
-
-
-def _number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
 def _header(path: Path):
     """(header row index, header cells, sensor row cells or None, first data row index)."""
     previous = None
@@ -50,12 +40,12 @@ def _header(path: Path):
         for row, line in enumerate(handle):
             if row >= _HEAD_LINES:
                 break
-            cells = _cells(line)
+            cells = split_cells(line)
             if any(_TIME.match(c) for c in cells):
                 skip = row + 1
                 for data in handle:
-                    first = _cells(data)[0]
-                    if _number(first):
+                    first = split_cells(data)[0]
+                    if is_number(first):
                         break
                     skip += 1
                 sensors = previous if previous and any(previous) else None

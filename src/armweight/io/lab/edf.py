@@ -3,7 +3,8 @@
 Each signal is a channel of the stream ``edf``, named ``edf.<label>`` with its own rate; its
 unit is the header's physical dimension (``uV``, ``mV``...), its values the physical values
 (digital values through the header's calibration). Times are ``unix`` seconds from the
-header's start date and time, taken as UTC (EDF stores no time zone), plus ``i / rate``.
+header's start date and time (with EDF+'s sub-second start), taken as UTC (EDF stores no time
+zone), plus ``i / rate``.
 Discontinuous EDF+D files are refused.
 
 Memory: the header is read for the list; each channel asked for is read whole (8 bytes per
@@ -42,8 +43,27 @@ def _open(path: Path):
 
 
 def _start_unix(reader) -> float:
-    start = reader.getStartdatetime()
-    return calendar.timegm(start.timetuple()) + start.microsecond * 1e-6
+    """The header's start [unix s], its EDF+ sub-second part included.
+
+    EDFlib gives the sub-second part in units of 100 ns; pyedflib 0.1.42's
+    ``getStartdatetime`` divides it by 100 as if it were in ns, ten times too small (0.039 s for
+    the 0.3945312 s of its own ``test_subsecond.edf``, which edfio reads right), so the fields
+    are read here one by one.
+    """
+    whole = calendar.timegm(
+        (
+            reader.startdate_year,
+            reader.startdate_month,
+            reader.startdate_day,
+            reader.starttime_hour,
+            reader.starttime_minute,
+            reader.starttime_second,
+            0,
+            0,
+            0,
+        )
+    )
+    return whole + reader.starttime_subsecond * 1e-7
 
 
 def _channels(reader) -> list[Channel]:
@@ -98,7 +118,8 @@ def read_edf(path, channels) -> list[Samples]:
     Returns
     -------
     list of Samples
-        Unix times [s] (start time + i / rate) and physical values in the header's unit.
+        Times ``i / rate`` [s] after the unix start time (``epoch_s``), and physical values in
+        the header's unit.
     """
     path = Path(path)
     reader = _open(path)
@@ -109,8 +130,8 @@ def read_edf(path, channels) -> list[Samples]:
         for channel in channels:
             index = names.index(channel.name)
             values = np.asarray(reader.readSignal(index), dtype=float)
-            times = start + np.arange(values.size) / channel.rate_hz
-            out.append(Samples(times, values, channel))
+            times = np.arange(values.size) / channel.rate_hz
+            out.append(Samples(times, values, channel, start))
         return out
     finally:
         reader.close()

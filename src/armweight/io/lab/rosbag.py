@@ -103,11 +103,11 @@ def _value(msgtype, message, key, names_index):
     return float(values[index]) if index < len(values) else np.nan
 
 
-def _stamp(message, log_ns) -> float:
+def _stamp_ns(message, log_ns) -> int:
     header = getattr(message, "header", None)
     if header is not None:
-        return header.stamp.sec + header.stamp.nanosec * 1e-9
-    return log_ns * 1e-9
+        return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+    return log_ns
 
 
 def _layout(reader, path: Path):
@@ -165,7 +165,8 @@ def read_rosbag(path, channels) -> list[Samples]:
     Returns
     -------
     list of Samples
-        Unix times [s] (header stamps, else log times) and values in the field's unit.
+        Times [s] after a whole unix second (``epoch_s``): the header stamps, else the log
+        times; values in the field's unit.
     """
     path = Path(path)
     reader = _reader(path)
@@ -185,14 +186,17 @@ def read_rosbag(path, channels) -> list[Samples]:
         for connection, log_ns, raw in reader.messages(connections=list(connections.values())):
             message = reader.deserialize(raw, connection.msgtype)
             index = {n: i for i, n in enumerate(getattr(message, "name", ()))}
-            times[id(connection)].append(_stamp(message, log_ns))
+            times[id(connection)].append(_stamp_ns(message, log_ns))
             for k, key in by_connection[id(connection)]:
                 values[k].append(_value(connection.msgtype, message, key, index))
-        return [
-            Samples(
-                np.asarray(times[id(w[1])], dtype=float), np.asarray(values[k], dtype=float), w[0]
+        # Integer nanoseconds after a whole-second epoch: exact, then float64 seconds.
+        epoch = min((t[0] for t in times.values() if t), default=0) // 1_000_000_000
+        out = []
+        for k, (channel, connection, *_) in enumerate(wanted):
+            stamps = np.asarray(times[id(connection)], dtype=np.int64) - epoch * 1_000_000_000
+            out.append(
+                Samples(stamps * 1e-9, np.asarray(values[k], dtype=float), channel, float(epoch))
             )
-            for k, w in enumerate(wanted)
-        ]
+        return out
     finally:
         reader.close()

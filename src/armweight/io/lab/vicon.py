@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from armweight.errors import ArmweightError
+from armweight.io.lab._csvtext import cells, is_number
 from armweight.io.lab.channels import Channel, Samples, numeric_column
 
 __all__ = ["is_vicon_csv", "list_vicon", "read_vicon"]
@@ -56,19 +57,7 @@ def is_vicon_csv(path) -> bool:
             second = handle.readline().split(",")[0].strip()
     except OSError:
         return False
-    return first in ("Devices", "Trajectories", "Model Outputs", "Joints") and _is_number(second)
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
-def _cells(line: str) -> list[str]:
-    return [cell.strip() for cell in line.rstrip("\r\n").split(",")]
+    return first in ("Devices", "Trajectories", "Model Outputs", "Joints") and is_number(second)
 
 
 def _scan(path: Path) -> list[_Section]:
@@ -77,13 +66,13 @@ def _scan(path: Path) -> list[_Section]:
     with open(path, encoding="utf-8-sig", errors="replace") as handle:
         lines = iter(handle)
         for line in lines:
-            name = _cells(line)[0]
+            name = cells(line)[0]
             row += 1
             if not name:
                 continue
             try:
-                rate = float(_cells(next(lines))[0])
-                groups, labels, units = [_cells(next(lines)) for _ in range(3)]
+                rate = float(cells(next(lines))[0])
+                groups, labels, units = [cells(next(lines)) for _ in range(3)]
             except (StopIteration, ValueError):
                 raise ArmweightError(
                     f"{bad} (section '{name[:24]}' at line {row} lacks its rate "
