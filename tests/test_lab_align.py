@@ -120,7 +120,7 @@ def test_sync_pulse_aligns_offset_and_drift_within_one_emg_sample(pair, tmp_path
     assert np.abs(error).max() < 1.0
     files = side["convert"]["alignment"]["files"]
     assert files[0]["method"] == "reference" and files[1]["method"] == "sync"
-    assert files[1]["n_edges"] == 10
+    assert files[0]["edges_found"] == files[1]["edges_found"] == files[1]["n_edges"] == 10
     # Each EMG edge is found within ±half an EMG sample (0.25 ms: a step sampled at an unknown
     # phase), the robot's with a constant bias; over edges 18 s apart the slope is then within
     # 2 · 0.25 ms / 18 s ≈ 28 ppm of the truth.

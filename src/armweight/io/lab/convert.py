@@ -246,7 +246,7 @@ def _clock_maps(labs, sync, read, notes):
                 "file": lab.path.name,
                 "method": method,
                 "sync_channel": edges[k][0] if k in edges else None,
-                "n_edges": int(edges[k][1].size) if k in edges else 0,
+                "edges_found": int(edges[k][1].size) if k in edges else 0,
                 **maps[k].to_dict(),
             }
         )
