@@ -337,3 +337,18 @@ def test_delsys_pairs_of_time_and_channel_columns(tmp_path, capsys):
     got = pd.read_parquet(out)
     np.testing.assert_array_equal(got["acc_x"], acc)
     assert _sidecar(out)["sample_rate_hz"] == pytest.approx(acc_rate, rel=1e-9)
+
+
+def test_degrees_are_converted_with_a_note_and_newtons_refused_as_an_angle(tmp_path, capsys):
+    lines = ["Devices,,", "1000,,", ",,Robot,", "Frame,Sub Frame,Elbow,Force", ",,deg,N"]
+    lines += [f"{k + 1},0,{10.0 * k},{2.0 * k}" for k in range(10)]
+    path = tmp_path / "robot.csv"
+    path.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "robot.parquet"
+    assert _convert(path, "--map", "Elbow=q", "--map", "Force=F", "--out", out) == 0
+    got = pd.read_parquet(out)
+    np.testing.assert_allclose(got["q"], np.deg2rad(10.0 * np.arange(10)), rtol=1e-15)
+    assert "Robot.Elbow → q: converted from deg to rad" in capsys.readouterr().out
+    assert _convert(path, "--map", "Force=q", "--out", tmp_path / "x.parquet") == 2
+    assert "the file gives 'N' (N), q is in rad" in capsys.readouterr().err
+    assert not (tmp_path / "x.parquet").exists()

@@ -14,6 +14,7 @@ alignment. The format is in ``docs/formats.md``.
 import math
 from contextlib import ExitStack
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -385,6 +386,8 @@ def convert_lab(
         "mapping": record,
         "alignment": {**alignment, "t0_reference_s": float(epoch + start)},
         "notes": list(notes),
+        "armweight_version": _version(),
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     base = {
         k: v for k, v in (("subject", subject), ("device", device), ("l_m", l_m)) if v is not None
@@ -402,6 +405,12 @@ def convert_lab(
     main = robot if robot is not None else emg
     companion = emg if robot is not None else None
     return Conversion(main, companion, sidecar, emg_sidecar, tuple(notes))
+
+
+def _version() -> str:
+    from armweight import __version__
+
+    return __version__
 
 
 def emg_companion_path(out) -> Path:

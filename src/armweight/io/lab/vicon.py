@@ -19,7 +19,6 @@ channel read, plus pandas' buffer for one block of lines.
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from armweight.errors import ArmweightError
@@ -136,6 +135,31 @@ def list_vicon(path) -> list[Channel]:
     return [c for c, _, _ in _channels(_scan(Path(path)))]
 
 
+def _read_section(path: Path, section: _Section, columns):
+    """(Frame, Sub Frame, the table of ``columns``) of one section."""
+    try:
+        table = pd.read_csv(
+            path,
+            skiprows=section.first_row,
+            nrows=section.n_rows,
+            header=None,
+            usecols=[0, 1, *columns],
+            encoding="utf-8-sig",
+        )
+    except (ValueError, pd.errors.ParserError) as exc:
+        text = " ".join(str(exc).split())[:80]
+        raise ArmweightError(
+            f"{path.name}: section '{section.name}' cannot be read ({text})"
+        ) from None
+    frame, sub = (
+        numeric_column(
+            table[c], file=path.name, what=f"column {c + 1}", first_row=section.first_row + 1
+        )
+        for c in (0, 1)
+    )
+    return frame, sub, table
+
+
 def read_vicon(path, channels) -> list[Samples]:
     """The samples of some channels of a Vicon Nexus CSV export.
 
@@ -154,29 +178,21 @@ def read_vicon(path, channels) -> list[Samples]:
     path = Path(path)
     sections = _scan(path)
     where = {c.name: (s, k) for c, s, k in _channels(sections)}
+    tables = {}
+    for section in {id(where[c.name][0]): where[c.name][0] for c in channels}.values():
+        # One pass over each section for all its channels asked for.
+        columns = sorted({where[c.name][1] for c in channels if where[c.name][0] is section})
+        tables[id(section)] = _read_section(path, section, columns)
     out = []
     for channel in channels:
         section, column = where[channel.name]
-        try:
-            table = pd.read_csv(
-                path,
-                skiprows=section.first_row,
-                nrows=section.n_rows,
-                header=None,
-                usecols=[0, 1, column],
-                encoding="utf-8-sig",
-            )
-        except (ValueError, pd.errors.ParserError) as exc:
-            text = " ".join(str(exc).split())[:80]
-            raise ArmweightError(
-                f"{path.name}: section '{section.name}' cannot be read ({text})"
-            ) from None
-        frame, sub, values = (
-            numeric_column(
-                table[c], file=path.name, what=f"column {c + 1}", first_row=section.first_row + 1
-            )
-            for c in (0, 1, column)
+        frame, sub, table = tables[id(section)]
+        values = numeric_column(
+            table[column],
+            file=path.name,
+            what=f"column {column + 1}",
+            first_row=section.first_row + 1,
         )
         times = (frame - 1.0) / _frame_rate(sections, section) + sub / section.rate_hz
-        out.append(Samples(times, np.ascontiguousarray(values), channel))
+        out.append(Samples(times, values, channel))
     return out
