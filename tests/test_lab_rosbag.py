@@ -106,3 +106,61 @@ def test_mcap_bag_against_the_mcap_reader(tmp_path):
     assert counts == {"/joint_states": N, "/wrench": N}
     np.testing.assert_array_equal(got["F"], forces)
     np.testing.assert_allclose(got["t"] + t0, stamps, atol=1e-6)
+
+
+def test_any_message_type_gives_its_numeric_fields(tmp_path):
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    types = store.types
+    Imu, Header, Time = (
+        types[t]
+        for t in ("sensor_msgs/msg/Imu", "std_msgs/msg/Header", "builtin_interfaces/msg/Time")
+    )
+    Quaternion, Vector3 = types["geometry_msgs/msg/Quaternion"], types["geometry_msgs/msg/Vector3"]
+    bag = tmp_path / "imu"
+    rate = np.arange(200) * 0.01
+    with Writer(bag, version=9) as writer:
+        imu = writer.add_connection("/imu", Imu.__msgtype__, typestore=store)
+        for i in range(200):
+            stamp = Time(sec=1_700_000_000 + i // 100, nanosec=(i % 100) * 10_000_000)
+            message = Imu(
+                header=Header(stamp=stamp, frame_id="arm"),
+                orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+                orientation_covariance=np.full(9, float(i)),
+                angular_velocity=Vector3(x=0.0, y=0.0, z=rate[i]),
+                angular_velocity_covariance=np.zeros(9),
+                linear_acceleration=Vector3(x=0.0, y=0.0, z=9.81),
+                linear_acceleration_covariance=np.zeros(9),
+            )
+            writer.write(
+                imu,
+                1_700_000_000_000_000_000 + i * 10_000_000,
+                store.serialize_cdr(message, Imu.__msgtype__),
+            )
+    out = tmp_path / "imu.parquet"
+    assert (
+        main(
+            [
+                "convert",
+                str(bag),
+                "--map",
+                "/imu.angular_velocity.z=dq",
+                "--map",
+                "/imu.orientation_covariance[4]=c4",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    got = pd.read_parquet(out)
+    np.testing.assert_array_equal(got["dq"], rate)
+    np.testing.assert_array_equal(got["c4"], np.arange(200.0))
+    np.testing.assert_allclose(got["t"], np.arange(200) * 0.01, atol=1e-9)
+    units = {
+        m["destination"]: m["unit_source"]
+        for m in json.loads(out.with_suffix(".json").read_text())["convert"]["mapping"]
+    }
+    assert units == {"dq": "rad/s", "c4": ""}

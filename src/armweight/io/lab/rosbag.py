@@ -1,7 +1,8 @@
 """ROS 2 bags (a bag folder with ``metadata.yaml``, or one ``.mcap`` or ``.db3`` file), read
 with ``rosbags``.
 
-Each topic is a stream; its channels are the numeric fields of its messages:
+Each topic is a stream; its channels are the numeric fields of its messages, by their path
+(``header``, text and lists of messages left out), with the units of the common ones:
 
 ===================================  ===================================================
 message type                         channels (unit)
@@ -10,12 +11,15 @@ message type                         channels (unit)
                                      ``effort[i]`` (N·m); ``position[<joint name>]`` too
 ``geometry_msgs/msg/WrenchStamped``  ``force.x``, ``force.y``, ``force.z`` (N),
  and ``Wrench``                      ``torque.x``, ``torque.y``, ``torque.z`` (N·m)
-``std_msgs/msg/*MultiArray``         ``data[i]`` (no unit)
+``std_msgs/msg/*MultiArray``         ``data[i]`` (no unit; the layout is left out)
 ``std_msgs/msg/Float64`` and other   ``data`` (no unit)
  numeric ``std_msgs``
+any other type                       each numeric field: ``angular_velocity.x`` (rad/s),
+                                     ``temperature``, ``orientation_covariance[4]``...
 ===================================  ===================================================
 
-so a channel is named ``<topic>.<field>``: ``/joint_states.position[3]``. Times are ``unix``
+so a channel is named ``<topic>.<field>``: ``/joint_states.position[3]``. The length of an
+array field is its first message's. Times are ``unix``
 seconds: the message's ``header.stamp`` where it has one, else the time the bag logged it.
 Rates are estimated (messages over the bag's duration). Bags whose messages carry no type
 definitions are read with the ROS 2 Humble types.
@@ -24,6 +28,7 @@ Memory: messages are read one at a time; only the fields asked for are kept, 8 b
 sample per channel (plus one time stamp per message).
 """
 
+from array import array
 from pathlib import Path
 
 import numpy as np
@@ -34,22 +39,8 @@ from armweight.io.lab.channels import Channel, Samples
 __all__ = ["list_rosbag", "read_rosbag"]
 
 _JOINT = "sensor_msgs/msg/JointState"
-_WRENCH = ("geometry_msgs/msg/WrenchStamped", "geometry_msgs/msg/Wrench")
-# The numeric std_msgs types: a scalar ``data`` field, or an array one for the MultiArrays.
-_NUMBERS = (
-    "Float64",
-    "Float32",
-    "Int8",
-    "Int16",
-    "Int32",
-    "Int64",
-    "UInt8",
-    "UInt16",
-    "UInt32",
-    "UInt64",
-)
-_SCALARS = {f"std_msgs/msg/{t}" for t in (*_NUMBERS, "Bool")}
-_ARRAYS = {f"std_msgs/msg/{t}MultiArray" for t in _NUMBERS}
+# Units of the fields of common messages, by the field's first name (after ``wrench.``).
+_FIELD_UNITS = {"force": "N", "torque": "N·m", "angular_velocity": "rad/s"}
 _JOINT_UNITS = {"position": "rad", "velocity": "rad/s", "effort": "N·m"}
 
 
@@ -66,8 +57,30 @@ def _reader(path: Path):
     return reader
 
 
+def _walk(value, path=()):
+    """The paths (attribute names and indices) of a message's numeric fields, ``header``,
+    strings and lists of messages left out."""
+    if isinstance(value, bool | int | float | np.number):
+        yield path
+    elif isinstance(value, np.ndarray):
+        if value.dtype.kind in "biuf":
+            for i in range(value.size):
+                yield (*path, i)
+    elif hasattr(value, "__dataclass_fields__"):
+        for name in value.__dataclass_fields__:
+            if name != "header" and not (name == "layout" and path == ()):
+                yield from _walk(getattr(value, name), (*path, name))
+
+
+def _label(path) -> str:
+    text = ""
+    for step in path:
+        text += f"[{step}]" if isinstance(step, int) else (f".{step}" if text else step)
+    return text
+
+
 def _fields(msgtype, message):
-    """[(label, unit, alias or None, getter)] of a message's numeric fields."""
+    """[(label, unit, alias or None, path)] of a message's numeric fields."""
     if msgtype == _JOINT:
         names = list(message.name)
         out = []
@@ -76,31 +89,30 @@ def _fields(msgtype, message):
                 alias = f"{field}[{names[i]}]" if i < len(names) and names[i] else None
                 out.append((f"{field}[{i}]", unit, alias, (field, i)))
         return out
-    if msgtype in _WRENCH:
-        return [
-            (f"{part}.{axis}", "N" if part == "force" else "N·m", None, (part, axis))
-            for part in ("force", "torque")
-            for axis in "xyz"
-        ]
-    if msgtype in _ARRAYS:
-        return [(f"data[{i}]", "", None, ("data", i)) for i in range(len(message.data))]
-    if msgtype in _SCALARS:
-        return [("data", "", None, ("data", None))]
-    return []
+    out = []
+    for path in _walk(message):
+        # WrenchStamped: its wrench's fields by their own names, as an unstamped Wrench's
+        shown = path[1:] if msgtype == "geometry_msgs/msg/WrenchStamped" else path
+        unit = _FIELD_UNITS.get(str(shown[0]), "")
+        out.append((_label(shown), unit, None, path))
+    return out
 
 
-def _value(msgtype, message, key, names_index):
-    field, index = key
-    if msgtype in _WRENCH:
-        wrench = message.wrench if hasattr(message, "wrench") else message
-        return float(getattr(getattr(wrench, field), index))
-    values = getattr(message, field)
-    if index is None:
-        return float(values)
-    if isinstance(index, str):
-        index = names_index.get(index, -1)
+def _value(message, path, names_index):
+    """The value at ``path``; a JointState's ``(field, joint name)`` looked up by name."""
+    if len(path) == 2 and isinstance(path[1], str) and names_index:
+        values = getattr(message, path[0])
+        index = names_index.get(path[1], -1)
         return float(values[index]) if 0 <= index < len(values) else np.nan
-    return float(values[index]) if index < len(values) else np.nan
+    value = message
+    for step in path:
+        if isinstance(step, int):
+            if step >= len(value):
+                return np.nan
+            value = value[step]
+        else:
+            value = getattr(value, step)
+    return float(value)
 
 
 def _stamp_ns(message, log_ns) -> int:
@@ -115,8 +127,6 @@ def _layout(reader, path: Path):
     duration = max((reader.end_time - reader.start_time) * 1e-9, 1e-9)
     out = {}
     for connection in reader.connections:
-        if connection.msgtype not in (_JOINT, *_WRENCH, *_SCALARS, *_ARRAYS):
-            continue
         first = next(reader.messages(connections=[connection]), None)
         if first is None:
             continue
@@ -174,8 +184,9 @@ def read_rosbag(path, channels) -> list[Samples]:
         layout = _layout(reader, path)
         wanted = [layout[c.name] for c in channels]
         connections = {id(w[1]): w[1] for w in wanted}
-        times = {key: [] for key in connections}
-        values = {k: [] for k in range(len(wanted))}
+        # typed arrays: 8 bytes per stamp and per value while the messages stream by
+        times = {key: array("q") for key in connections}
+        values = {k: array("d") for k in range(len(wanted))}
         by_connection = {}
         for k, (_, connection, key, alias) in enumerate(wanted):
             # A JointState channel is read by joint name when the joint has one (the order of
@@ -185,17 +196,23 @@ def read_rosbag(path, channels) -> list[Samples]:
             by_connection.setdefault(id(connection), []).append((k, key))
         for connection, log_ns, raw in reader.messages(connections=list(connections.values())):
             message = reader.deserialize(raw, connection.msgtype)
-            index = {n: i for i, n in enumerate(getattr(message, "name", ()))}
+            joint = connection.msgtype == _JOINT
+            index = {n: i for i, n in enumerate(message.name)} if joint else {}
             times[id(connection)].append(_stamp_ns(message, log_ns))
             for k, key in by_connection[id(connection)]:
-                values[k].append(_value(connection.msgtype, message, key, index))
+                values[k].append(_value(message, key, index))
         # Integer nanoseconds after a whole-second epoch: exact, then float64 seconds.
-        epoch = min((t[0] for t in times.values() if t), default=0) // 1_000_000_000
+        epoch = min((t[0] for t in times.values() if len(t)), default=0) // 1_000_000_000
         out = []
         for k, (channel, connection, *_) in enumerate(wanted):
-            stamps = np.asarray(times[id(connection)], dtype=np.int64) - epoch * 1_000_000_000
+            stamps = np.frombuffer(times[id(connection)], dtype=np.int64) - epoch * 1_000_000_000
             out.append(
-                Samples(stamps * 1e-9, np.asarray(values[k], dtype=float), channel, float(epoch))
+                Samples(
+                    stamps * 1e-9,
+                    np.frombuffer(values[k], dtype=float).copy(),
+                    channel,
+                    float(epoch),
+                )
             )
         return out
     finally:
