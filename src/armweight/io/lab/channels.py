@@ -204,6 +204,8 @@ def numeric_column(series, *, file: str, what: str, first_row: int = 0) -> np.nd
     """
     import pandas as pd
 
+    if pd.api.types.is_numeric_dtype(series) and not pd.api.types.is_bool_dtype(series):
+        return series.to_numpy(dtype=float, na_value=np.nan)  # pandas read numbers: no copy
     values = pd.to_numeric(series, errors="coerce")
     bad = values.isna() & series.notna() & (series.astype(str).str.strip() != "")
     if bad.any():
