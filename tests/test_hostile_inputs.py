@@ -682,7 +682,7 @@ CASES = [
         ["convert", "{d}/x.c3d", "--list"],
         {"x.c3d": b"\x02P" + NUL[:600]},
         2,
-        "x.c3d",
+        "x.c3d: cannot be read as C3D",
     ),
     (
         "convert-xdf-corrupt",
@@ -764,6 +764,29 @@ CASES = [
         {"a.csv": DELSYS, "b.edf": _edf(2020)},
         2,
         "has no edge",
+    ),
+    (
+        "convert-sync-one-input",
+        [
+            "convert",
+            "{d}/d.csv",
+            "--map",
+            "EMG 1=emg_a",
+            "--sync",
+            "Force",
+            "--out",
+            "{d}/o.parquet",
+        ],
+        {"d.csv": DELSYS},
+        2,
+        "--sync needs the pulse",
+    ),
+    (
+        "convert-no-out",
+        ["convert", "{d}/d.csv", "--map", "EMG 1=emg_a"],
+        {"d.csv": DELSYS},
+        2,
+        "give --out OUT.parquet",
     ),
     # emg
     ("emg-no-emg-column", ["emg", "{d}/c.csv"], {"c.csv": TINY}, 2, "no emg_<muscle> column"),

@@ -200,6 +200,11 @@ def _clock_maps(labs, sync, read, notes):
     """The map of each input's clock onto the reference clock and the alignment record."""
     reference = 0
     edges = {}
+    if len(sync) == 1:
+        raise ArmweightError(
+            "--sync needs the pulse channel of two inputs (one per clock), "
+            "e.g. --sync /sync.data --sync Analog1"
+        )
     for source in sync:
         k, channel = _find(source, labs)
         if k in edges:
@@ -214,11 +219,6 @@ def _clock_maps(labs, sync, read, notes):
                 samples.values,
                 name=f"{labs[k].path.name}: {channel.name}",
             ),
-        )
-    if sync and len(edges) < 2:
-        raise ArmweightError(
-            "--sync needs the pulse channel of two inputs (one per clock), "
-            "e.g. --sync /sync.data --sync Analog1"
         )
     if edges:
         reference = next(iter(edges))
