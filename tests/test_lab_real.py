@@ -13,7 +13,8 @@ file                       what it is                          second reader
 ``analogs.csv``            the same trial's Nexus CSV export   pandas on the raw columns,
                            (Devices section)                   and the C3D through ``c3d``
 ``minimal.xdf``            LabRecorder file, int16 stream      the chunk parser of
-                           with clock offsets                  tests/xdf_chunks.py
+                           with clock offsets                  tests/xdf_chunks.py (values,
+                                                               stamps + offsets)
 ``clock_resets.xdf``       LabRecorder file, 8-channel float   the chunk parser
                            stream at 100 Hz, clock resets
 ``test_generator.bdf``     pyedflib's BDF+ test file, 5        edfio
@@ -113,10 +114,14 @@ def test_xdf_against_the_chunk_parser(tmp_path, name, stream, labels):
         k = int(label[2:]) - 1
         np.testing.assert_array_equal(got[f"emg_{label}"], parsed["data"][:, k])
     if name == "minimal.xdf":
-        # Regular stamps, one clock segment: the converted times keep the stamps' spacing and
-        # the nominal rate. (Which offset pyxdf applies, and clock_resets.xdf's resets, are
-        # pyxdf's to interpret: the offsets are checked on a written file, test_lab_formats.)
-        np.testing.assert_allclose(np.diff(got["t"]), np.diff(parsed["stamps"]), atol=1e-9)
+        # One clock segment: the LSL times are the stamps plus the line through the file's
+        # (collection time, offset) pairs, here (6.1 s, -0.1 s) and (7.1 s, -0.1 s).
+        # (clock_resets.xdf's resets are pyxdf's to split: its values and counts are checked.)
+        times, offsets = np.array(parsed["offsets"]).T
+        line = np.polyfit(times, offsets, 1)
+        expected = parsed["stamps"] + np.polyval(line, parsed["stamps"])
+        t0 = side["convert"]["alignment"]["t0_reference_s"]
+        np.testing.assert_allclose(got["t"] + t0, expected, atol=1e-9)
         assert side["sample_rate_hz"] == parsed["srate"]
     assert np.all(np.diff(got["t"]) > 0)
 
