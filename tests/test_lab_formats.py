@@ -352,3 +352,42 @@ def test_degrees_are_converted_with_a_note_and_newtons_refused_as_an_angle(tmp_p
     assert _convert(path, "--map", "Force=q", "--out", tmp_path / "x.parquet") == 2
     assert "the file gives 'N' (N), q is in rad" in capsys.readouterr().err
     assert not (tmp_path / "x.parquet").exists()
+
+
+def test_a_vicon_export_is_read_in_bounded_memory(tmp_path):
+    # 40 channels, 100 000 rows (a 50 MB file): converting one channel keeps that channel
+    # (and the frame columns), not the file: reading every column as float64 would take
+    # 42 · 8 bytes per row, 0.67 of the file's size; the bound asserted is half of that.
+    import tracemalloc
+
+    rows, channels = 100_000, 40
+    rng = np.random.default_rng(0)
+    head = [
+        "Devices",
+        "2000",
+        ",," + ",".join(f"Sensor {k}" for k in range(channels)),
+        "Frame,Sub Frame," + ",".join(f"EMG{k}" for k in range(channels)),
+        ",," + ",".join("V" for _ in range(channels)),
+    ]
+    frames = np.c_[np.arange(rows) // 20 + 1, np.arange(rows) % 20]
+    path = tmp_path / "big.csv"
+    with open(path, "w") as handle:
+        handle.write("\n".join(head) + "\n")
+        np.savetxt(
+            handle,
+            np.c_[frames, rng.normal(0, 1e-4, (rows, channels))],
+            delimiter=",",
+            fmt=["%d", "%d", *["%.6g"] * channels],
+        )
+    size = path.stat().st_size
+    from armweight.io.lab import convert_lab
+
+    tracemalloc.start()
+    try:
+        conversion = convert_lab([path], mapping=[("EMG7", "emg_a")])
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(conversion.recording) == rows
+    print(f"peak {peak / 1e6:.1f} MB for a {size / 1e6:.1f} MB file")
+    assert peak < 0.33 * size, (peak, size)
