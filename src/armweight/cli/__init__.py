@@ -16,6 +16,11 @@ Control
 learn-ff           -- the FFTF (V(15)) or FFCM (V(16)) feedforward line from logged blocks
 replay             -- a law run open-loop over a recorded block, beside the recorded torque
 
+Recordings in
+-------------
+convert            -- lab files (C3D, Vicon, Delsys, XDF, EDF/BDF, ROS 2 bags) to a recording
+emg                -- V's normalised EMG envelope and J's SRE of a recording's EMG
+
 Simulation
 ----------
 simulate           -- a protocol on a MuJoCo device with a virtual participant
@@ -51,7 +56,9 @@ import warnings
 
 from armweight.cli import (
     analyze,
+    convert,
     device,
+    emg,
     identify,
     identify_arm,
     identify_robot,
@@ -70,7 +77,9 @@ __all__ = ["main"]
 
 _COMMANDS = (
     analyze,
+    convert,
     device,
+    emg,
     identify,
     identify_arm,
     identify_robot,
