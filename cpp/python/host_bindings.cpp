@@ -75,7 +75,7 @@ struct Driver {
 
 using SegmentTuple = std::tuple<int, std::int64_t, int, bool, std::vector<double>,
                                 std::vector<double>, std::int64_t, int, int, int, double, int,
-                                double>;
+                                double, bool, std::int64_t, int>;
 
 host::Joints joints_of(const std::vector<double> &values, int joints, const char *what) {
   host::Joints out{};
@@ -104,7 +104,7 @@ struct PyHost {
          int forces, const std::vector<double> &torque_limit, const std::vector<double> &q_min,
          const std::vector<double> &q_max, double range_margin_rad, int watchdog_periods,
          double ramp_in_s, double ramp_out_s, double wait_ratio, double connect_timeout_s,
-         int priority, bool lock_memory, std::size_t ring_rows)
+         int priority, bool lock_memory, std::size_t ring_rows, double gate_stale_s)
       : driver(uri, library) {
     host::HostSettings s;
     s.period_s = period_s;
@@ -125,6 +125,7 @@ struct PyHost {
     s.priority = priority;
     s.lock_memory = lock_memory;
     s.ring_rows = ring_rows;
+    s.gate_stale_s = gate_stale_s;
     std::vector<armweight::Controller *> native;
     for (nb::handle c : controllers) {
       adapters.emplace_back();
@@ -137,7 +138,8 @@ struct PyHost {
       std::vector<double> from, to;
       int reference;
       std::tie(g.controller, g.periods, reference, g.from_current, from, to, g.table_row, g.cue,
-               g.pose, g.movement, g.target, g.phase, g.hand_over_s) = t;
+               g.pose, g.movement, g.target, g.phase, g.hand_over_s, g.checked, g.extend_periods,
+               g.attempts) = t;
       if (reference < 0 || reference > 3) throw std::invalid_argument("host: unknown reference");
       g.reference = static_cast<host::Reference>(reference);
       g.from = joints_of(from, joints, "q_from");
@@ -176,6 +178,7 @@ nb::dict layout_dict(const host::Layout &l) {
       {"segment", &l.segment}, {"pose", &l.pose},
       {"movement", &l.movement}, {"target", &l.target},
       {"cue", &l.cue},       {"phase", &l.phase},
+      {"relaxed", &l.relaxed}, {"attempt", &l.attempt},
       {"ramp", &l.ramp},     {"latency", &l.latency},
       {"period", &l.period}, {"work", &l.work},
   };
@@ -193,13 +196,16 @@ void bind_host(nb::module_ &m) {
                     const std::vector<SegmentTuple> &, Table, double, int, int,
                     const std::vector<double> &, const std::vector<double> &,
                     const std::vector<double> &, double, int, double, double, double, double,
-                    int, bool, std::size_t>(),
+                    int, bool, std::size_t, double>(),
            "device"_a, "driver"_a.none(), "controllers"_a, "segments"_a, "table"_a,
            "period_s"_a, "joints"_a, "forces"_a, "torque_limit"_a, "q_min"_a, "q_max"_a,
            "range_margin_rad"_a, "watchdog_periods"_a, "ramp_in_s"_a, "ramp_out_s"_a,
            "wait_ratio"_a, "connect_timeout_s"_a, "priority"_a, "lock_memory"_a, "ring_rows"_a,
+           "gate_stale_s"_a = 0.25,
            "segments: (controller, periods, reference, from_current, q_from, q_to, table_row, "
-           "cue, pose, movement, target, phase, hand_over_s) each; table: (rows, 2 joints).")
+           "cue, pose, movement, target, phase, hand_over_s, checked, extend_periods, attempts) "
+           "each; table: (rows, 2 joints); gate_stale_s: a relaxation verdict further than "
+           "this from the period's host_time is unknown [s].")
       .def("start", [](PyHost &h) { h.instance->start(); })
       .def("request_stop", [](PyHost &h) { h.instance->request_stop(); })
       .def_prop_ro("finished", [](const PyHost &h) { return h.instance->finished(); })
@@ -232,6 +238,42 @@ void bind_host(nb::module_ &m) {
       .def_prop_ro("periods", [](const PyHost &h) { return h.instance->periods(); })
       .def_prop_ro("scheduled_periods",
                    [](const PyHost &h) { return h.instance->scheduled_periods(); })
+      .def_prop_ro("extended_periods",
+                   [](const PyHost &h) { return h.instance->extended_periods(); },
+                   "Periods the checked holds ran beyond their nominal ones so far.")
+      .def_prop_ro("max_periods", [](const PyHost &h) { return h.instance->max_periods(); },
+                   "The most periods the schedule can take (every check at its last attempt).")
+      .def(
+          "set_relaxed",
+          [](PyHost &h, int verdict, double host_time_s) {
+            return h.instance->set_relaxed(verdict, host_time_s);
+          },
+          "verdict"_a, "host_time_s"_a,
+          "The relaxation gate: 1 relaxed, 0 not, -1 unknown, decided at host_time_s [s] (one "
+          "atomic store; False when the time is negative or not finite).")
+      .def_prop_ro(
+          "attempts",
+          [](const PyHost &h) {
+            static const char *outcomes[] = {"interrupted", "not_relaxed", "relaxed"};
+            nb::list out;
+            const std::size_t n = h.instance->attempt_count();
+            for (std::size_t k = 0; k < n; ++k) {
+              const host::AttemptRecord &r = h.instance->attempt_record(k);
+              nb::dict d;
+              d["segment"] = r.segment;
+              d["pose"] = r.pose;
+              d["attempt"] = r.attempt;
+              d["first_period"] = r.first_period;
+              d["last_period"] = r.last_period;
+              d["outcome"] = outcomes[static_cast<int>(r.outcome) + 1];
+              d["uncounted_periods"] = r.uncounted_periods;
+              out.append(d);
+            }
+            return out;
+          },
+          "The attempts at checked holds closed so far, in order: segment, pose, attempt (1..), "
+          "first_period and last_period (row indices), outcome (relaxed, not_relaxed, "
+          "interrupted), uncounted_periods.")
       .def_prop_ro("boot_id", [](const PyHost &h) { return h.instance->boot_id(); })
       .def_prop_ro("realtime_priority",
                    [](const PyHost &h) { return h.instance->realtime_priority(); })

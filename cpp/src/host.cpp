@@ -103,6 +103,8 @@ Layout make_layout(int joints, int forces) noexcept {
   take(l.target, 1);
   take(l.cue, 1);
   take(l.phase, 1);
+  take(l.relaxed, 1);
+  take(l.attempt, 1);
   take(l.ramp, 1);
   take(l.latency, 1);
   take(l.period, 1);
@@ -205,6 +207,8 @@ Host::Host(const aw_driver &driver, void *device, const HostSettings &settings,
   require(std::isfinite(s.connect_timeout_s) && s.connect_timeout_s > 0.0,
           "host: connect_timeout_s must be > 0");
   require(s.priority >= 0 && s.priority <= 99, "host: priority must be within [0, 99]");
+  require(std::isfinite(s.gate_stale_s) && s.gate_stale_s > 0.0,
+          "host: gate_stale_s must be finite and > 0 s");
   require(!schedule_.empty(), "host: the schedule has no segment");
   for (Controller *c : controllers_) {
     require(c != nullptr, "host: a controller is missing");
@@ -213,6 +217,7 @@ Host::Host(const aw_driver &driver, void *device, const HostSettings &settings,
                                      "device has");
   }
   const std::size_t width = 2 * static_cast<std::size_t>(s.joints);
+  std::size_t n_records = 0;
   for (const Segment &g : schedule_) {
     require(g.periods >= 1, "host: a segment must last at least one period");
     require(g.controller >= -1 && g.controller < static_cast<int>(controllers_.size()),
@@ -231,7 +236,17 @@ Host::Host(const aw_driver &driver, void *device, const HostSettings &settings,
       }
     }
     total_periods_ += g.periods;
+    if (g.checked) {
+      require(g.reference == Reference::hold, "host: only a position hold can be checked");
+      require(g.extend_periods >= 0, "host: a check's extend_periods must be >= 0");
+      require(g.attempts >= 1 && g.attempts <= 1000, "host: a check's attempts must be 1..1000");
+      n_records += static_cast<std::size_t>(g.attempts);
+      max_periods_ += g.attempts * (g.periods + g.extend_periods);
+    } else {
+      max_periods_ += g.periods;
+    }
   }
+  records_.assign(n_records, AttemptRecord{});
   for (double v : table_) require(std::isfinite(v), "host: the reference table must be finite");
   row_.assign(static_cast<std::size_t>(layout_.columns), 0.0);
 }
@@ -282,6 +297,76 @@ void Host::fault(Reason reason) noexcept {
   ramping_out_ = true;
   pending_reason_ = reason;
   ramp_step_ = settings_.ramp_out_s > 0.0 ? -settings_.period_s / settings_.ramp_out_s : -1.0;
+}
+
+bool Host::set_relaxed(int verdict, double host_time_s) noexcept {
+  // 1e12 s keeps (us + 1) << 2 within int64; a negative or non-finite time is refused.
+  if (!(host_time_s >= 0.0 && host_time_s < 1e12)) return false;
+  const std::int64_t us = std::llround(host_time_s * 1e6);
+  const std::int64_t code = verdict == 1 ? 2 : verdict == 0 ? 1 : 0;
+  gate_.store(((us + 1) << 2) | code, std::memory_order_release);
+  return true;
+}
+
+Gate Host::gate(double now_s) const noexcept {
+  const std::int64_t g = gate_.load(std::memory_order_acquire);
+  if (g == 0) return Gate::unknown;  // never set
+  const double at_s = static_cast<double>((g >> 2) - 1) * 1e-6;
+  // Stale (the feeder stopped) or from the future (a clock mapped wrongly): unknown.
+  if (!(std::fabs(now_s - at_s) <= settings_.gate_stale_s)) return Gate::unknown;
+  switch (g & 3) {
+    case 2: return Gate::relaxed;
+    case 1: return Gate::not_relaxed;
+    default: return Gate::unknown;
+  }
+}
+
+void Host::close_attempt(std::size_t index, Outcome outcome) noexcept {
+  const std::size_t n = n_records_.load(std::memory_order_relaxed);
+  if (elapsed_ > 0 && n < records_.size()) {  // an attempt without rows leaves no record
+    AttemptRecord &r = records_[n];
+    r.segment = static_cast<std::int64_t>(index);
+    r.pose = schedule_[index].pose;
+    r.attempt = attempt_;
+    r.first_period = attempt_first_;
+    r.last_period = attempt_first_ + static_cast<std::uint64_t>(elapsed_) - 1;
+    r.outcome = outcome;
+    r.uncounted_periods = elapsed_ - run_;
+    n_records_.store(n + 1, std::memory_order_release);
+  }
+}
+
+bool Host::check_period(const Segment &s, std::size_t index, Gate seen,
+                        std::uint64_t period) noexcept {
+  ++elapsed_;
+  run_ = seen == Gate::relaxed ? run_ + 1 : 0;
+  // Periods of this attempt outside the current relaxed run: they never count, and they only
+  // grow, so once more than extend_periods the attempt cannot succeed within its bound.
+  const std::int64_t uncounted = elapsed_ - run_;
+  bool ended = false;
+  if (run_ >= s.periods) {
+    close_attempt(index, Outcome::relaxed);
+    ended = true;
+  } else if (uncounted > s.extend_periods && elapsed_ >= s.periods) {
+    close_attempt(index, Outcome::not_relaxed);
+    if (attempt_ < s.attempts) {
+      // The hold is repeated in place: the reference stays, a new attempt starts next period.
+      prior_ += elapsed_;
+      ++attempt_;
+      elapsed_ = run_ = 0;
+      attempt_first_ = period + 1;
+    } else {
+      ended = true;
+    }
+  }
+  const std::int64_t beyond = std::max<std::int64_t>(0, prior_ + elapsed_ - s.periods);
+  extended_.store(extended_done_ + beyond, std::memory_order_relaxed);
+  if (ended) {
+    extended_done_ += beyond;
+    attempt_ = 0;
+    check_done_ = true;
+  }
+  return ended;
 }
 
 void Host::send(int mode, const double *tau, std::uint64_t state_sequence,
@@ -369,8 +454,13 @@ void Host::reference(const Segment &s, std::int64_t k, double *q_ref,
   }
 }
 
-void Host::begin_segment(std::size_t index, const aw_device_state &state) noexcept {
+void Host::begin_segment(std::size_t index, const aw_device_state &state,
+                         std::uint64_t first_period) noexcept {
   const Segment &s = schedule_[index];
+  attempt_ = s.checked ? 1 : 0;
+  elapsed_ = run_ = prior_ = 0;
+  attempt_first_ = first_period;
+  check_done_ = false;
   const int J = settings_.joints;
   for (int j = 0; j < J; ++j) from_[j] = s.from_current ? state.q[j] : s.from[j];
   const int previous = index == 0 ? -1 : schedule_[index - 1].controller;
@@ -409,7 +499,7 @@ void Host::run() noexcept {
   ramp_step_ = S.ramp_in_s > 0.0 ? S.period_s / S.ramp_in_s : 1.0;
   std::size_t index = 0;
   std::int64_t k_in_segment = 0;
-  begin_segment(0, last);
+  begin_segment(0, last, 0);
   std::int64_t deadline = start;
   std::int64_t previous_wake = start;
   std::uint64_t gap = 0;
@@ -493,17 +583,32 @@ void Host::run() noexcept {
     if (stop_requested_.load(std::memory_order_relaxed)) fault(Reason::stop_requested);
 
     // The protocol: advance to the segment of this period (the last one runs on in a ramp-out).
-    if (k_in_segment >= schedule_[index].periods) {
+    // A checked segment ends when its check says so, the others after their periods.
+    const std::uint64_t period = counters_.periods - 1;
+    if (schedule_[index].checked ? check_done_ : k_in_segment >= schedule_[index].periods) {
       if (index + 1 < schedule_.size()) {
         ++index;
         k_in_segment = 0;
-        begin_segment(index, last);
+        begin_segment(index, last, period);
       } else {
         fault(Reason::completed);
         k_in_segment = schedule_[index].periods - 1;
       }
     }
     const Segment &seg = schedule_[index];
+    // The gate as the loop sees it this period; a checked hold's attempt counts it, unless the
+    // ramp-out began (the attempt is interrupted: its rows end before the ramp-out's).
+    const Gate seen = gate(now_s);
+    const int row_attempt = ramping_out_ ? 0 : attempt_;
+    if (attempt_ > 0) {
+      if (ramping_out_) {
+        close_attempt(index, Outcome::interrupted);
+        extended_done_ += std::max<std::int64_t>(0, prior_ + elapsed_ - seg.periods);
+        attempt_ = 0;
+      } else {
+        check_period(seg, index, seen, period);
+      }
+    }
     Controller *active = seg.controller >= 0 ? controllers_[seg.controller] : nullptr;
 
     // The controller runs on fresh states; without one, the last torque is held (watchdog).
@@ -573,6 +678,8 @@ void Host::run() noexcept {
     r[L.target.offset] = ramping_out_ ? kNaN : seg.target;
     r[L.cue.offset] = seg.cue;
     r[L.phase.offset] = ramping_out_ ? -1 : seg.phase;
+    r[L.relaxed.offset] = static_cast<double>(static_cast<int>(seen));
+    r[L.attempt.offset] = static_cast<double>(row_attempt);
     r[L.ramp.offset] = ramp_;
     r[L.latency.offset] = latency;
     r[L.period.offset] = dt;
@@ -597,6 +704,11 @@ void Host::run() noexcept {
       reason_.store(static_cast<int>(pending_reason_));
       break;
     }
+  }
+  // A fault that ends at once (emergency stop, ...) leaves the attempt open: interrupted.
+  if (attempt_ > 0) {
+    close_attempt(index, Outcome::interrupted);
+    attempt_ = 0;
   }
   finish_idle(last.sequence, static_cast<double>(now_ns() - start) * 1e-9);
   segment_.store(static_cast<std::int64_t>(schedule_.size()), std::memory_order_relaxed);

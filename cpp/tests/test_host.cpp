@@ -62,7 +62,22 @@ struct Pendulum {
   std::size_t n_commands = 0;
   // The sequence of the state when the estop was first raised.
   std::uint64_t estop_sequence = 0;
+  // The relaxation gate, set by the device's participant as the state of period p (sequence
+  // p + 1) is read, i.e. just before the loop reads the gate for that period: relaxed, but
+  // within periods [gate_from, gate_to) the verdict `gate_off` (0 not relaxed, 2 relaxed but
+  // stamped at host_time 0: stale, 3 relaxed but stamped 1 s ahead: from the future). With
+  // gate_set false it is never set.
+  Host *host = nullptr;
+  bool gate_set = false;
+  std::uint64_t gate_from = 0, gate_to = 0;
+  int gate_off = 0;
 };
+
+double monotonic_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+}
 
 constexpr double kMass = 1.5, kCom = 0.2, kInertia = 0.08, kG = 9.81;
 
@@ -79,6 +94,19 @@ int read_pendulum(void *handle, aw_device_state *s, std::int64_t) {
     p->q += p->dq * dt / 10;
   }
   ++p->sequence;
+  if (p->host != nullptr && p->gate_set && p->host->start_ns() != 0) {
+    const std::uint64_t period = p->sequence - 1;
+    const double now = monotonic_s() - static_cast<double>(p->host->start_ns()) * 1e-9;
+    if (period < p->gate_from || period >= p->gate_to) {
+      p->host->set_relaxed(1, now);
+    } else if (p->gate_off == 2) {
+      p->host->set_relaxed(1, 0.0);
+    } else if (p->gate_off == 3) {
+      p->host->set_relaxed(1, now + 1.0);
+    } else {
+      p->host->set_relaxed(p->gate_off, now);
+    }
+  }
   *s = aw_device_state{};
   s->boot_id = p->sequence > p->restart_after ? p->boot + 1 : p->boot;
   s->sequence = p->sequence > p->restart_after ? p->sequence - p->restart_after : p->sequence;
@@ -183,12 +211,15 @@ struct Run {
   armweight::host::Counters counters;
   long allocations;
   armweight::host::Layout layout;
+  std::vector<armweight::host::AttemptRecord> attempts{};
+  std::int64_t extended = 0, scheduled = 0, max_periods = 0;
 };
 
 // Run the host over the pendulum; rows drained after the loop (the ring holds them all).
 Run run(Pendulum &device, Pd &pd, std::vector<Segment> schedule, HostSettings s = settings(),
         bool stop_early = false) {
   Host host(pendulum_driver(), &device, s, {&pd}, std::move(schedule), {});
+  device.host = &host;
   host.start();
   // Count the loop's allocations while it runs (this thread only sleeps meanwhile).
   timespec pause{0, 5000000};
@@ -205,6 +236,11 @@ Run run(Pendulum &device, Pd &pd, std::vector<Segment> schedule, HostSettings s 
   const long allocated = allocations - before;
   host.join();
   Run out{host.reason(), {}, host.layout().columns, host.counters(), allocated, host.layout()};
+  device.host = nullptr;
+  for (std::size_t k = 0; k < host.attempt_count(); ++k) out.attempts.push_back(host.attempt_record(k));
+  out.extended = host.extended_periods();
+  out.scheduled = host.scheduled_periods();
+  out.max_periods = host.max_periods();
   std::vector<double> block(static_cast<std::size_t>(out.columns) * 4096);
   for (std::size_t n; (n = host.drain(block.data(), 4096)) > 0;) {
     out.rows.insert(out.rows.end(), block.begin(),
@@ -424,6 +460,168 @@ void test_stop_request() {
   expect(r.allocations == 0, "no allocation on a stop");
 }
 
+// --- The relaxation check ---------------------------------------------------------------------
+
+// 100 periods of an unchecked hold, the checked hold B (N = 200 periods, E = 100, 3 attempts)
+// from period 100, then a 100-period move.
+std::vector<Segment> checked_hold(std::int64_t n = 200, std::int64_t lead = 100) {
+  std::vector<Segment> s = hold_then_move(lead, 100);
+  Segment b = s[0];
+  b.periods = n;
+  b.pose = 7;
+  b.phase = 2;
+  b.checked = true;
+  b.extend_periods = 100;
+  b.attempts = 3;
+  s.insert(s.begin() + 1, b);
+  return s;
+}
+
+// Rows of segment 1 (B), and of those how many have the `relaxed` value v, the attempt a.
+std::size_t count_rows(const Run &r, double relaxed, double attempt = -99) {
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < rows(r); ++k) {
+    if (at(r, k, r.layout.segment) != 1 || at(r, k, r.layout.phase) == -1) continue;
+    if ((relaxed == -99 || at(r, k, r.layout.relaxed) == relaxed) &&
+        (attempt == -99 || at(r, k, r.layout.attempt) == attempt)) {
+      ++n;
+    }
+  }
+  return n;
+}
+
+bool record_is(const armweight::host::AttemptRecord &a, int attempt, std::uint64_t first,
+               std::uint64_t last, armweight::host::Outcome outcome, std::int64_t uncounted) {
+  return a.segment == 1 && a.pose == 7 && a.attempt == attempt && a.first_period == first &&
+         a.last_period == last && a.outcome == outcome && a.uncounted_periods == uncounted;
+}
+
+void expect_periods(const Run &r, std::uint64_t protocol, const std::string &what) {
+  // The protocol's periods, then the ramp-out of 50.
+  expect(r.counters.periods >= protocol + 49 && r.counters.periods <= protocol + 51,
+         what + ": periods " + std::to_string(r.counters.periods) + " = " +
+             std::to_string(protocol) + " + the ramp-out");
+}
+
+void test_check_extended() {
+  using armweight::host::Outcome;
+  // Not relaxed for B's periods 50..79: the run restarts at 80, 200 relaxed periods end the
+  // hold at B's period 279; 80 periods did not count (<= E = 100): one attempt, extended 80.
+  Pendulum device;
+  device.gate_set = true;
+  device.gate_from = 150;
+  device.gate_to = 180;
+  Pd pd;
+  const Run r = run(device, pd, checked_hold());
+  expect(r.reason == Reason::completed, "extended: completed");
+  expect(r.allocations == 0, "extended: the loop allocates nothing (" +
+                                 std::to_string(r.allocations) + ")");
+  expect(count_rows(r, -99) == 280 && count_rows(r, -99, 1) == 280,
+         "extended: B ran 280 periods, all attempt 1 (" + std::to_string(count_rows(r, -99)) + ")");
+  expect(count_rows(r, 0) == 30 && count_rows(r, 1) == 250, "extended: 30 rows not relaxed");
+  expect(r.attempts.size() == 1 && record_is(r.attempts[0], 1, 100, 379, Outcome::relaxed, 80),
+         "extended: one record, relaxed, periods 100..379, 80 uncounted");
+  expect(r.extended == 80 && r.scheduled == 400, "extended: 80 periods beyond the schedule");
+  expect(r.max_periods == 100 + 3 * 300 + 100, "extended: the most periods, 1100");
+  expect_periods(r, 480, "extended");
+  // The rows of the unchecked segments carry no attempt; B's the pose label throughout.
+  expect(at(r, 50, r.layout.attempt) == 0 && at(r, 50, r.layout.relaxed) == 1,
+         "extended: an unchecked row: attempt 0, the gate seen");
+  expect(at(r, 379, r.layout.pose) == 7 && at(r, 380, r.layout.segment) == 2,
+         "extended: B ends at period 379, the move follows");
+}
+
+void test_check_repeated() {
+  using armweight::host::Outcome;
+  // Not relaxed for B's periods 50..159: more than E = 100 periods do not count from B's period
+  // 100 on, and the attempt fails once it lasted N = 200 (B's 199), its run then 40; attempt 2
+  // starts in place at B's 200, relaxed: it ends at B's 399.
+  Pendulum device;
+  device.gate_set = true;
+  device.gate_from = 150;
+  device.gate_to = 260;
+  Pd pd;
+  const Run r = run(device, pd, checked_hold());
+  expect(r.reason == Reason::completed, "repeated: completed");
+  expect(r.allocations == 0, "repeated: the loop allocates nothing");
+  expect(count_rows(r, -99, 1) == 200 && count_rows(r, -99, 2) == 200,
+         "repeated: 200 rows of attempt 1, 200 of attempt 2");
+  expect(r.attempts.size() == 2 &&
+             record_is(r.attempts[0], 1, 100, 299, Outcome::not_relaxed, 160) &&
+             record_is(r.attempts[1], 2, 300, 499, Outcome::relaxed, 0),
+         "repeated: attempt 1 not relaxed (160 uncounted), attempt 2 relaxed");
+  expect(r.extended == 200, "repeated: 200 periods beyond the schedule");
+  expect_periods(r, 600, "repeated");
+  // In place: the reference never left the pose.
+  bool held = true;
+  for (std::size_t k = 100; k < 500; ++k) held = held && at(r, k, r.layout.q_ref) == 0.2;
+  expect(held, "repeated: the hold's reference stays at the pose");
+}
+
+void test_check_gives_up() {
+  using armweight::host::Outcome;
+  // No verdict ever: unknown, not relaxed. Each attempt fails once it lasted N = 200 periods;
+  // after the third the loop moves on, and the protocol completes.
+  Pendulum device;
+  Pd pd;
+  const Run r = run(device, pd, checked_hold());
+  expect(r.reason == Reason::completed, "gives up: the protocol goes on and completes");
+  expect(r.allocations == 0, "gives up: the loop allocates nothing");
+  expect(r.attempts.size() == 3 &&
+             record_is(r.attempts[0], 1, 100, 299, Outcome::not_relaxed, 200) &&
+             record_is(r.attempts[1], 2, 300, 499, Outcome::not_relaxed, 200) &&
+             record_is(r.attempts[2], 3, 500, 699, Outcome::not_relaxed, 200),
+         "gives up: three attempts, not relaxed");
+  expect(count_rows(r, -1) == 600 && count_rows(r, -99) == 600,
+         "gives up: 600 rows, the gate unknown in each");
+  expect(r.extended == 400, "gives up: 400 periods beyond the schedule");
+  expect_periods(r, 800, "gives up");
+}
+
+void test_check_stale() {
+  using armweight::host::Outcome;
+  // A verdict "relaxed" stamped at host_time 0 (stale: >= 0.15 s old with a 0.05 s bound) or
+  // 1 s ahead (from the future) is unknown: as not relaxed for B's 50..79 above.
+  for (int off : {2, 3}) {
+    Pendulum device;
+    device.gate_set = true;
+    device.gate_from = 150;
+    device.gate_to = 180;
+    device.gate_off = off;
+    Pd pd;
+    HostSettings s = settings();
+    s.gate_stale_s = 0.05;
+    const Run r = run(device, pd, checked_hold(), s);
+    const std::string what = off == 2 ? "stale" : "from the future";
+    expect(r.allocations == 0, what + ": the loop allocates nothing");
+    expect(count_rows(r, -1) == 30 && count_rows(r, 1) == 250, what + ": 30 rows unknown");
+    expect(r.attempts.size() == 1 && record_is(r.attempts[0], 1, 100, 379, Outcome::relaxed, 80),
+           what + ": one attempt, relaxed once the run restarted, 80 uncounted");
+  }
+}
+
+void test_check_interrupted() {
+  using armweight::host::Outcome;
+  // A stop request during a long checked hold: the attempt is closed as interrupted at the
+  // last row before the ramp-out, whose rows carry no attempt.
+  Pendulum device;
+  Pd pd;
+  const Run r = run(device, pd, checked_hold(20000, 10), settings(), /*stop_early=*/true);
+  expect(r.reason == Reason::stop_requested, "interrupted: stop requested");
+  expect(r.allocations == 0, "interrupted: the loop allocates nothing");
+  std::uint64_t last_labelled = 0;
+  for (std::size_t k = 0; k < rows(r); ++k) {
+    if (at(r, k, r.layout.phase) != -1) last_labelled = k;
+    if (at(r, k, r.layout.phase) == -1 && at(r, k, r.layout.attempt) != 0) {
+      expect(false, "interrupted: ramp-out rows carry no attempt");
+      break;
+    }
+  }
+  expect(r.attempts.size() == 1 && r.attempts[0].outcome == Outcome::interrupted &&
+             r.attempts[0].first_period == 10 && r.attempts[0].last_period == last_labelled,
+         "interrupted: one record, its rows up to the ramp-out");
+}
+
 void test_settings_refused() {
   Pendulum device;
   Pd pd;
@@ -446,6 +644,24 @@ void test_settings_refused() {
     refused = true;
   }
   expect(refused, "a table reference past the table is refused");
+  std::vector<Segment> move = hold_then_move(10, 10);
+  move[1].checked = true;
+  refused = false;
+  try {
+    Host host(pendulum_driver(), &device, settings(), {&pd}, move, {});
+  } catch (const std::invalid_argument &) {
+    refused = true;
+  }
+  expect(refused, "a checked move is refused (only a hold can be checked)");
+  HostSettings stale = settings();
+  stale.gate_stale_s = 0.0;
+  refused = false;
+  try {
+    Host host(pendulum_driver(), &device, stale, {&pd}, hold_then_move(10, 10), {});
+  } catch (const std::invalid_argument &) {
+    refused = true;
+  }
+  expect(refused, "a zero staleness bound is refused");
 }
 
 }  // namespace
@@ -468,6 +684,11 @@ int main() {
   test_restart();
   test_range_and_nan();
   test_stop_request();
+  test_check_extended();
+  test_check_repeated();
+  test_check_gives_up();
+  test_check_stale();
+  test_check_interrupted();
   test_settings_refused();
   std::printf("%d checks, %d failures\n", checks, failures);
   return failures == 0 ? 0 : 1;

@@ -23,6 +23,18 @@
 //
 // Rows of a ramp-out carry no labels: pose and movement -1, target NaN, phase -1.
 //
+// The relaxation check (docs/session.md, "The relaxation check"): a *checked* segment, a
+// position hold, counts only once the gate has said "relaxed" for its whole nominal duration
+// (`periods`) without a break. The gate is one atomic that another thread sets
+// (set_relaxed: 1 relaxed, 0 not, anything else unknown, with the host_time of the verdict);
+// the loop reads it every period, and a verdict older or newer than gate_stale_s is unknown,
+// which is not relaxed. Every period of an attempt that is not part of the current relaxed run
+// extends the hold; once more than `extend_periods` did not count (the attempt can no longer
+// succeed within periods + extend_periods) and the attempt has lasted its nominal `periods`,
+// it fails and the hold is repeated in place (the reference does not move: a new attempt
+// restarts the count), up to `attempts`; then the loop moves on, the hold's verdict "not
+// relaxed". Each attempt's outcome is kept in preallocated records (Host::attempt_record).
+//
 // Safe torques (docs/session.md): the ramp-out, from the torque of the moment to zero over
 // ramp_out_s, then IDLE commands, ends a completed protocol, a stop request (Ctrl-C,
 // SIGTERM), the watchdog (no fresh state for watchdog_periods: the last command is held until
@@ -45,6 +57,9 @@
 
 namespace armweight::host {
 
+static_assert(std::atomic<std::int64_t>::is_always_lock_free,
+              "the relaxation gate is one lock-free 64-bit atomic");
+
 constexpr int kMaxJoints = AW_DEVICE_MAX_JOINTS;
 constexpr int kMaxForces = AW_DEVICE_MAX_FORCES;
 using Joints = std::array<double, kMaxJoints>;
@@ -65,6 +80,9 @@ struct HostSettings {
   int priority = 80;               //!< SCHED_FIFO priority; 0: do not ask
   bool lock_memory = true;         //!< mlockall(MCL_CURRENT | MCL_FUTURE)
   std::size_t ring_rows = 1u << 16;  //!< rows the ring holds (65 s at 1 kHz)
+  //! A gate verdict whose host_time is further than this from the period's is unknown [s]
+  //! (armweight.session.schedule.STALE_S: 0.25 s, a choice, 50 of the feeder's 5 ms polls).
+  double gate_stale_s = 0.25;
 };
 
 //! The position mode's reference in a segment.
@@ -83,6 +101,30 @@ struct Segment {
   double target = 0.0;            //!< label [rad] (NaN: none)
   int phase = 0;                  //!< label: index of the phase's name
   double hand_over_s = 0.0;       //!< blend from the previous controller [s]
+  //! The relaxation check: a hold that counts once the gate said relaxed for `periods` in a
+  //! row; an attempt fails once more than extend_periods of it did not count (and it lasted
+  //! `periods`); `attempts` attempts, then the verdict is "not relaxed".
+  bool checked = false;
+  std::int64_t extend_periods = 0;
+  int attempts = 1;
+};
+
+//! A gate verdict as the loop reads it (the `relaxed` column).
+enum class Gate : int { unknown = -1, not_relaxed = 0, relaxed = 1 };
+
+//! How an attempt at a checked hold ended.
+enum class Outcome : int { interrupted = -1, not_relaxed = 0, relaxed = 1 };
+
+//! One attempt at a checked hold (Host::attempt_record). Periods are the rows' indices: the
+//! recording's t is index * period_s.
+struct AttemptRecord {
+  std::int64_t segment = 0;
+  int pose = -1;
+  int attempt = 0;                   //!< 1, 2, ...
+  std::uint64_t first_period = 0;    //!< its first row
+  std::uint64_t last_period = 0;     //!< its last row (relaxed: the accepted window's last)
+  Outcome outcome = Outcome::interrupted;
+  std::int64_t uncounted_periods = 0;  //!< its periods outside the final relaxed run
 };
 
 //! Why the loop ended (Host::reason()).
@@ -111,8 +153,8 @@ struct Section {
 //! The columns of one row, in order; sizes from the settings' joints and forces.
 struct Layout {
   Section t, host_time, device_time, state_sequence, fresh, status, q, dq, force, tau_motor, tau, q_ref, law_mode,
-      saturated, force_target, segment, pose, movement, target, cue, phase, ramp, latency,
-      period, work;
+      saturated, force_target, segment, pose, movement, target, cue, phase, relaxed, attempt,
+      ramp, latency, period, work;
   int columns = 0;
 };
 Layout make_layout(int joints, int forces) noexcept;
@@ -194,7 +236,23 @@ class Host {
   std::int64_t segment() const noexcept { return segment_.load(std::memory_order_relaxed); }
   //! Periods run so far.
   std::uint64_t periods() const noexcept { return periods_.load(std::memory_order_relaxed); }
+  //! The schedule's periods with every checked hold relaxed at once: the minimum.
   std::int64_t scheduled_periods() const noexcept { return total_periods_; }
+  //! Periods the checked holds have run beyond their nominal ones so far: the session lasts
+  //! at least scheduled_periods() + extended_periods().
+  std::int64_t extended_periods() const noexcept {
+    return extended_.load(std::memory_order_relaxed);
+  }
+  //! The most periods the schedule can take: every checked hold at its last attempt's end.
+  std::int64_t max_periods() const noexcept { return max_periods_; }
+  //! The relaxation gate (any thread; one atomic store, async-signal-safe): verdict 1 relaxed,
+  //! 0 not, anything else unknown, decided at host_time_s [s]. False (and nothing stored)
+  //! when host_time_s is negative or not finite.
+  bool set_relaxed(int verdict, double host_time_s) noexcept;
+  //! The attempts closed so far (any thread: each record is published once, complete).
+  std::size_t attempt_count() const noexcept { return n_records_.load(std::memory_order_acquire); }
+  //! Attempt k < attempt_count().
+  const AttemptRecord &attempt_record(std::size_t k) const noexcept { return records_[k]; }
   Counters counters() const noexcept { return counters_; }
   //! The loop's period, wake-up latency (host-clocked: wake - deadline) and work per period.
   const Histogram &period_histogram() const noexcept { return period_; }
@@ -212,11 +270,15 @@ class Host {
  private:
   void run() noexcept;
   bool connect(std::int64_t start_ns) noexcept;
-  void begin_segment(std::size_t index, const aw_device_state &state) noexcept;
+  void begin_segment(std::size_t index, const aw_device_state &state,
+                     std::uint64_t first_period) noexcept;
   void reference(const Segment &s, std::int64_t k, double *q_ref, double *dq_ref) const noexcept;
   void send(int mode, const double *tau, std::uint64_t state_sequence, double now_s) noexcept;
   void finish_idle(std::uint64_t state_sequence, double now_s) noexcept;
   void fault(Reason reason) noexcept;
+  Gate gate(double now_s) const noexcept;
+  bool check_period(const Segment &s, std::size_t index, Gate seen, std::uint64_t period) noexcept;
+  void close_attempt(std::size_t index, Outcome outcome) noexcept;
 
   aw_driver driver_;
   void *device_;
@@ -236,6 +298,12 @@ class Host {
   std::atomic<std::int64_t> segment_{0};
   std::atomic<std::uint64_t> periods_{0};
   std::atomic<std::int64_t> start_ns_{0};
+  //! The gate: 0 never set; else ((host_time in us + 1) << 2) | (verdict + 1).
+  std::atomic<std::int64_t> gate_{0};
+  std::atomic<std::int64_t> extended_{0};
+  std::atomic<std::size_t> n_records_{0};
+  std::vector<AttemptRecord> records_;  // preallocated: every checked segment's attempts
+  std::int64_t max_periods_ = 0;
 
   // The real-time thread's own state, preallocated.
   Counters counters_;
@@ -254,6 +322,12 @@ class Host {
   double ramp_ = 0.0, ramp_step_ = 0.0;
   bool ramping_out_ = false;
   Reason pending_reason_ = Reason::running;
+  // The check of the segment running now: its attempt (0: none open), periods in the attempt,
+  // the relaxed run, periods of its earlier attempts, and the extension of the ended segments.
+  int attempt_ = 0;
+  std::int64_t elapsed_ = 0, run_ = 0, prior_ = 0, extended_done_ = 0;
+  std::uint64_t attempt_first_ = 0;
+  bool check_done_ = false;
 };
 
 }  // namespace armweight::host
