@@ -503,16 +503,22 @@ void expect_periods(const Run &r, std::uint64_t protocol, const std::string &wha
              std::to_string(protocol) + " + the ramp-out");
 }
 
+// The checked schedule run with the gate set every period, `off` within periods [from, to).
+Run run_gated(std::uint64_t from, std::uint64_t to, int off = 0, HostSettings s = settings()) {
+  Pendulum device;
+  device.gate_set = true;
+  device.gate_from = from;
+  device.gate_to = to;
+  device.gate_off = off;
+  Pd pd;
+  return run(device, pd, checked_hold(), s);
+}
+
 void test_check_extended() {
   using armweight::host::Outcome;
   // Not relaxed for B's periods 50..79: the run restarts at 80, 200 relaxed periods end the
   // hold at B's period 279; 80 periods did not count (<= E = 100): one attempt, extended 80.
-  Pendulum device;
-  device.gate_set = true;
-  device.gate_from = 150;
-  device.gate_to = 180;
-  Pd pd;
-  const Run r = run(device, pd, checked_hold());
+  const Run r = run_gated(150, 180);
   expect(r.reason == Reason::completed, "extended: completed");
   expect(r.allocations == 0, "extended: the loop allocates nothing (" +
                                  std::to_string(r.allocations) + ")");
@@ -536,12 +542,7 @@ void test_check_repeated() {
   // Not relaxed for B's periods 50..159: more than E = 100 periods do not count from B's period
   // 100 on, and the attempt fails once it lasted N = 200 (B's 199), its run then 40; attempt 2
   // starts in place at B's 200, relaxed: it ends at B's 399.
-  Pendulum device;
-  device.gate_set = true;
-  device.gate_from = 150;
-  device.gate_to = 260;
-  Pd pd;
-  const Run r = run(device, pd, checked_hold());
+  const Run r = run_gated(150, 260);
   expect(r.reason == Reason::completed, "repeated: completed");
   expect(r.allocations == 0, "repeated: the loop allocates nothing");
   expect(count_rows(r, -99, 1) == 200 && count_rows(r, -99, 2) == 200,
@@ -583,15 +584,9 @@ void test_check_stale() {
   // A verdict "relaxed" stamped at host_time 0 (stale: >= 0.15 s old with a 0.05 s bound) or
   // 1 s ahead (from the future) is unknown: as not relaxed for B's 50..79 above.
   for (int off : {2, 3}) {
-    Pendulum device;
-    device.gate_set = true;
-    device.gate_from = 150;
-    device.gate_to = 180;
-    device.gate_off = off;
-    Pd pd;
     HostSettings s = settings();
     s.gate_stale_s = 0.05;
-    const Run r = run(device, pd, checked_hold(), s);
+    const Run r = run_gated(150, 180, off, s);
     const std::string what = off == 2 ? "stale" : "from the future";
     expect(r.allocations == 0, what + ": the loop allocates nothing");
     expect(count_rows(r, -1) == 30 && count_rows(r, 1) == 250, what + ": 30 rows unknown");

@@ -23,6 +23,7 @@ from armweight.arm.average import SegmentWeightModel, average_segments
 from armweight.arm.calibrated import fit_equilibrium, fit_full, measured_torque
 from armweight.arm.robot import SEGMENTS, ArmRobot
 from armweight.errors import ArmweightError
+from armweight.identify.verdicts import select_relaxed
 
 __all__ = [
     "ArmIdentification",
@@ -193,6 +194,13 @@ class ArmIdentification:
     condition_number : dict or float or None
         Full: segment → condition number of its column-scaled stacked system; Equilibrium:
         that of the weighted, column-scaled design of J(7).
+    holds_used : tuple of int
+        The labels of the holds the recording offered (after the relaxation check's verdicts,
+        when it has them), in label order.
+    relaxation : HoldSelection or None
+        A relaxation-checked calibration's verdicts (:func:`armweight.identify.verdicts.
+        select_relaxed`): only the accepted windows of the relaxed holds are used; None when
+        the recording has none.
 
     Examples
     --------
@@ -221,6 +229,8 @@ class ArmIdentification:
     poses_used: tuple | None = None
     rank: dict | None = None
     condition_number: dict | float | None = None
+    holds_used: tuple = ()
+    relaxation: object = None
 
     def to_params(self) -> dict:
         """The ``arm_weight`` parameters of ``docs/formats.md`` (full support of both segments).
@@ -288,6 +298,8 @@ def identify_arm(recording, robot: ArmRobot, *, method, height_m=None, mass_kg=N
         Holds that do not determine the parameters (see :func:`fit_full`,
         :func:`fit_equilibrium`).
     """
+    # A relaxation-checked calibration: only the accepted windows of the relaxed holds.
+    recording, selection = select_relaxed(recording)
     labelled = _labelled_means(recording, robot)
     labels = [label for label, _, _ in labelled]
     holds = {label: (q, wrenches) for label, q, wrenches in labelled}
@@ -302,6 +314,7 @@ def identify_arm(recording, robot: ArmRobot, *, method, height_m=None, mass_kg=N
         raise ArmweightError(f"method must be average, full or equilibrium, got {method!r}")
     return ArmIdentification(method=method, joints=tuple(robot.joint_names),
                              residual_rms_Nm=_residual_rms(robot, list(holds.values()), torque),
+                             holds_used=tuple(labels), relaxation=selection,
                              **fitted)  # fmt: skip
 
 

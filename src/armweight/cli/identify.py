@@ -178,9 +178,14 @@ def format_report(ident, name) -> str:
     """
     holds = ident.holds
     jm, nojm = ident.jm, ident.nojm
+    checked = ""
+    if ident.relaxation is not None:
+        r = ident.relaxation
+        checked = (f"; relaxation-checked: {len(r.used)} of {r.checked} holds relaxed, their "
+                   "accepted windows used")  # fmt: skip
     lines = [
         f"{name}: {holds.n_holds} holds ({holds.method}), {jm.n_samples} samples, "
-        f"span {np.rad2deg(holds.span_rad):.1f}°",
+        f"span {np.rad2deg(holds.span_rad):.1f}°{checked}",
         "",
         f"{'model':<22}{'m_eq [kg]':>10}  {'95% CI':<18}{'φ_h [rad]':>10}{'φ_h [°]':>9}  "
         f"{'95% CI [rad]':<18}{'MAE [N]':>8}",

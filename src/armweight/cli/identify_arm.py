@@ -89,7 +89,18 @@ def run(args) -> int:
     fit = identify_arm(recording, robot, method=args.method, height_m=args.height_m,
                        mass_kg=args.mass_kg, sex=args.sex, table=args.table,
                        poses=args.poses)  # fmt: skip
-    print(f"{recording.name}: {args.method} on {robot.urdf.name} ({robot.nq} joints)")
+    print(
+        f"{recording.name}: {args.method} on {robot.urdf.name} ({robot.nq} joints), "
+        f"{len(fit.holds_used)} holds ({', '.join(map(str, fit.holds_used))})"
+    )
+    if fit.relaxation is not None:
+        r = fit.relaxation
+        print(
+            f"  relaxation-checked: {len(r.used)} of {r.checked} holds relaxed, their accepted "
+            "windows used"
+        )
+        if r.message():
+            print(f"warning: {r.message()}")
     if fit.mass_kg is not None:
         for name, mass in fit.mass_kg.items():
             com = ", ".join(f"{c * 1000:+.1f}" for c in fit.com_cuff_m[name])

@@ -44,7 +44,7 @@ _DRAIN_EVERY_S = 0.05
 
 #: Integer columns of a session recording (labels and codes).
 INTEGER_COLUMNS = ("pose", "movement", "segment", "cue", "phase", "law_mode", "saturated",
-                   "fresh", "status", "state_sequence")  # fmt: skip
+                   "fresh", "status", "state_sequence", "relaxed", "attempt")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -199,8 +199,8 @@ def column_names(layout: dict, device: DeviceSpec) -> list:
         "fresh": ["fresh"], "status": ["status"], "law_mode": ["law_mode"],
         "saturated": ["saturated"], "force_target": ["F_target"], "segment": ["segment"],
         "pose": ["pose"], "movement": ["movement"], "target": ["target"], "cue": ["cue"],
-        "phase": ["phase"], "ramp": ["ramp"], "latency": ["latency_s"], "period": ["period_s"],
-        "work": ["work_s"],
+        "phase": ["phase"], "relaxed": ["relaxed"], "attempt": ["attempt"], "ramp": ["ramp"],
+        "latency": ["latency_s"], "period": ["period_s"], "work": ["work_s"],
     }  # fmt: skip
     if device.kind == "sagittal":
         per_joint = {"q": ["q"], "dq": ["dq"], "tau_motor": ["tau_motor"], "tau": ["tau_cmd"],
@@ -266,11 +266,13 @@ def _segment_tuples(segments, joints, rate_hz, controllers):
             tables.append(np.asarray(s.table, dtype=float))
             rows += periods
         controller = controllers[s.controller]
+        check = s.check
         out.append((
             controller, periods, REFERENCES.index(s.reference), s.q_from is None,
             [float(v) for v in (s.q_from or ())], [float(v) for v in (s.q_to or ())], table_row,
             int(s.cue), int(s.pose), int(s.movement), float(s.target), phases.index(s.phase),
-            float(s.hand_over_s),
+            float(s.hand_over_s), check is not None,
+            round(check.extend_s * rate_hz) if check else 0, check.attempts if check else 1,
         ))  # fmt: skip
     table = np.concatenate(tables) if tables else np.zeros((0, 2 * joints))
     return out, np.ascontiguousarray(table, dtype=float), phases
@@ -356,19 +358,26 @@ def run_session(
     priority : int, optional
         SCHED_FIFO priority of the loop (0: do not ask).
     progress : callable, optional
-        ``progress(done_s, total_s, segment, phase)`` about once a second.
+        ``progress(done_s, total_s, segment, phase)`` about once a second; ``total_s`` is the
+        schedule's minimum with the checked holds' extensions so far [s].
     companions : iterable of Companion, optional
         What runs beside the loop (:mod:`armweight.session.companion`): each sees every row;
-        what each returns at the end joins the sidecar's ``companions``.
+        what each returns at the end joins the sidecar's ``companions``. A
+        :class:`~armweight.session.relaxation.RelaxationGate` among them enforces the
+        protocol's checked holds; without one they run unchecked, which a note says
+        (:func:`armweight.session.checks.plan_checks`).
 
     Returns
     -------
     SessionResult
     """
+    from armweight.session.checks import plan_checks, verdicts_entry
     from armweight.session.companion import SessionContext, run_companions
     from armweight.session.recorder import SessionRecorder, journal_paths
 
     rate = float(device.rate_hz)
+    companions = list(companions)
+    segments, checks = plan_checks(segments, companions)
     check_schedule(segments, joints=device.joints, rate_hz=rate)
     needed = {s.controller for s in segments} - {"idle"}
     missing = sorted(needed - set(controllers))
@@ -388,7 +397,7 @@ def run_session(
             uri, driver, native, tuples, table, 1.0 / rate, device.joints, device.forces,
             list(device.torque_limit_Nm), list(device.q_min_rad), list(device.q_max_rad),
             float(range_margin_rad), int(watchdog_periods), float(ramp_in_s), float(ramp_out_s),
-            1.5, float(connect_timeout_s), int(priority), True, 1 << 16,
+            1.5, float(connect_timeout_s), int(priority), True, 1 << 16, checks.stale_s,
         )  # fmt: skip
     except (ValueError, TypeError) as error:
         raise ArmweightError(str(error)) from None
@@ -418,7 +427,6 @@ def run_session(
                                integer_columns=[c for c in INTEGER_COLUMNS if c in columns],
                                required=("t", "q", "F") if "F" in columns else ("t",),
                                constant_text=text)  # fmt: skip
-    total_s = host.scheduled_periods / rate
     context = SessionContext(
         host=host, columns=tuple(columns), rate_hz=rate, phases=tuple(phases),
         segments=tuple(segments), out=Path(out), device=device, protocol_name=protocol_name,
@@ -440,6 +448,8 @@ def run_session(
                 if progress is not None and time.monotonic() - last_report >= 1.0:
                     last_report = time.monotonic()
                     segment = min(host.segment, len(segments) - 1)
+                    # Checked holds extend the schedule: its minimum and the extensions so far.
+                    total_s = (host.scheduled_periods + host.extended_periods) / rate
                     progress(host.periods / rate, total_s, segment, segments[segment].phase)
                 time.sleep(_DRAIN_EVERY_S)
             host.join()
@@ -447,7 +457,12 @@ def run_session(
             if host.periods == 0:
                 raise _NeverStartedError(reason)
             summary = _summary(host, reason)
+            if checks.note:
+                summary["notes"].append(checks.note)
             extra = {"session_result": summary}
+            if checks.holds:
+                extra["relaxation"] = verdicts_entry(host.attempts, segments, rate_hz=rate,
+                                                     plan=checks, reason=reason)  # fmt: skip
             if entries := beside.stop(reason):
                 extra["companions"] = entries
             path = recorder.close(extra=extra)
@@ -483,6 +498,8 @@ def _summary(host, reason) -> dict:
         "complete": reason in COMPLETE,
         "periods": int(host.periods),
         "scheduled_periods": int(host.scheduled_periods),
+        "extended_periods": int(host.extended_periods),
+        "max_periods": int(host.max_periods),
         "boot_id": int(host.boot_id),
         "realtime_priority": bool(host.realtime_priority),
         "notes": [line for line in host.notes.splitlines() if line],

@@ -29,6 +29,8 @@ import pandas as pd
 
 from armweight.errors import ArmweightError
 from armweight.io.protocol import PROTOCOL_NAMES
+from armweight.session.checks import STEP_KEYS as _CHECK_KEYS
+from armweight.session.checks import parse_check, resolve_check
 from armweight.session.schedule import CONTROLLERS, CUES, Segment, check_schedule
 
 __all__ = [
@@ -57,7 +59,7 @@ _POSE_SETS = ("j-sensitivity", "j-efficacy")
 _TOP_KEYS = ("schema", "name", "description", "device", "produces", "parameters", "poses",
              "targets", "excitation", "steps")  # fmt: skip
 _STEP_KEYS = ("phase", "controller", "duration", "reference", "from", "at", "cue", "pose",
-              "movement", "target", "hand_over", "skip_first")  # fmt: skip
+              "movement", "target", "hand_over", "skip_first", *_CHECK_KEYS)  # fmt: skip
 _REPEAT_KEYS = ("repeat", "sequence", "cycle", "count", "do")
 
 
@@ -177,6 +179,9 @@ class Step:
         A law step's blend from the position mode [s], or a parameter's name.
     skip_first : bool
         Inside a ``repeat``: not for its first item.
+    check : dict or None
+        A position hold's relaxation check (``check = "relaxed"``): its ``extend``,
+        ``attempts`` and ``stale`` (numbers or parameter names), :mod:`armweight.session.checks`.
     """
 
     phase: str
@@ -191,6 +196,7 @@ class Step:
     target: bool = False
     hand_over: float | str = 0.0
     skip_first: bool = False
+    check: dict | None = None
 
 
 @dataclass(frozen=True)
@@ -689,10 +695,11 @@ def _parse_step(c, table, where, parameters, context, *, loop) -> Step:
         c.fail(f"{where}.skip_first", f"must be true or false, got {skip_first!r}")
     if skip_first and loop is None:
         c.fail(f"{where}.skip_first", "is only for a step inside a repeat")
+    check = parse_check(c, table, where, parameters, controller=controller, reference=reference)
     return Step(phase=phase, controller=controller, duration=duration, reference=reference,
                 move_from=move_from, at=at, cue=cue, pose=labels["pose"],
                 movement=labels["movement"], target=target, hand_over=hand_over,
-                skip_first=skip_first)  # fmt: skip
+                skip_first=skip_first, check=check)  # fmt: skip
 
 
 # -- Compiling ---------------------------------------------------------------------------------
@@ -959,6 +966,7 @@ def _walk(protocol, values, places, rate_hz, robot) -> list:
             target=item.angle if step.target else math.nan,
             phase=step.phase,
             hand_over_s=float(hand_over),
+            check=resolve_check(step.check, values),
         ))  # fmt: skip
 
     for step in protocol.steps:

@@ -13,7 +13,17 @@ import numpy as np
 
 from armweight.errors import ArmweightError
 
-__all__ = ["CONTROLLERS", "CUES", "REFERENCES", "Segment", "check_schedule"]
+__all__ = [
+    "ATTEMPTS",
+    "CONTROLLERS",
+    "CUES",
+    "EXTEND_S",
+    "REFERENCES",
+    "STALE_S",
+    "Check",
+    "Segment",
+    "check_schedule",
+]
 
 #: What drives the device during a segment: no torque, the position mode (PID over the robot's
 #: own compensation, V(14) or the URDF's gravity), or the session's law (``--law``).
@@ -27,6 +37,44 @@ REFERENCES = ("none", "hold", "move", "table")
 #: The cues a device shows its user (``AW_CUE_*`` of ``armweight/device.h``): ``target`` adds
 #: the lit LED's index (V: 0 T_bot, 1 T_mid, 2 T_up).
 CUES = {"none": 0, "relax": 1, "hold": 2, "target": 16}
+
+# The relaxation check's bounds (docs/session.md, "The relaxation check"); each is a protocol
+# parameter of the shipped calibrations, these are their defaults. All three are choices: V
+# checked "in real-time that the participant was relaxed" (section 2.1) and says no more.
+#: How long an attempt may run beyond its nominal hold before it is repeated [s]: one of V's
+#: 5 s holds, so that a cough, a word or a twitch (a second or two) costs an extension, not a
+#: repetition.
+EXTEND_S = 5.0
+#: Attempts at a hold before its verdict is "not relaxed": the first and two repetitions; a
+#: user who tenses three times at a pose will not relax there, and V's 20 poses leave plenty
+#: for identify (it needs 4) when one is dropped.
+ATTEMPTS = 3
+#: A verdict further than this from the loop's time is unknown [s]: 50 of the gate feeder's
+#: 5 ms polls, so that a pause of the Python process (a garbage collection, the journal's
+#: fsync every 0.25 s) does not read as unknown, yet a feeder that died stops a 5 s hold from
+#: counting within a twentieth of it.
+STALE_S = 0.25
+
+
+@dataclass(frozen=True)
+class Check:
+    """A hold's relaxation check: it counts once the user was relaxed for its whole duration.
+
+    Attributes
+    ----------
+    extend_s : float
+        An attempt fails once more than this of it did not count (and it lasted the hold's
+        duration) [s]; default :data:`EXTEND_S`.
+    attempts : int
+        Attempts before the hold's verdict is "not relaxed" (≥ 1); default :data:`ATTEMPTS`.
+    stale_s : float
+        A verdict further than this from the loop's time is unknown [s] (> 0); default
+        :data:`STALE_S`.
+    """
+
+    extend_s: float = EXTEND_S
+    attempts: int = ATTEMPTS
+    stale_s: float = STALE_S
 
 
 @dataclass(frozen=True)
@@ -61,6 +109,9 @@ class Segment:
     hand_over_s : float
         For a law segment after a position one: the blend time from the position mode [s]
         (0: at once).
+    check : Check or None
+        A position hold's relaxation check (``check = "relaxed"`` in a protocol): the hold
+        counts once the user was relaxed for ``duration_s`` without a break; None: unchecked.
     """
 
     controller: str
@@ -75,6 +126,7 @@ class Segment:
     target: float = math.nan
     phase: str = ""
     hand_over_s: float = 0.0
+    check: Check | None = None
 
 
 def check_schedule(segments, *, joints: int, rate_hz: float) -> None:
@@ -106,6 +158,20 @@ def check_schedule(segments, *, joints: int, rate_hz: float) -> None:
                 len(value) != joints or not all(math.isfinite(v) for v in value)
             ):
                 raise ArmweightError(f"{where}: {name} needs {joints} finite angles [rad]")
+        if s.check is not None:
+            c = s.check
+            if s.reference != "hold":
+                raise ArmweightError(f"{where}: only a position hold can be checked")
+            if not (math.isfinite(c.extend_s) and c.extend_s >= 0):
+                raise ArmweightError(f"{where}: a check's extend_s must be ≥ 0 s")
+            if (
+                isinstance(c.attempts, bool)
+                or not isinstance(c.attempts, int)
+                or not (1 <= c.attempts <= 1000)
+            ):
+                raise ArmweightError(f"{where}: a check's attempts must be a whole number 1..1000")
+            if not (math.isfinite(c.stale_s) and c.stale_s > 0):
+                raise ArmweightError(f"{where}: a check's stale_s must be > 0 s")
         if s.reference in ("hold", "move") and s.q_to is None:
             raise ArmweightError(f"{where}: a {s.reference} needs q_to")
         if s.reference == "table":

@@ -20,6 +20,7 @@ from armweight.identify.sagittal._fit import (
     fit_sagittal,
     offset_inflation,
 )
+from armweight.identify.verdicts import HoldSelection, select_relaxed
 from armweight.io.sagittal_params import sagittal_weight_params
 
 __all__ = ["SagittalIdentification", "identify_sagittal"]
@@ -51,7 +52,12 @@ class SagittalIdentification:
     holds : Holds
         The holds the fits used.
     warnings : list of str
-        Things the user should look at (outlying poses, estimates on a bound...).
+        Things the user should look at (outlying poses, estimates on a bound, checked holds
+        left out...).
+    relaxation : HoldSelection or None
+        A relaxation-checked calibration's verdicts (:func:`~armweight.identify.verdicts.
+        select_relaxed`): the holds whose accepted windows were used and those left out; None
+        when the recording has none. ``holds.n_holds`` is the number of holds used.
     """
 
     fit: SagittalFit
@@ -61,6 +67,7 @@ class SagittalIdentification:
     order_selection: pd.DataFrame
     holds: Holds
     warnings: list = field(default_factory=list)
+    relaxation: HoldSelection | None = None
 
     @property
     def mae_ratio(self) -> float:
@@ -109,7 +116,7 @@ class SagittalIdentification:
         dict
             JSON-ready, ready for :func:`armweight.io.write_params`.
         """
-        return sagittal_weight_params(
+        params = sagittal_weight_params(
             fit=self.fit,
             jm=self.jm,
             nojm=self.nojm,
@@ -123,6 +130,14 @@ class SagittalIdentification:
             sha256=sha256,
             l_m=l_m,
         )
+        if self.relaxation is not None:
+            r = self.relaxation
+            params["holds"]["relaxation"] = {
+                "checked": r.checked,
+                "used": list(r.used),
+                "dropped": [{"pose": p, "verdict": v} for p, v in r.dropped],
+            }
+        return params
 
 
 def _few_holds_hint(recording, holds) -> str:
@@ -245,6 +260,7 @@ def identify_sagittal(
     criterion="bic",
     hold_settings=None,
     offset=False,
+    use_verdicts=True,
 ) -> SagittalIdentification:
     """Identify (m_eq, φ_h) from a calibration recording, V(10)–V(11).
 
@@ -269,6 +285,11 @@ def identify_sagittal(
     offset : bool, optional
         Fit a constant sensor offset b with every model, ``F = V(7) + b`` (an untared or
         drifting force sensor; :func:`fit_sagittal`).
+    use_verdicts : bool, optional
+        A relaxation-checked calibration (its sidecar has hold verdicts): fit only the
+        accepted window of each relaxed hold and leave out the holds never relaxed
+        (:func:`~armweight.identify.verdicts.select_relaxed`, a warning names them). Needs
+        ``use_labels``; False uses every labelled sample as before.
 
     Returns
     -------
@@ -284,6 +305,14 @@ def identify_sagittal(
         raise IdentificationError(f"phi_order must be 0, 1, 2 or 'auto', got {phi_order!r}")
     if criterion not in ("bic", "aic"):
         raise IdentificationError(f"criterion must be 'bic' or 'aic', got {criterion!r}")
+    selection, notes = None, []
+    if use_verdicts and use_labels:
+        recording, selection = select_relaxed(recording)
+        if selection is not None and selection.message():
+            notes.append(selection.message())
+    elif use_verdicts and (recording.meta.extra or {}).get("relaxation", {}).get("checked"):
+        notes.append("the hold verdicts of the relaxation check need the pose labels: detected "
+                     "from q, every hold is used, relaxed or not")  # fmt: skip
     holds = find_holds(recording, use_labels=use_labels, **(hold_settings or {}))
     _check_holds(recording, holds)
     orders = _orders_to_fit(phi_order, holds.n_holds, offset)
@@ -307,5 +336,6 @@ def identify_sagittal(
         constant=fits[0],
         order_selection=_order_selection(fits, chosen),
         holds=holds,
-        warnings=_fit_warnings(jm, nojm) + _outlier_warnings(jm, robust=robust),
+        warnings=notes + _fit_warnings(jm, nojm) + _outlier_warnings(jm, robust=robust),
+        relaxation=selection,
     )

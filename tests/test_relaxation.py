@@ -1,0 +1,330 @@
+"""The relaxation check during calibration, the host's side (issue 27, item 2).
+
+A short V calibration runs on the virtual device (a subprocess on loopback) with its holds
+checked; the relaxation verdict comes from a real companion whose verdict follows a schedule of
+host times (:class:`ScheduledRelaxation`), fed into the native host by the real gate
+(:class:`RelaxationGate`). The schedule makes one hold extended, one repeated and one never
+relaxed; the host's records (the sidecar) are checked against a second reader of the rule of
+docs/session.md run over the recorded ``relaxed`` column, and identify is checked to use the
+accepted windows only. Identification's use of the verdicts is also checked on seeded synthetic
+data with known parameters, where the holds' rejected samples are corrupted.
+"""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from test_session import virtual_device
+
+from armweight.errors import ArmweightError
+from armweight.io.protocol import Protocol
+from armweight.io.recording import Recording, RecordingMeta, read_recording
+from armweight.session.checks import plan_checks
+from armweight.session.host import run_session, sagittal_device
+from armweight.session.protocols import compile_protocol, load_protocol
+from armweight.session.relaxation import RelaxationGate, ScheduledRelaxation
+from armweight.session.schedule import ATTEMPTS, EXTEND_S, STALE_S, Check
+from armweight.sim.able import AbleRobot
+from armweight.sim.protocols import PositionLaw, nominal_compensation
+
+RATE = 1000.0
+# 5 holds of 1 s, 0.5 s moves; an attempt may run 1 s beyond its hold, 2 attempts.
+SHORT = {"poses": 5, "hold_s": 1.0, "move_s": 0.5, "approach_s": 0.5, "relax_extend_s": 1.0,
+         "relax_attempts": 2}  # fmt: skip
+# Not relaxed (host time [s]): within hold 1 (from ~2.0 s) for 0.3 s, an extension; over the
+# end of hold 2's first attempt and into its second (hold 2 from ~4.25-4.75 s, its first attempt
+# failing 1 s later), a repetition; over both attempts of hold 3 (from ~7.7 s), never relaxed.
+# The margins take the loop's host_time running up to 0.5 s ahead of its t on this machine.
+TENSE = [(2.45, 2.75), (4.8, 6.2), (7.45, 10.2)]
+VERDICTS = ["relaxed", "relaxed", "relaxed", "not_relaxed", "relaxed"]
+ATTEMPTS_MADE = [1, 1, 2, 2, 1]
+
+
+def _position():
+    return PositionLaw(nominal_compensation(AbleRobot()))
+
+
+@pytest.fixture(scope="module")
+def checked(tmp_path_factory):
+    """The checked calibration, recorded: (recording, result)."""
+    out = tmp_path_factory.mktemp("relax") / "calib.parquet"
+    segments = compile_protocol("v-calibration", joints=1, rate_hz=RATE, overrides=SHORT)
+    source = ScheduledRelaxation(tense=TENSE)
+    with virtual_device() as (port, _, _device):
+        result = run_session(
+            segments, device=sagittal_device(), uri=f"udp://127.0.0.1:{port}", out=out,
+            controllers={"position": _position()}, protocol=Protocol("calibration"),
+            protocol_name="v-calibration", meta=RecordingMeta(l_m=0.16, subject="P03"),
+            priority=0, watchdog_periods=250, companions=[source, RelaxationGate(source)],
+        )  # fmt: skip
+    return read_recording(result.path), result
+
+
+def _replay(gate, *, n, extend, attempts):
+    """docs/session.md's rule, read again: the attempts over one checked hold's gate values.
+
+    A period counts while the gate says relaxed (1); the hold is done once ``n`` periods in a
+    row counted; an attempt fails once more than ``extend`` of its periods did not count and it
+    lasted ``n``; then a new attempt starts, up to ``attempts``. Returns (first, last, outcome)
+    row offsets per attempt.
+    """
+    out, attempt, first, counted = [], 1, 0, 0
+    for k, value in enumerate(gate):
+        counted = counted + 1 if value == 1 else 0
+        length = k - first + 1
+        if counted == n:
+            return [*out, (first, k, "relaxed")]
+        if length - counted > extend and length >= n:
+            out.append((first, k, "not_relaxed"))
+            if attempt == attempts:
+                return out
+            attempt, first, counted = attempt + 1, k + 1, 0
+    return [*out, (first, len(gate) - 1, "interrupted")]
+
+
+def test_the_holds_are_extended_repeated_and_given_up_as_scheduled(checked):
+    recording, result = checked
+    assert result.reason == "completed"
+    entry = recording.meta.extra["relaxation"]
+    assert entry["checked"] is True and entry["stale_s"] == STALE_S
+    holds = entry["holds"]
+    assert [h["verdict"] for h in holds] == VERDICTS
+    assert [len(h["attempts"]) for h in holds] == ATTEMPTS_MADE
+    assert [h["pose"] for h in holds] == [0, 1, 2, 3, 4]
+    data = recording.data
+    t, host_time = data["t"].to_numpy(), data["host_time"].to_numpy()
+
+    def host_at(t_s):
+        return host_time[np.argmin(np.abs(t - t_s))]
+
+    # Hold 1: one attempt, its count restarted when the user relaxed again (host time 2.75 s,
+    # give or take the gate's 5 ms poll), extended by what did not count.
+    one = holds[1]
+    assert 2.75 <= host_at(one["accepted"]["t_start_s"]) <= 2.75 + 0.05
+    assert one["extended_s"] == pytest.approx(one["attempts"][0]["uncounted_s"], abs=1e-9)
+    assert 0.2 < one["extended_s"] < 1.0
+    # Hold 2: the first attempt failed, the second was accepted once the user relaxed at 6.2 s.
+    two = holds[2]
+    assert [a["outcome"] for a in two["attempts"]] == ["not_relaxed", "relaxed"]
+    assert two["accepted"]["attempt"] == 2
+    assert 6.2 <= host_at(two["accepted"]["t_start_s"]) <= 6.2 + 0.05
+    # Hold 3: two attempts of 1 s each (the bound: more than 1 s did not count), then on.
+    three = holds[3]
+    assert three["accepted"] is None
+    for a in three["attempts"]:
+        assert a["t_end_s"] - a["t_start_s"] == pytest.approx(1.0, abs=2e-3)
+    # Every accepted window is the last hold_s of its attempt.
+    for h in holds:
+        if h["accepted"]:
+            window = h["accepted"]["t_end_s"] - h["accepted"]["t_start_s"] + 1 / RATE
+            assert window == pytest.approx(h["hold_s"], abs=1e-9)
+            assert h["accepted"]["t_end_s"] == h["attempts"][-1]["t_end_s"]
+    # The schedule's minimum and the extensions: the session ran exactly their sum, then the
+    # 0.5 s ramp-out.
+    summary = recording.meta.extra["session_result"]
+    extended = round(sum(h["extended_s"] for h in holds) * RATE)
+    assert summary["extended_periods"] == extended
+    assert summary["scheduled_periods"] + extended + 495 <= result.periods
+    assert result.periods <= summary["scheduled_periods"] + extended + 505
+    assert summary["max_periods"] == summary["scheduled_periods"] + 5 * (2 * 2000 - 1000)
+    # The gate ran throughout, and the source never failed.
+    gate = recording.meta.extra["companions"]["relaxation_gate"]
+    assert gate["errors"] == 0 and gate["polls"]["not_relaxed"] > 0
+
+
+def test_the_host_follows_the_rule_on_the_gate_it_saw(checked):
+    # A second reader: the rule of docs/session.md over the recorded `relaxed` column gives the
+    # host's attempts, row for row, and the `attempt` column numbers them.
+    recording, _ = checked
+    data = recording.data
+    labelled = data[data["phase"] != -1]
+    for hold in recording.meta.extra["relaxation"]["holds"]:
+        rows = labelled[labelled["segment"] == hold["segment"]]
+        gate = rows["relaxed"].to_numpy()
+        t = rows["t"].to_numpy()
+        n, extend = round(hold["hold_s"] * RATE), round(hold["extend_s"] * RATE)
+        replayed = _replay(gate, n=n, extend=extend, attempts=hold["max_attempts"])
+        recorded = [(a["t_start_s"], a["t_end_s"], a["outcome"]) for a in hold["attempts"]]
+        assert [(round(t[a], 9), round(t[b], 9), o) for a, b, o in replayed] == recorded, hold
+
+        for number, (a, b, _outcome) in enumerate(replayed, start=1):
+            assert np.all(rows["attempt"].to_numpy()[a : b + 1] == number)
+    # Outside checked holds, rows carry no attempt.
+    assert set(data.loc[data["phase"] == -1, "attempt"]) == {0}
+
+
+def test_the_gate_the_loop_saw_follows_the_schedule(checked):
+    # Away from the windows' edges (the gate polls every 5 ms), the loop saw what the source said.
+    recording, _ = checked
+    source = ScheduledRelaxation(tense=TENSE)
+    data = recording.data
+    host_time = data["host_time"].to_numpy()
+    edges = np.array([e for w in TENSE for e in w])
+    far = (np.abs(host_time[:, None] - edges[None, :]).min(axis=1) > 0.02) & (host_time > 0.05)
+    expected = np.array([1 if source.verdict_at(h) else 0 for h in host_time[far]])
+    assert np.array_equal(data["relaxed"].to_numpy()[far], expected)
+
+
+def test_identify_uses_the_accepted_windows_and_drops_the_hold_never_relaxed(checked, tmp_path):
+    from armweight.identify import identify_sagittal
+
+    recording, result = checked
+    params = tmp_path / "p.json"
+    done = subprocess.run([sys.executable, "-m", "armweight.cli", "identify", str(result.path),
+                           "--out", str(params)], capture_output=True, text=True)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "4 holds (labels)" in done.stdout
+    assert "relaxation-checked: 4 of 5 holds relaxed" in done.stdout
+    dropped = [line for line in done.stdout.splitlines() if "left out" in line]
+    assert dropped == ["warning: 1 of 5 checked holds left out, the user never relaxed for a "
+                       "whole hold: pose 3 (not relaxed)"]  # fmt: skip
+    written = json.loads(params.read_text())["holds"]["relaxation"]
+    assert written == {"checked": 5, "used": [0, 1, 2, 4],
+                       "dropped": [{"pose": 3, "verdict": "not_relaxed"}]}  # fmt: skip
+    # Each hold's mean force is the mean over its accepted window, trimmed as identify trims
+    # (0.5 s at the start, 0.2 s at the end), computed here from the rows.
+    ident = identify_sagittal(recording)
+    data = recording.data
+    windows = {h["pose"]: h["accepted"] for h in recording.meta.extra["relaxation"]["holds"]}
+    table = ident.holds.table
+    assert list(table["label"]) == [0, 1, 2, 4]
+    for row in table.itertuples(index=False):
+        w = windows[row.label]
+        inside = (data["t"] >= w["t_start_s"] + 0.5 - 1e-9) & (
+            data["t"] <= w["t_end_s"] - 0.2 + 1e-9
+        )
+        assert row.n_samples == inside.sum()
+        assert row.F_mean_N == pytest.approx(data.loc[inside, "F"].mean(), rel=1e-12)
+    assert ident.jm.n_poses == 4
+
+
+def test_without_a_relaxation_source_the_checked_holds_run_unchecked_and_say_so(tmp_path):
+    out = tmp_path / "plain.parquet"
+    with virtual_device() as (port, _, _device):
+        done = subprocess.run(
+            [sys.executable, "-m", "armweight.cli", "session", "run", "v-calibration",
+             "--subject", "P03", "--device", f"udp://127.0.0.1:{port}", "--set", "poses=4",
+             "--set", "hold_s=0.5", "--set", "move_s=0.5", "--set", "approach_s=1.0",
+             "--priority", "0", "--watchdog-periods", "250", "--out", str(out)],
+            capture_output=True, text=True,
+        )  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+    notes = [line for line in done.stdout.splitlines() if line.startswith("note: no relax")]
+    assert notes == [
+        "note: no relaxation source (EMG): the 4 checked hold(s) run unchecked, each for its "
+        "nominal duration; give the session an EMG stream to check them"
+    ]
+    recording = read_recording(out)
+    entry = recording.meta.extra["relaxation"]
+    assert entry["checked"] is False and entry["holds_unchecked"] == 4
+    summary = recording.meta.extra["session_result"]
+    assert (
+        summary["extended_periods"] == 0 and summary["max_periods"] == summary["scheduled_periods"]
+    )
+    assert set(recording.data["attempt"]) == {0}
+    # identify reads it as before: every labelled hold.
+    from armweight.identify import identify_sagittal
+
+    ident = identify_sagittal(recording, hold_settings={"trim_start_s": 0.1, "trim_end_s": 0.1})
+    assert ident.relaxation is None and ident.holds.n_holds == 4
+
+
+# --- Without a device: the schema, the plan, identification on known parameters --------------
+
+
+def test_the_shipped_calibrations_check_their_holds_with_the_documented_defaults():
+    for name in ("v-calibration", "j-estimation"):
+        protocol = load_protocol(name)
+        defaults = protocol.defaults
+        assert (defaults["relax_extend_s"], defaults["relax_attempts"],
+                defaults["relax_stale_s"]) == (EXTEND_S, ATTEMPTS, STALE_S)  # fmt: skip
+        joints = 1 if protocol.device == "sagittal" else 5
+        segments = compile_protocol(protocol, joints=joints, rate_hz=RATE)
+        holds = [s for s in segments if s.phase == "hold"]
+        assert holds and all(s.check == Check() for s in holds)
+        assert all(s.check is None for s in segments if s.phase != "hold")
+
+
+def test_a_check_on_anything_but_a_position_hold_is_refused_in_one_line(tmp_path):
+    text = load_protocol("v-calibration").source
+    from importlib.resources import files
+
+    shipped = (files("armweight") / "data" / "protocols" / text).read_text()
+    bad = shipped.replace('  from = "previous"\n  duration = "move_s"\n  cue = "relax"\n',
+                          '  from = "previous"\n  duration = "move_s"\n  cue = "relax"\n'
+                          '  check = "relaxed"\n')  # fmt: skip
+    assert bad != shipped
+    path = tmp_path / "bad.toml"
+    path.write_text(bad)
+    with pytest.raises(ArmweightError, match=r"steps\[1\]\.do\[0\]\.check is only for a position "
+                                             r"hold"):  # fmt: skip
+        load_protocol(path)
+    path.write_text(shipped.replace('check = "relaxed"', 'check = "calm"'))
+    with pytest.raises(ArmweightError, match=r"check must be one of relaxed, got 'calm'"):
+        load_protocol(path)
+    with pytest.raises(ArmweightError, match="relax_attempts must be a whole number ≥ 1"):
+        compile_protocol("v-calibration", joints=1, rate_hz=RATE, overrides={"relax_attempts": 0})
+
+
+def test_the_plan_needs_a_gate_and_one_staleness_bound():
+    segments = compile_protocol("v-calibration", joints=1, rate_hz=RATE, overrides={"poses": 4})
+    plain, plan = plan_checks(segments, [])
+    assert not plan.enforced and plan.holds == 4 and all(s.check is None for s in plain)
+    source = ScheduledRelaxation()
+    kept, plan = plan_checks(segments, [source, RelaxationGate(source)])
+    assert plan.enforced and kept == segments
+    mixed = list(segments)
+    mixed[1] = mixed[1].__class__(**{**mixed[1].__dict__, "check": Check(stale_s=0.5)})
+    with pytest.raises(ArmweightError, match="different check_stale bounds"):
+        plan_checks(mixed, [RelaxationGate(source)])
+
+
+def _with_verdicts(recording, holds):
+    meta = recording.meta
+    extra = {**meta.extra, "relaxation": {"checked": True, "holds": holds}}
+    return Recording(data=recording.data, meta=RecordingMeta(**{**meta.__dict__, "extra": extra}))
+
+
+def test_identify_recovers_known_parameters_from_the_relaxed_windows_only():
+    # Seeded V(7) data (m_eq 1.93 kg, φ_h 0.21 rad, V Table 4) with 8 holds of 4 s. The user
+    # pushed (+4 N) during the first 2 s of hold 2, whose accepted window is its last 2 s, and
+    # throughout hold 5, never relaxed (+6 N). With the verdicts, the fit's 95 % intervals hold
+    # the true parameters; without them, the pushes bias m_eq by ten times its error or more.
+    from armweight.identify import identify_sagittal
+    from armweight.sim import synthetic_calibration
+
+    truth = {"m_eq": 1.93, "phi": 0.21}
+    recording = synthetic_calibration(**truth, n_poses=8, hold_s=4.0, pose_labels=True, seed=4)
+    data = recording.data.copy()
+    t = data["t"].to_numpy()
+    pose = data["pose"].to_numpy()
+    span = {k: (t[pose == k].min(), t[pose == k].max()) for k in range(8)}
+    pushed = (pose == 2) & (t < span[2][1] - 2.0 + 1e-9)
+    data.loc[pushed, "F"] += 4.0
+    data.loc[pose == 5, "F"] += 6.0
+    holds = []
+    for k in range(8):
+        verdict = "not_relaxed" if k == 5 else "relaxed"
+        start = span[k][1] - 2.0 + 1e-3 if k == 2 else span[k][0]
+        accepted = None if k == 5 else {"t_start_s": start, "t_end_s": span[k][1]}
+        holds.append({"segment": 2 * k + 1, "pose": k, "verdict": verdict, "accepted": accepted})
+    corrupted = Recording(data=data, meta=recording.meta)
+    checked = identify_sagittal(_with_verdicts(corrupted, holds))
+    unchecked = identify_sagittal(corrupted)
+    fit = checked.jm
+    assert fit.ci95["m_eq_kg"][0] <= truth["m_eq"] <= fit.ci95["m_eq_kg"][1]
+    assert fit.ci95["phi_c0"][0] <= truth["phi"] <= fit.ci95["phi_c0"][1]
+    assert checked.holds.n_holds == 7 and checked.relaxation.dropped == ((5, "not_relaxed"),)
+    print(
+        f"\nm_eq: with the verdicts {fit.m_eq_kg:.4f} {fit.ci95['m_eq_kg']}, without "
+        f"{unchecked.jm.m_eq_kg:.4f} {unchecked.jm.ci95['m_eq_kg']} (truth 1.93 kg)"
+    )
+    error, biased = abs(fit.m_eq_kg - truth["m_eq"]), abs(unchecked.jm.m_eq_kg - truth["m_eq"])
+    assert biased > 10 * error and biased > 0.05
+    # A recording without verdicts is left as it is.
+    from armweight.identify.verdicts import select_relaxed
+
+    same, selection = select_relaxed(recording)
+    assert same is recording and selection is None
