@@ -13,6 +13,7 @@ data with known parameters, where the holds' rejected samples are corrupted.
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +23,6 @@ from armweight.errors import ArmweightError
 from armweight.io.protocol import Protocol
 from armweight.io.recording import Recording, RecordingMeta, read_recording
 from armweight.session.checks import plan_checks
-from armweight.session.host import run_session, sagittal_device
 from armweight.session.protocols import compile_protocol, load_protocol
 from armweight.session.relaxation import RelaxationGate, ScheduledRelaxation
 from armweight.session.schedule import ATTEMPTS, EXTEND_S, STALE_S, Check
@@ -31,34 +31,45 @@ from armweight.sim.protocols import PositionLaw, nominal_compensation
 
 RATE = 1000.0
 # 5 holds of 1 s, 0.5 s moves; an attempt may run 1 s beyond its hold, 2 attempts.
-SHORT = {"poses": 5, "hold_s": 1.0, "move_s": 0.5, "approach_s": 0.5, "relax_extend_s": 1.0,
+SHORT = {"poses": 5, "hold_s": 1.0, "move_s": 0.5, "approach_s": 2.0, "relax_extend_s": 1.0,
          "relax_attempts": 2}  # fmt: skip
-# Not relaxed (host time [s]): within hold 1 (from ~2.0 s) for 0.3 s, an extension; over the
-# end of hold 2's first attempt and into its second (hold 2 from ~4.25-4.75 s, its first attempt
-# failing 1 s later), a repetition; over both attempts of hold 3 (from ~7.7 s), never relaxed.
-# The margins take the loop's host_time running up to 0.5 s ahead of its t on this machine.
-TENSE = [(2.45, 2.75), (4.8, 6.2), (7.45, 10.2)]
+# Not relaxed, from the start of a hold (segments 3, 5, 7: holds 1, 2, 3), so that the schedule
+# follows the holds however far the loop's host_time runs ahead of its t (0.4 s in 10 s here,
+# the virtual device's periods running late on this shared machine): 0.3 s in hold 1, an
+# extension; from 0.3 s in hold 2 over its first attempt's end (1 s) and 0.75 s into its
+# second, a repetition; all of hold 3, never relaxed.
+TENSE = {3: ((0.3, 0.6),), 5: ((0.3, 1.75),), 7: ((0.0, 60.0),)}
 VERDICTS = ["relaxed", "relaxed", "relaxed", "not_relaxed", "relaxed"]
 ATTEMPTS_MADE = [1, 1, 2, 2, 1]
 
 
-def _position():
-    return PositionLaw(nominal_compensation(AbleRobot()))
+DOC = Path(__file__).resolve().parents[1] / "docs" / "session.md"
+
+
+def _doc_example() -> str:
+    """The worked example of docs/session.md's "The relaxation check", as it stands."""
+    section = DOC.read_text(encoding="utf-8").split("## The relaxation check", 1)[1]
+    return section.split("```python\n", 1)[1].split("```", 1)[0]
 
 
 @pytest.fixture(scope="module")
 def checked(tmp_path_factory):
-    """The checked calibration, recorded: (recording, result)."""
-    out = tmp_path_factory.mktemp("relax") / "calib.parquet"
-    segments = compile_protocol("v-calibration", joints=1, rate_hz=RATE, overrides=SHORT)
-    source = ScheduledRelaxation(tense=TENSE)
+    """The checked calibration of the docs' worked example, recorded: (recording, result).
+
+    The example as written, but for the device's port, the output's folder and, as every test
+    on this shared machine, normal priority and a watchdog of 250 periods.
+    """
+    out = tmp_path_factory.mktemp("relax") / "calib_checked.parquet"
+    code = _doc_example()
     with virtual_device() as (port, _, _device):
-        result = run_session(
-            segments, device=sagittal_device(), uri=f"udp://127.0.0.1:{port}", out=out,
-            controllers={"position": _position()}, protocol=Protocol("calibration"),
-            protocol_name="v-calibration", meta=RecordingMeta(l_m=0.16, subject="P03"),
-            priority=0, watchdog_periods=250, companions=[source, RelaxationGate(source)],
-        )  # fmt: skip
+        code = code.replace("udp://127.0.0.1:47000", f"udp://127.0.0.1:{port}")
+        code = code.replace('"calib_checked.parquet"', repr(str(out)))
+        code = code.replace("companions=[", "priority=0, watchdog_periods=250, companions=[")
+        scope = {}
+        exec(compile(code, str(DOC), "exec"), scope)
+    # The example is the schedule these tests expect.
+    assert scope["overrides"] == SHORT and scope["source"].tense_in == TENSE
+    result = scope["result"]
     return read_recording(result.path), result
 
 
@@ -99,17 +110,18 @@ def test_the_holds_are_extended_repeated_and_given_up_as_scheduled(checked):
     def host_at(t_s):
         return host_time[np.argmin(np.abs(t - t_s))]
 
-    # Hold 1: one attempt, its count restarted when the user relaxed again (host time 2.75 s,
-    # give or take the gate's 5 ms poll), extended by what did not count.
+    began = recording.meta.extra["companions"]["scheduled_relaxation"]["segments_began_s"]
+    # Hold 1: one attempt, its count restarted when the user relaxed again (0.6 s into it, give
+    # or take the gate's 5 ms poll), extended by what did not count.
     one = holds[1]
-    assert 2.75 <= host_at(one["accepted"]["t_start_s"]) <= 2.75 + 0.05
+    assert 0.6 <= host_at(one["accepted"]["t_start_s"]) - began["3"] <= 0.6 + 0.05
     assert one["extended_s"] == pytest.approx(one["attempts"][0]["uncounted_s"], abs=1e-9)
     assert 0.2 < one["extended_s"] < 1.0
-    # Hold 2: the first attempt failed, the second was accepted once the user relaxed at 6.2 s.
+    # Hold 2: the first attempt failed, the second was accepted once the user relaxed, 1.75 s in.
     two = holds[2]
     assert [a["outcome"] for a in two["attempts"]] == ["not_relaxed", "relaxed"]
     assert two["accepted"]["attempt"] == 2
-    assert 6.2 <= host_at(two["accepted"]["t_start_s"]) <= 6.2 + 0.05
+    assert 1.75 <= host_at(two["accepted"]["t_start_s"]) - began["5"] <= 1.75 + 0.05
     # Hold 3: two attempts of 1 s each (the bound: more than 1 s did not count), then on.
     three = holds[3]
     assert three["accepted"] is None
@@ -156,15 +168,24 @@ def test_the_host_follows_the_rule_on_the_gate_it_saw(checked):
 
 
 def test_the_gate_the_loop_saw_follows_the_schedule(checked):
-    # Away from the windows' edges (the gate polls every 5 ms), the loop saw what the source said.
+    # Away from the windows' edges (the gate polls every 5 ms), the loop saw what the source
+    # said: not relaxed in the scheduled stretches of holds 1-3, relaxed elsewhere.
     recording, _ = checked
-    source = ScheduledRelaxation(tense=TENSE)
     data = recording.data
-    host_time = data["host_time"].to_numpy()
-    edges = np.array([e for w in TENSE for e in w])
-    far = (np.abs(host_time[:, None] - edges[None, :]).min(axis=1) > 0.02) & (host_time > 0.05)
-    expected = np.array([1 if source.verdict_at(h) else 0 for h in host_time[far]])
-    assert np.array_equal(data["relaxed"].to_numpy()[far], expected)
+    host_time, segment = data["host_time"].to_numpy(), data["segment"].to_numpy()
+    began = recording.meta.extra["companions"]["scheduled_relaxation"]["segments_began_s"]
+    expected = np.ones(len(data), dtype=int)
+    near = host_time < 0.05  # the gate's first poll
+    for k, windows in TENSE.items():
+        since = host_time - began[str(k)]
+        inside = segment == k
+        edges = [began[str(k)] + e for w in windows for e in w]
+        edges += [host_time[inside].min(), host_time[inside].max()]
+        for a, b in windows:
+            expected[inside & (since >= a) & (since < b)] = 0
+        near |= np.abs(host_time[:, None] - np.array(edges)[None, :]).min(axis=1) <= 0.02
+    assert np.array_equal(data["relaxed"].to_numpy()[~near], expected[~near])
+    assert (~near).sum() > 0.9 * len(data)
 
 
 def test_identify_uses_the_accepted_windows_and_drops_the_hold_never_relaxed(checked, tmp_path):
@@ -206,7 +227,7 @@ def test_without_a_relaxation_source_the_checked_holds_run_unchecked_and_say_so(
         done = subprocess.run(
             [sys.executable, "-m", "armweight.cli", "session", "run", "v-calibration",
              "--subject", "P03", "--device", f"udp://127.0.0.1:{port}", "--set", "poses=4",
-             "--set", "hold_s=0.5", "--set", "move_s=0.5", "--set", "approach_s=1.0",
+             "--set", "hold_s=0.5", "--set", "move_s=0.5", "--set", "approach_s=2.0",
              "--priority", "0", "--watchdog-periods", "250", "--out", str(out)],
             capture_output=True, text=True,
         )  # fmt: skip
@@ -281,10 +302,27 @@ def test_the_plan_needs_a_gate_and_one_staleness_bound():
         plan_checks(mixed, [RelaxationGate(source)])
 
 
-def _with_verdicts(recording, holds):
+def _with_verdicts(recording, holds, *, key="holds"):
     meta = recording.meta
-    extra = {**meta.extra, "relaxation": {"checked": True, "holds": holds}}
+    extra = {**meta.extra, "relaxation": {"checked": True, key: holds}}
     return Recording(data=recording.data, meta=RecordingMeta(**{**meta.__dict__, "extra": extra}))
+
+
+def test_a_recovered_recording_reads_its_verdicts_from_the_rows(checked):
+    # A host that died leaves the journal's sidecar: the plan, no verdicts. Read from the rows'
+    # relaxed and attempt columns, the verdicts select the same samples as the host's records.
+    from armweight.identify.verdicts import select_relaxed
+
+    recording, _ = checked
+    fixed = ("segment", "pose", "hold_s", "extend_s", "max_attempts")
+    planned = [{k: h[k] for k in fixed} for h in recording.meta.extra["relaxation"]["holds"]]
+    recovered = _with_verdicts(recording, planned, key="planned")
+    (kept, selection), (read, from_rows) = select_relaxed(recording), select_relaxed(recovered)
+    assert (from_rows.used, from_rows.dropped) == (selection.used, selection.dropped)
+    assert selection.dropped == ((3, "not_relaxed"),)
+    for pose, window in selection.windows.items():
+        assert from_rows.windows[pose] == pytest.approx(window, abs=1e-9)
+    assert np.array_equal(kept.data["pose"].to_numpy(), read.data["pose"].to_numpy())
 
 
 def test_identify_recovers_known_parameters_from_the_relaxed_windows_only():
@@ -328,3 +366,89 @@ def test_identify_recovers_known_parameters_from_the_relaxed_windows_only():
 
     same, selection = select_relaxed(recording)
     assert same is recording and selection is None
+
+
+def test_identify_arm_uses_the_accepted_window_of_each_hold():
+    # J's Full on a simulated P1/P2 calibration (sensitivity poses 14 and 20): the user pushed
+    # during the first half of pose 14's hold, whose accepted window is its second half. With
+    # the verdicts, Full fits that window alone: exactly the fit of the uncorrupted recording
+    # whose pose 14 is labelled on that window only.
+    from armweight.arm import ArmRobot, identify_arm
+    from armweight.sim import arm_protocols as ap
+    from armweight.sim.arm_participant import sample_arm_participant
+
+    robot = ArmRobot()
+    poses = [ap.J_SENSITIVITY_POSES_DEG[13], ap.J_SENSITIVITY_POSES_DEG[19]]
+    participant = sample_arm_participant(3)
+    clean = ap.simulate_arm_calibration(participant, robot, poses=poses, labels=[14, 20],
+                                        hold_s=3.0, move_s=0.5, seed=0)  # fmt: skip
+    data = clean.data
+    t, pose = data["t"].to_numpy(), data["pose"].to_numpy()
+    t0, t1 = t[pose == 14].min(), t[pose == 14].max()
+    window = {"t_start_s": t1 - 1.5, "t_end_s": t1}
+    whole = {"t_start_s": t[pose == 20].min(), "t_end_s": t[pose == 20].max()}
+    holds = [{"segment": 1, "pose": 14, "verdict": "relaxed", "accepted": window},
+             {"segment": 3, "pose": 20, "verdict": "relaxed", "accepted": whole}]  # fmt: skip
+    pushed = data.copy()
+    cuff = robot.cuffs["forearm"]
+    pushed.loc[(pose == 14) & (t < t1 - 1.5), f"{cuff}_fz"] += 15.0
+    checked = identify_arm(_with_verdicts(Recording(data=pushed, meta=clean.meta), holds), robot,
+                           method="full", poses=[14, 20])  # fmt: skip
+    relabelled = data.copy()
+    relabelled.loc[(pose == 14) & (t < t1 - 1.5 - 5e-4), "pose"] = -1
+    reference = identify_arm(Recording(data=relabelled, meta=clean.meta), robot, method="full",
+                             poses=[14, 20])  # fmt: skip
+    for segment in reference.mass_kg:
+        assert checked.mass_kg[segment] == pytest.approx(reference.mass_kg[segment], rel=1e-12)
+    assert checked.holds_used == (14, 20) and checked.relaxation.used == (14, 20)
+    # Without the verdicts the push enters the fit.
+    unchecked = identify_arm(Recording(data=pushed, meta=clean.meta), robot, method="full",
+                             poses=[14, 20])  # fmt: skip
+    assert unchecked.mass_kg["forearm"] != pytest.approx(reference.mass_kg["forearm"], rel=1e-3)
+    assert t0 < t1 - 1.5
+
+
+@pytest.mark.slow
+def test_v_calibration_with_one_repeated_hold_identifies_as_the_relaxed_one(tmp_path):
+    # V's whole calibration (20 holds of 5 s, the shipped check: 5 s extension, 3 attempts)
+    # through the wire; the user is not relaxed during the first 7 s of pose 7's hold: its
+    # first attempt fails at 5 s, its second is accepted 5 s after the user relaxed. identify
+    # on it gives m_eq and φ_h inside the 95 % intervals of the all-relaxed calibration (the
+    # offline simulation of the same participant, as tests/test_session.py compares).
+    from armweight.identify import identify_sagittal
+    from armweight.session.host import run_session, sagittal_device
+    from armweight.sim.participant import sample_participant
+    from armweight.sim.protocols import simulate_calibration
+
+    participant = sample_participant(3)
+    lever = participant.geometry(0.0, rail_offset_m=AbleRobot().rail_offset_m).s
+    segments = compile_protocol("v-calibration", joints=1, rate_hz=RATE)
+    hold7 = next(k for k, s in enumerate(segments) if s.pose == 7)
+    source = ScheduledRelaxation(tense_in={hold7: [(0.0, 7.0)]})
+    with virtual_device() as (port, _, _device):
+        result = run_session(
+            segments, device=sagittal_device(), uri=f"udp://127.0.0.1:{port}",
+            out=tmp_path / "calib.parquet",
+            controllers={"position": PositionLaw(nominal_compensation(AbleRobot()))},
+            protocol=Protocol("calibration"), protocol_name="v-calibration",
+            meta=RecordingMeta(l_m=float(lever), subject="P03"), priority=0,
+            watchdog_periods=250, companions=[source, RelaxationGate(source)],
+        )  # fmt: skip
+    assert result.reason == "completed"
+    recording = read_recording(result.path)
+    holds = recording.meta.extra["relaxation"]["holds"]
+    assert [len(h["attempts"]) for h in holds] == [1] * 7 + [2] + [1] * 12
+    assert all(h["verdict"] == "relaxed" for h in holds)
+    assert holds[7]["accepted"]["attempt"] == 2
+    summary = identify_sagittal(recording).summary()
+    wire = summary[summary["model"] == "jm"].iloc[0]
+    offline = identify_sagittal(simulate_calibration(participant, seed=0)).summary()
+    offline = offline[offline["model"] == "jm"].iloc[0]
+    print(
+        f"\none hold repeated: m_eq {wire['m_eq_kg']:.4f} kg, phi {wire['phi_rad']:.4f} rad; "
+        f"all relaxed (offline): m_eq {offline['m_eq_kg']:.4f} [{offline['m_eq_lo']:.4f}, "
+        f"{offline['m_eq_hi']:.4f}], phi {offline['phi_rad']:.4f} [{offline['phi_lo']:.4f}, "
+        f"{offline['phi_hi']:.4f}]; extended {holds[7]['extended_s']:.3f} s"
+    )
+    assert offline["m_eq_lo"] <= wire["m_eq_kg"] <= offline["m_eq_hi"]
+    assert offline["phi_lo"] <= wire["phi_rad"] <= offline["phi_hi"]

@@ -13,6 +13,13 @@ checked hold outside its accepted window is relabelled −1 (moving, as the hold
 it), so that :func:`~armweight.identify.find_holds` and J's labelled holds find the accepted
 windows and nothing else, trimmed as usual. A recording without verdicts (not from a session,
 or a session without a relaxation source) comes back unchanged.
+
+A recording recovered from the journal of a host that died has the session's plan but not its
+verdicts (``relaxation.planned``); each hold's verdict is then read from the rows: the host's
+``attempt`` column numbers a checked hold's attempts and its ``relaxed`` column is the gate as
+the loop saw it, so the hold's last attempt was accepted exactly when it ends with ``hold_s`` of
+relaxed rows (the host ends a relaxed attempt at that row; a failed or interrupted one ends
+shorter), and its accepted window is those rows.
 """
 
 import dataclasses
@@ -78,19 +85,22 @@ def select_relaxed(recording):
         Verdicts without a ``pose`` column, or a relaxed hold whose window holds no sample.
     """
     entry = (recording.meta.extra or {}).get("relaxation")
-    if not isinstance(entry, dict) or not entry.get("checked") or not entry.get("holds"):
+    if not isinstance(entry, dict) or not entry.get("checked"):
+        return recording, None
+    if not entry.get("holds") and not entry.get("planned"):
         return recording, None
     data = recording.data
     name = recording.name
     if "pose" not in data.columns:
         raise ArmweightError(f"{name}: its sidecar has hold verdicts but it has no pose column")
     t = data["t"].to_numpy(dtype=float)
+    holds = entry.get("holds") or _verdicts_from_rows(data, entry["planned"], name)
     pose = data["pose"].to_numpy().copy()
     segment = data["segment"].to_numpy() if "segment" in data.columns else None
     # Half a sample: the windows are the rows' own t, written from the same period indices.
     half = 0.5 / float(recording.meta.sample_rate_hz or 1.0 / np.median(np.diff(t)))
     used, dropped, windows = [], [], {}
-    holds = [h for h in entry["holds"] if h.get("verdict") != "not_reached"]
+    holds = [h for h in holds if h.get("verdict") != "not_reached"]
     for hold in holds:
         label = int(hold["pose"])
         rows = pose == label
@@ -116,3 +126,32 @@ def select_relaxed(recording):
     selection = HoldSelection(checked=len(holds), used=tuple(used), dropped=tuple(dropped),
                               windows=windows)  # fmt: skip
     return dataclasses.replace(recording, data=out), selection
+
+
+def _verdicts_from_rows(data, planned, name) -> list:
+    """Each planned hold's verdict and accepted window from the rows (a recovered recording)."""
+    missing = [c for c in ("segment", "attempt", "relaxed", "phase") if c not in data.columns]
+    if missing:
+        raise ArmweightError(
+            f"{name}: its sidecar plans checked holds but it has no {missing[0]} column"
+        )
+    t = data["t"].to_numpy(dtype=float)
+    rate = 1.0 / float(np.median(np.diff(t)))
+    labelled = data["phase"].to_numpy() != -1
+    out = []
+    for hold in planned:
+        rows = np.flatnonzero(labelled & (data["segment"].to_numpy() == int(hold["segment"])))
+        entry = {**hold, "verdict": "not_reached", "accepted": None}
+        if rows.size:
+            attempt = data["attempt"].to_numpy()[rows]
+            last = rows[attempt == attempt.max()]
+            relaxed = data["relaxed"].to_numpy()[last] == 1
+            # The trailing run of relaxed rows of the last attempt.
+            run = relaxed.size - (np.flatnonzero(~relaxed)[-1] + 1 if (~relaxed).any() else 0)
+            n = round(float(hold["hold_s"]) * rate)
+            entry["verdict"] = "relaxed" if run >= n else "not_relaxed"
+            if run >= n:
+                window = {"t_start_s": float(t[last[-n]]), "t_end_s": float(t[last[-1]])}
+                entry["accepted"] = {"attempt": int(attempt.max()), **window}
+        out.append(entry)
+    return out

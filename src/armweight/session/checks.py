@@ -27,6 +27,7 @@ __all__ = [
     "CheckPlan",
     "parse_check",
     "plan_checks",
+    "planned_entry",
     "resolve_check",
     "verdicts_entry",
 ]
@@ -179,6 +180,41 @@ def plan_checks(segments, companions) -> tuple:
     return list(segments), CheckPlan(holds=len(checked), enforced=True, stale_s=stale.pop())
 
 
+def _checked_holds(segments, rate_hz):
+    """(index, segment, nominal periods, the hold's fixed fields) of each checked segment."""
+    for k, s in enumerate(segments):
+        if s.check is not None:
+            n = round(s.duration_s * rate_hz)
+            fixed = {"segment": k, "pose": int(s.pose), "hold_s": round(n / rate_hz, 9),
+                     "extend_s": s.check.extend_s, "max_attempts": s.check.attempts}  # fmt: skip
+            yield k, s, n, fixed
+
+
+def planned_entry(segments, *, rate_hz, plan) -> dict:
+    """The sidecar's ``relaxation`` entry before the loop starts (the journal keeps it).
+
+    :func:`verdicts_entry` replaces it at the session's end; a recording recovered from the
+    journal of a host that died keeps this one, whose ``planned`` holds let identify read each
+    hold's verdict from the rows' ``relaxed`` and ``attempt`` columns
+    (:func:`armweight.identify.verdicts.select_relaxed`).
+
+    Parameters
+    ----------
+    segments : list of Segment
+        The schedule the host runs.
+    rate_hz : float
+    plan : CheckPlan
+
+    Returns
+    -------
+    dict
+    """
+    if not plan.enforced:
+        return {"checked": False, "holds_unchecked": plan.holds, "note": plan.note}
+    return {"checked": True, "rule": RULE, "stale_s": plan.stale_s,
+            "planned": [fixed for _, _, _, fixed in _checked_holds(segments, rate_hz)]}  # fmt: skip
+
+
 def verdicts_entry(attempts, segments, *, rate_hz, plan, reason=None) -> dict:
     """The sidecar's ``relaxation`` entry: every checked hold of the schedule, its verdict.
 
@@ -218,17 +254,10 @@ def verdicts_entry(attempts, segments, *, rate_hz, plan, reason=None) -> dict:
     for a in attempts:
         by_segment.setdefault(int(a["segment"]), []).append(a)
     holds = []
-    for k, s in enumerate(segments):
-        if s.check is None:
-            continue
-        n = round(s.duration_s * rate_hz)
+    for k, _s, n, fixed in _checked_holds(segments, rate_hz):
         tried = by_segment.get(k, [])
         entry = {
-            "segment": k,
-            "pose": int(s.pose),
-            "hold_s": at(n),
-            "extend_s": s.check.extend_s,
-            "max_attempts": s.check.attempts,
+            **fixed,
             "verdict": tried[-1]["outcome"] if tried else "not_reached",
             "accepted": None,
             "extended_s": 0.0,

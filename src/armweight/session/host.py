@@ -371,7 +371,7 @@ def run_session(
     -------
     SessionResult
     """
-    from armweight.session.checks import plan_checks, verdicts_entry
+    from armweight.session.checks import plan_checks, planned_entry, verdicts_entry
     from armweight.session.companion import SessionContext, run_companions
     from armweight.session.recorder import SessionRecorder, journal_paths
 
@@ -417,6 +417,8 @@ def run_session(
         "columns_note": "tau_cmd: the host's command; tau_motor: the torque the device reports "
         "applying; reference_q: the position mode's reference (NaN outside it)",
     }
+    if checks.holds:
+        extra["relaxation"] = planned_entry(segments, rate_hz=rate, plan=checks)
     meta = RecordingMeta(
         sample_rate_hz=rate, l_m=meta.l_m, subject=meta.subject,
         device=meta.device or device.description, notes=meta.notes, protocol=protocol,

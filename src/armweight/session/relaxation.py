@@ -106,8 +106,11 @@ class ScheduledRelaxation(Companion):
 
     Not relaxed within the ``tense`` windows, unknown within the ``unknown`` ones, relaxed
     elsewhere, by the session's ``host_time`` (the loop's clock since its first period); unknown
-    before the loop starts. Put it among the session's companions (it reads the host's clock)
-    and give it to a :class:`RelaxationGate`.
+    before the loop starts. ``tense_in`` gives windows from the start of a segment instead (as
+    the source first sees the host in it): a schedule that follows the protocol, whose holds
+    move in host time as checks extend them and as a device's periods run late. Put it among
+    the session's companions (it reads the host's clock and segment) and give it to a
+    :class:`RelaxationGate`.
 
     Parameters
     ----------
@@ -115,6 +118,9 @@ class ScheduledRelaxation(Companion):
         ``[start, end)`` windows of host time [s] where the user is not relaxed.
     unknown : sequence of (float, float), optional
         Windows where the verdict is unknown (no EMG).
+    tense_in : dict, optional
+        Segment index → ``[start, end)`` windows [s] from the segment's start, while the host
+        runs it, where the user is not relaxed.
 
     Examples
     --------
@@ -125,13 +131,16 @@ class ScheduledRelaxation(Companion):
 
     name = "scheduled_relaxation"
 
-    def __init__(self, tense=(), *, unknown=()):
+    def __init__(self, tense=(), *, unknown=(), tense_in=None):
         self.tense = tuple((float(a), float(b)) for a, b in tense)
         self.unknown = tuple((float(a), float(b)) for a, b in unknown)
-        for a, b in self.tense + self.unknown:
+        self.tense_in = {int(k): tuple((float(a), float(b)) for a, b in w)
+                         for k, w in (tense_in or {}).items()}  # fmt: skip
+        for a, b in self.tense + self.unknown + sum(self.tense_in.values(), ()):
             if not a < b:
                 raise ValueError(f"a window [start, end) needs start < end, got [{a}, {b})")
         self._host = None
+        self.began = {}  # segment → host time [s] it was first seen running
 
     def start(self, session) -> None:
         """Keep the host, whose clock the schedule follows."""
@@ -146,13 +155,21 @@ class ScheduledRelaxation(Companion):
         return True
 
     def relaxed_now(self) -> bool | None:
-        """The verdict now (None before the loop's first period)."""
+        """The verdict now (None before the loop's first period); one caller at a time."""
         start = None if self._host is None else self._host.start_monotonic_s
         if start is None:
             return None
-        return self.verdict_at(time.monotonic() - start)
+        now = time.monotonic() - start
+        segment = int(self._host.segment)
+        if segment in self.tense_in:
+            since = now - self.began.setdefault(segment, now)
+            if any(a <= since < b for a, b in self.tense_in[segment]):
+                return False
+        return self.verdict_at(now)
 
     def stop(self, reason) -> dict:
-        """The schedule, for the sidecar."""
+        """The schedule, and when each scheduled segment was first seen [s], for the sidecar."""
         return {"tense_s": [list(w) for w in self.tense],
-                "unknown_s": [list(w) for w in self.unknown]}  # fmt: skip
+                "unknown_s": [list(w) for w in self.unknown],
+                "tense_in_s": {str(k): [list(w) for w in v] for k, v in self.tense_in.items()},
+                "segments_began_s": {str(k): v for k, v in self.began.items()}}  # fmt: skip
