@@ -101,6 +101,9 @@ def test_the_holds_are_extended_repeated_and_given_up_as_scheduled(checked):
     entry = recording.meta.extra["relaxation"]
     assert entry["checked"] is True and entry["stale_s"] == STALE_S
     holds = entry["holds"]
+    print("\n" + "; ".join(
+        f"pose {h['pose']}: {h['verdict']}, {len(h['attempts'])} attempt(s), extended "
+        f"{h['extended_s']:.3f} s" for h in holds))  # fmt: skip
     assert [h["verdict"] for h in holds] == VERDICTS
     assert [len(h["attempts"]) for h in holds] == ATTEMPTS_MADE
     assert [h["pose"] for h in holds] == [0, 1, 2, 3, 4]
