@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from test_session import virtual_device
 
@@ -455,3 +456,42 @@ def test_v_calibration_with_one_repeated_hold_identifies_as_the_relaxed_one(tmp_
     )
     assert offline["m_eq_lo"] <= wire["m_eq_kg"] <= offline["m_eq_hi"]
     assert offline["phi_lo"] <= wire["phi_rad"] <= offline["phi_hi"]
+
+
+def test_the_sidecar_lists_every_checked_hold_of_a_session_stopped_midway():
+    # The host's records of a session stopped during hold 1's second attempt (periods at 1 kHz):
+    # hold 0 relaxed, hold 1 interrupted, holds 2 and 3 never begun. Every checked hold has its
+    # entry, and identify keeps hold 0 alone.
+    from armweight.session.checks import CheckPlan, verdicts_entry
+
+    segments = compile_protocol("v-calibration", joints=1, rate_hz=RATE, overrides={"poses": 4})
+    checked = [k for k, s in enumerate(segments) if s.check is not None]
+    records = [
+        {"segment": checked[0], "pose": 0, "attempt": 1, "first_period": 3000,
+         "last_period": 8199, "outcome": "relaxed", "uncounted_periods": 200},
+        {"segment": checked[1], "pose": 1, "attempt": 1, "first_period": 10200,
+         "last_period": 20200, "outcome": "not_relaxed", "uncounted_periods": 5001},
+        {"segment": checked[1], "pose": 1, "attempt": 2, "first_period": 20201,
+         "last_period": 21000, "outcome": "interrupted", "uncounted_periods": 800},
+    ]  # fmt: skip
+    plan = CheckPlan(holds=4, enforced=True)
+    entry = verdicts_entry(records, segments, rate_hz=RATE, plan=plan, reason="stop_requested")
+    holds = entry["holds"]
+    assert [h["verdict"] for h in holds] == ["relaxed", "interrupted", "not_reached", "not_reached"]
+    assert holds[0]["accepted"] == {"attempt": 1, "t_start_s": 3.2, "t_end_s": 8.199}
+    assert holds[0]["extended_s"] == pytest.approx(0.2)
+    assert holds[1]["accepted"] is None and holds[1]["extended_s"] == pytest.approx(5.801)
+    assert holds[2]["not_reached_because"] == "stop_requested" and holds[3]["attempts"] == []
+    t = np.arange(22000) / RATE
+    pose = np.full(t.size, -1)
+    segment = np.zeros(t.size, dtype=int)
+    pose[3000:8200], segment[3000:8200] = 0, checked[0]
+    pose[10200:21001], segment[10200:21001] = 1, checked[1]
+    data = pd.DataFrame({"t": t, "q": 0.0, "F": 1.0, "pose": pose, "segment": segment})
+    recording = Recording(data=data, meta=RecordingMeta(sample_rate_hz=RATE))
+    from armweight.identify.verdicts import select_relaxed
+
+    kept, selection = select_relaxed(_with_verdicts(recording, holds))
+    assert selection.used == (0,) and selection.dropped == ((1, "interrupted"),)
+    labelled = kept.data.loc[kept.data["pose"] >= 0, "t"]
+    assert (labelled.min(), labelled.max(), len(labelled)) == (3.2, 8.199, 5000)
