@@ -6,7 +6,12 @@ virtual participant (the seed) in wall-clock real time, and prints the one line 
 its address. Like a real drive it zeroes its torque when commands stop for 20 ms, and holds
 its joints with a brake while disabled. The participant follows the host's cues: relaxed in
 the robot during a calibration, pointing at the lit LED during a block, holding the arm
-during J's support conditions. Faults can be injected (seeded): lost
+during J's support conditions. The ABLE-like participant's surface EMG is published as a Lab
+Streaming Layer outlet (type EMG, 2 kHz, microvolts, channels labelled with the muscles), as a
+Delsys Trigno's LSL app would: `session run --emg` records it. With --tense-at S --tense-for D
+the participant does not relax from S seconds after the session's first enabled command, for D
+seconds: they hold their own arm where it is, which shows in the EMG and in the force at the
+cuff (the relaxation check's test). Faults can be injected (seeded): lost
 datagrams, delays and delay spikes, malformed datagrams, a device that goes silent, an
 emergency stop. Stop it with Ctrl-C.
 
@@ -15,6 +20,7 @@ example:
   armweight device serve --participant 3 --port 47000 --loss 0.01 --delay-ms 2
   armweight device serve --plant armin --participant 3 --port 47001
   armweight device serve --no-user --port 47002    # the robot alone, for identify-robot
+  armweight device serve --participant 3 --port 47000 --tense-at 20 --tense-for 3
 """
 
 import argparse
@@ -142,6 +148,27 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="able: the robot alone, no arm in it (V(14)'s excitation for identify-robot)",
     )
     serve.add_argument(
+        "--emg",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="able: publish the participant's EMG as an LSL outlet (default: on with a user)",
+    )
+    serve.add_argument(
+        "--tense-at",
+        type=float,
+        default=None,
+        metavar="S",
+        help="able: the participant stops relaxing S seconds after the session's first "
+        "enabled command (holds their own arm), for --tense-for seconds",
+    )
+    serve.add_argument(
+        "--tense-for",
+        type=float,
+        default=2.0,
+        metavar="D",
+        help="how long the participant of --tense-at stays tense [s] (default 2)",
+    )
+    serve.add_argument(
         "--strap-pose",
         type=int,
         default=14,
@@ -180,6 +207,7 @@ def run(args) -> int:
         raise ArmweightError("--spike-every: give a positive time [s]")
     if not 0.0 <= args.bad_packets <= 1.0:
         raise ArmweightError(f"--bad-packets {args.bad_packets}: give a fraction in [0, 1]")
+    tense = None if args.tense_at is None else (args.tense_at, args.tense_for)
     faults = DeviceFaults(
         loss=args.loss,
         delay_ms=args.delay_ms,
@@ -208,6 +236,8 @@ def run(args) -> int:
         seed=args.seed,
         strap_pose=args.strap_pose,
         user=not args.no_user,
+        emg=args.emg,
+        tense=tense,
         announce=lambda line: print(line, flush=True),
     )
     print("stopped: " + " ".join(f"{k}={v}" for k, v in counters.items()), flush=True)

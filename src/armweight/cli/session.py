@@ -195,6 +195,31 @@ def _add_run(commands) -> None:
         default=80,
         help="SCHED_FIFO priority of the loop (0: do not ask; default 80)",
     )
+    parser.add_argument(
+        "--emg",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="NAME",
+        help="record an EMG stream over Lab Streaming Layer beside the recording, as "
+        "OUT's <stem>_emg file, and judge the user relaxed or not (docs/session.md, \"EMG over "
+        'Lab Streaming Layer"): the stream of that name or source_id, or the only one of type EMG',
+    )
+    parser.add_argument(
+        "--emg-map",
+        action="append",
+        default=[],
+        metavar="CH=MUSCLE",
+        help="channel (index from 0, or label) to muscle, e.g. 0=biceps; repeatable; default "
+        "the channels whose labels are muscles",
+    )
+    parser.add_argument(
+        "--emg-timeout",
+        type=float,
+        default=5.0,
+        metavar="S",
+        help="how long to look for the EMG stream [s] (default 5)",
+    )
     parser.set_defaults(run=_run_run)
 
 
@@ -272,6 +297,7 @@ def _run_run(args) -> int:
         subject=args.subject,
         notes=f"session {protocol.name} ({protocol.description})",
     )
+    companions = _emg_companion(args)
     total = sum(s.duration_s for s in segments)
     print(f"session {protocol.name}: {len(segments)} segments, {total:.1f} s, on {args.device}")
     result = run_session(
@@ -290,6 +316,7 @@ def _run_run(args) -> int:
         ramp_out_s=args.ramp_out,
         priority=args.priority,
         progress=_every(5.0, print_progress),
+        companions=companions,
     )
     for note in result.notes:
         print(f"note: {note}")
@@ -311,6 +338,23 @@ def _run_run(args) -> int:
         file=sys.stderr,
     )
     return 3
+
+
+def _emg_companion(args) -> list:
+    """The EMG companion of ``--emg`` (found and mapped before the session starts), or none."""
+    if args.emg is None:
+        if args.emg_map:
+            from armweight.errors import ArmweightError
+
+            raise ArmweightError("--emg-map maps the channels of --emg: give --emg too")
+        return []
+    from armweight.session.emg import EmgCompanion, parse_emg_map
+
+    emg = EmgCompanion(args.emg or None, channel_map=parse_emg_map(args.emg_map),
+                       timeout_s=args.emg_timeout)  # fmt: skip
+    mapped = ", ".join(f"{c}={m}" for c, m in zip(emg.channels, emg.muscles, strict=True))
+    print(f"EMG: LSL stream {emg.info.name()} ({emg.rate_hz:g} Hz), channels {mapped}")
+    return [emg]
 
 
 def _position_mode(robot):

@@ -12,6 +12,10 @@ LEDs: ``relax`` (and no cue) leaves the arm relaxed in the robot; a lit target L
 point at it (:class:`~armweight.sim.human.PointingUser`, with their own motor noise, reaction
 times and adaptation, which carries over from one session to the next while the device runs).
 
+The ABLE-like participant's surface EMG goes out as a Lab Streaming Layer outlet at 2 kHz, as
+a Delsys Trigno's LSL app would publish it (:mod:`armweight.session.virtual_emg`), and the
+participant can be told not to relax for a while (``tense``): they hold their own arm.
+
 Fault injection (seeded): a fraction of datagrams lost each way, a constant delay and periodic
 delay spikes of the states, malformed datagrams among them, a device that goes silent after a
 time, an emergency stop at a time.
@@ -83,20 +87,30 @@ class _VirtualDevice:
         self._cue_changes = self.link.cue_changes
         self._on_cue(int(self.link.cue), float(self.link.cue_time))
 
+    #: The EMG outlet (:mod:`armweight.session.virtual_emg`), None without one.
+    emg = None
+
+    def _after_stretch(self, log) -> None:
+        """After each stretch of periods (``log``: its rows, or None when nothing logs)."""
+
     def run(self, duration_s=math.inf, *, stop=lambda: False) -> None:
         """Serve in real time for ``duration_s`` seconds or until ``stop()`` is true."""
         periods = math.inf if math.isinf(duration_s) else round(duration_s * self.rate_hz)
         done = 0
+        # The stretches' logged rows, for the EMG outlet (allocated once).
+        logged = np.empty((_CHUNK, self._loop.columns)) if self.emg is not None else None
         while done < periods and not stop():
             n = int(min(_CHUNK, periods - done))
             draws = self._sensor_rng.standard_normal((n, self._sensor_width))
             human = self._draws(n)
+            log = None if logged is None else logged[:n]
             try:
-                self._loop.run(self.link, self._user, n, draws, human, None, None)
+                self._loop.run(self.link, self._user, n, draws, human, None, log)
             except RuntimeError as error:
                 raise ArmweightError(f"the virtual device stopped: {error}") from None
             done += n
             self._follow_cue()
+            self._after_stretch(log)
 
     @property
     def port(self) -> int:
@@ -128,11 +142,20 @@ class VirtualAble(_VirtualDevice):
     user : bool, optional
         False: the robot alone, no arm in it (for V(14)'s excitation, ``identify-robot``).
     seed : int, optional
-        Seed of the sensor noise, the participant's variability and the injected faults.
+        Seed of the sensor noise, the participant's variability, the EMG and the faults.
+    emg : bool, optional
+        Publish the participant's EMG as an LSL outlet (:mod:`armweight.session.virtual_emg`;
+        needs the user).
+    tense : tuple of float, optional
+        ``(at_s, for_s)``: the participant does not relax from ``at_s`` seconds after the
+        session's first enabled command, for ``for_s`` seconds: they hold their own arm where
+        it is (a :class:`~armweight.sim.human.PointingUser` holding its current angle), which
+        shows in the EMG and in the force at the cuff. Whatever the cues say meanwhile.
     """
 
     def __init__(self, participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
-                 faults=DeviceFaults(), q0=0.0, seed=0, user=True):  # fmt: skip
+                 faults=DeviceFaults(), q0=0.0, seed=0, user=True, emg=False,
+                 tense=None):  # fmt: skip
         from armweight.sim.able import AblePlant, AbleRobot
         from armweight.sim.human import PointingUser, RelaxedUser, sample_motor
         from armweight.sim.participant import sample_participant
@@ -175,6 +198,40 @@ class VirtualAble(_VirtualDevice):
         self._loop.start(self.link, self._relaxed,
                          np.array([self._sensor_rng.standard_normal()]))  # fmt: skip
         self._cue_changes = 0
+        self._tense = None if tense is None else (float(tense[0]), float(tense[1]))
+        if self._tense is not None and not (self._tense[0] >= 0.0 and self._tense[1] > 0.0):
+            raise ArmweightError("--tense-at S must be ≥ 0 and --tense-for D > 0 [s]")
+        if (emg or tense is not None) and not user:
+            raise ArmweightError("--emg and --tense-at need a user: drop --no-user")
+        self._enabled_at = None
+        self._tensing = None
+        if emg:
+            from armweight.session.virtual_emg import EmgOutlet
+
+            self.emg = EmgOutlet(self._loop.layout, int(participant_seed), port=self.port,
+                                 seed=seed)  # fmt: skip
+
+    def _after_stretch(self, log) -> None:
+        """Publish the stretch's EMG; start and end the participant's tension."""
+        if self.emg is not None:
+            self.emg.push(log)
+        if self._tense is None:
+            return
+        now = float(self.link.time)
+        if self._enabled_at is None:
+            if self.link.commanded:
+                self._enabled_at = now
+            return
+        start = self._enabled_at + self._tense[0]
+        if self._tensing is None and start <= now < start + self._tense[1]:
+            # Not relaxed: holding their own arm where it is, from now.
+            self._tensing = self._make_pointing(self.plant.theta_h)
+            self._tensing.reset()
+            self._user = self._tensing
+        elif self._tensing is not None and now >= start + self._tense[1]:
+            self._tensing = None
+            self._tense = None  # once
+            self._on_cue(int(self.link.cue), float(self.link.cue_time))
 
     @property
     def lever_arm_m(self) -> float:
@@ -186,6 +243,8 @@ class VirtualAble(_VirtualDevice):
 
     def _on_cue(self, cue, cue_time) -> None:
         """A lit LED: point at it (from when the command carrying it arrived); else relax."""
+        if self._tensing is not None:
+            return  # not relaxed, whatever the cue; the cue is followed when it ends
         led = cue - 16
         if self.has_user and 0 <= led < len(self._led_theta):
             if self._pointing is None:
@@ -276,7 +335,7 @@ class VirtualArmin(_VirtualDevice):
 
 def serve(plant, participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
           faults=DeviceFaults(), duration_s=math.inf, seed=0, strap_pose=14, user=True,
-          announce=print):  # fmt: skip
+          emg=None, tense=None, announce=print):  # fmt: skip
     """Serve a virtual device until Ctrl-C (or ``duration_s``).
 
     Parameters
@@ -292,8 +351,13 @@ def serve(plant, participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
         False: the ABLE-like robot alone, without the participant's arm.
     duration_s : float, optional
         Serve this long [s] (inf: until interrupted).
+    emg : bool, optional
+        The ABLE-like participant's EMG as an LSL outlet (default: with a user). The ARMin-like
+        device publishes no EMG.
+    tense : tuple of float, optional
+        ``(at_s, for_s)``: the ABLE-like participant does not relax then (:class:`VirtualAble`).
     announce : callable, optional
-        Called with the one line that gives the device's address.
+        Called with the line that gives the device's address (and one with the EMG outlet's).
 
     Returns
     -------
@@ -302,9 +366,12 @@ def serve(plant, participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
     """
     options = dict(port=port, bind=bind, rate_hz=rate_hz, faults=faults, seed=seed)
     if plant == "able":
-        device = VirtualAble(participant_seed, user=user, **options)
+        emg = user if emg is None else emg
+        device = VirtualAble(participant_seed, user=user, emg=emg, tense=tense, **options)
         facts = f"l = {device.lever_arm_m:.4f} m" if user else "no user"
     elif plant == "armin":
+        if emg or tense is not None:
+            raise ArmweightError("--emg and --tense-at: only the ABLE-like device (--plant able)")
         device = VirtualArmin(participant_seed, strap_pose=strap_pose, **options)
         facts = f"strapped at J's pose {strap_pose}"
     else:
@@ -313,6 +380,11 @@ def serve(plant, participant_seed, *, port=0, bind="127.0.0.1", rate_hz=1000.0,
         f"listening on udp://{bind}:{device.port} (plant {plant}, participant "
         f"{participant_seed}, {facts}, {rate_hz:g} Hz)"
     )
+    if device.emg is not None:
+        announce(
+            f"EMG on LSL: stream {device.emg.name} (type EMG, source_id {device.emg.source_id}, "
+            f"4 channels, {device.emg.rate_hz:g} Hz, microvolts)"
+        )
     with contextlib.suppress(KeyboardInterrupt):
         device.run(duration_s)
     return device.counters

@@ -45,6 +45,10 @@ __all__ = [
     "EXTENSORS",
     "FLEXORS",
     "GROUPS",
+    "V_BAND_HZ",
+    "V_BAND_ORDER",
+    "V_ENVELOPE_HZ",
+    "V_ENVELOPE_ORDER",
     "agonist_burst",
     "experiment_maxima",
     "j_sre",
@@ -65,6 +69,12 @@ EXTENSORS = ("triceps_long", "triceps_lateral")
 GROUPS = MappingProxyType({"flexors": FLEXORS, "extensors": EXTENSORS})
 #: Value columns of :func:`window_activity`, after the windows' label columns.
 ACTIVITY_COLUMNS = ("muscle", "rms", "peak", "n_samples")
+#: V section 2.3.2: band-pass corners [Hz] and the Butterworth order per edge.
+V_BAND_HZ = (20.0, 450.0)
+V_BAND_ORDER = 4
+#: V section 2.3.2: the envelope's low-pass cutoff [Hz] and its Butterworth order.
+V_ENVELOPE_HZ = 10.0
+V_ENVELOPE_ORDER = 5
 
 
 def _signals(x, what):
@@ -81,7 +91,7 @@ def _signals(x, what):
 # --------------------------------------------------------------------------------------------
 
 
-def v_rectify(emg, *, low_hz=20.0, high_hz=450.0, order=4) -> Signals:
+def v_rectify(emg, *, low_hz=V_BAND_HZ[0], high_hz=V_BAND_HZ[1], order=V_BAND_ORDER) -> Signals:
     """Band-pass, centre and full-wave rectify raw EMG (V section 2.3.2, first steps).
 
     Parameters
@@ -178,7 +188,7 @@ def experiment_maxima(rectified) -> dict:
     return maxima
 
 
-def v_envelope(rectified, *, maxima, cutoff_hz=10.0, order=5) -> Signals:
+def v_envelope(rectified, *, maxima, cutoff_hz=V_ENVELOPE_HZ, order=V_ENVELOPE_ORDER) -> Signals:
     """Normalised envelope: divide by the experiment maxima and low-pass (V section 2.3.2).
 
     Parameters

@@ -11,7 +11,8 @@ participant           -- virtual users from V Table 1: sample_participant, V_SES
 human                 -- the user's elbow: RelaxedUser, PointingUser and its MotorParameters
 loop                  -- ClosedLoop: a law, the plant, the sensor chain and the user, per period
 protocols             -- V's calibration, pointing blocks and robot excitation, as recordings
-emg                   -- surface EMG of the elbow muscles from the neural drives (synthesize_emg)
+emg                   -- surface EMG of the elbow muscles from the neural drives (synthesize_emg,
+                         EmgSynthesizer: the same, chunk by chunk, as the virtual device streams)
 synthetic_calibration -- a calibration that obeys V(7) exactly plus noise, without MuJoCo
 minimum_jerk          -- the normalised minimum-jerk profile of every simulated move
 V_CALIBRATION_RANGE_RAD -- the angle range of V's calibration

@@ -5,7 +5,8 @@ whose amplitude follows the muscle's excitation: ``emg_m(t) = G_m · (u_m(t) + u
 w_m(t)``, with ``u_m`` the drive of the muscle's group (flexors: brachioradialis and biceps
 brachii; extensors: triceps long and lateral heads) scaled by a per-muscle share, ``n_m``
 unit-variance noise band-passed to the surface-EMG band (a 4th-order Butterworth, 30–300 Hz
-corners, so that a 20–450 Hz analysis band contains it), ``G_m`` a per-muscle gain (electrode
+corners, so that a 20–450 Hz analysis band contains it; scaled to unit RMS by the filter's
+own gain, so that a stream needs no look-ahead), ``G_m`` a per-muscle gain (electrode
 placement, skin), ``u_0`` a small tonic level and ``w_m`` the amplifier's white noise floor.
 The sampling rate is 2 kHz, as the Cometa Wave Plus of V.
 """
@@ -17,8 +18,11 @@ from armweight.errors import ArmweightError
 
 __all__ = [
     "ARM_MUSCLES",
+    "CARRIER_BAND_HZ",
+    "CARRIER_ORDER",
     "J_MUSCLES",
     "MUSCLES",
+    "EmgSynthesizer",
     "muscle_activations",
     "synthesize_arm_emg",
     "synthesize_emg",
@@ -33,11 +37,135 @@ MUSCLES = {
 }
 
 
+#: Corners of the carrier's band-pass [Hz] and its order (the module's docstring).
+CARRIER_BAND_HZ = (30.0, 300.0)
+CARRIER_ORDER = 4
+
+
+def _unit_rms_scale(sos) -> float:
+    """1 / the RMS of the band-pass's response to unit white noise: ``1 / ‖h‖₂``.
+
+    The carrier ``n_m`` is normalised by this constant, not by a record's own standard
+    deviation, so that a stream can be synthesised chunk by chunk (Parseval: white noise of
+    unit variance through ``h`` has variance ``Σ h[k]²``). The impulse response of the
+    30-300 Hz band-pass has decayed below 1e-12 of its peak well within 2 s at 2 kHz.
+    """
+    impulse = np.zeros(8192)
+    impulse[0] = 1.0
+    return 1.0 / float(np.sqrt(np.sum(signal.sosfilt(sos, impulse) ** 2)))
+
+
+class EmgSynthesizer:
+    """The EMG synthesis of this module in streaming form: drives in, EMG out, chunk by chunk.
+
+    The per-muscle gains are drawn once, each muscle's carrier and noise floor come from
+    streams of their own, and the band-pass keeps its state between chunks: the samples of a
+    record pushed in any number of chunks equal those of :func:`synthesize_emg` on the whole
+    record (``tests/test_emg_stream.py``). The virtual device publishes its EMG with it; the
+    offline protocols call :func:`synthesize_emg`, which pushes one chunk.
+
+    Parameters
+    ----------
+    t0 : float
+        Time of the first EMG sample, the first drive sample's [s].
+    rate_hz : float, optional
+        EMG sampling rate [Hz] (2 kHz, V's Cometa Wave Plus; a Trigno's 1926 Hz works too).
+    gain_V : tuple, optional
+        Median amplitude at full drive [V] and log-normal spread of the per-muscle gains.
+    tonic : float, optional
+        Tonic excitation added to every drive (the resting level's source).
+    noise_floor_V : float, optional
+        Standard deviation of the amplifier noise [V].
+    seed : int, optional
+        Seed of ``numpy.random.default_rng``.
+
+    Attributes
+    ----------
+    muscles : tuple of str
+        The channels' muscles, in :data:`MUSCLES` order (the columns of :meth:`push`'s values).
+    gains : numpy.ndarray
+        Each muscle's gain [V at full drive].
+    """
+
+    def __init__(self, *, t0, rate_hz=2000.0, gain_V=(5e-4, 0.3), tonic=0.01,
+                 noise_floor_V=5e-6, seed=0):  # fmt: skip
+        rate_hz = float(rate_hz)
+        if not (np.isfinite(rate_hz) and rate_hz > 2.0 * CARRIER_BAND_HZ[1]):
+            raise ArmweightError(
+                f"EMG synthesis at {rate_hz:g} Hz: give a rate above {2 * CARRIER_BAND_HZ[1]:g} Hz"
+            )
+        self.rate_hz = rate_hz
+        self.t0 = float(t0)
+        self.tonic = float(tonic)
+        self.noise_floor_V = float(noise_floor_V)
+        self.muscles = tuple(MUSCLES)
+        # The gains first, and each muscle's noise from streams of its own: a record one sample
+        # longer (the last time stamp rounded the other way) must not redraw the gains.
+        self.gains = gain_V[0] * np.exp(
+            gain_V[1] * np.random.default_rng([seed, 3]).standard_normal(len(MUSCLES))
+        )
+        self._share = np.array([share for _, share in MUSCLES.values()])
+        self._group = [group for group, _ in MUSCLES.values()]
+        self._sos = signal.butter(CARRIER_ORDER, list(CARRIER_BAND_HZ), btype="bandpass",
+                                  fs=rate_hz, output="sos")  # fmt: skip
+        self._scale = _unit_rms_scale(self._sos)
+        self._zi = np.zeros((len(MUSCLES), self._sos.shape[0], 2))
+        self._carrier_rng = [np.random.default_rng([seed, 3, k]) for k in range(len(MUSCLES))]
+        self._floor_rng = [np.random.default_rng([seed, 3, k, 1]) for k in range(len(MUSCLES))]
+        self._next = 0  # index of the next EMG sample
+        self._tail = (np.empty(0), np.empty(0), np.empty(0))  # the last two drive samples
+
+    @property
+    def samples(self) -> int:
+        """EMG samples produced so far."""
+        return self._next
+
+    def push(self, t, flexor_drive, extensor_drive):
+        """The EMG samples that the drives up to ``t[-1]`` determine.
+
+        Parameters
+        ----------
+        t : array_like, shape (n,)
+            Times of the drives [s], increasing, after those of the previous push.
+        flexor_drive, extensor_drive : array_like, shape (n,)
+            Neural drives in [0, 1].
+
+        Returns
+        -------
+        t_emg : numpy.ndarray, shape (k,)
+            The new samples' times, ``t0 + i / rate_hz`` up to ``t[-1]`` [s].
+        values : numpy.ndarray, shape (k, 4)
+            Their EMG [V], one column per muscle of :attr:`muscles`.
+        """
+        t = np.concatenate([self._tail[0], np.asarray(t, dtype=float)])
+        flexor = np.concatenate([self._tail[1], np.asarray(flexor_drive, dtype=float)])
+        extensor = np.concatenate([self._tail[2], np.asarray(extensor_drive, dtype=float)])
+        if t.size == 0:
+            return np.empty(0), np.empty((0, len(MUSCLES)))
+        self._tail = (t[-2:], flexor[-2:], extensor[-2:])
+        # Samples over [t0, t[-1]], counted so that float noise in t[-1] cannot add or drop one.
+        end = int(np.floor((t[-1] - self.t0) * self.rate_hz + 1e-6)) + 1
+        index = np.arange(self._next, max(end, self._next))
+        self._next = max(end, self._next)
+        t_emg = self.t0 + index / self.rate_hz
+        drives = {"flexor": np.interp(t_emg, t, flexor), "extensor": np.interp(t_emg, t, extensor)}
+        values = np.empty((index.size, len(MUSCLES)))
+        for k in range(len(MUSCLES)):
+            noise = self._carrier_rng[k].standard_normal(index.size)
+            carrier, self._zi[k] = signal.sosfilt(self._sos, noise, zi=self._zi[k])
+            excitation = np.clip(self._share[k] * drives[self._group[k]], 0.0, 1.0) + self.tonic
+            floor = self.noise_floor_V * self._floor_rng[k].standard_normal(index.size)
+            values[:, k] = self.gains[k] * excitation * self._scale * carrier + floor
+        return t_emg, values
+
+
 def synthesize_emg(
     t, flexor_drive, extensor_drive, *, rate_hz=2000.0, gain_V=(5e-4, 0.3), tonic=0.01,
     noise_floor_V=5e-6, seed=0,
 ):  # fmt: skip
     """Synthesise four EMG channels from the flexor and extensor drives.
+
+    One chunk of :class:`EmgSynthesizer`: the same samples as the virtual device streams.
 
     Parameters
     ----------
@@ -66,28 +194,10 @@ def synthesize_emg(
     t = np.asarray(t, dtype=float)
     if t.size < 2:
         raise ArmweightError("EMG synthesis needs at least two drive samples")
-    # The gains first, and each muscle's noise from a stream of its own: a record one sample
-    # longer (the last time stamp rounded the other way) must not redraw the gains.
-    gains = gain_V[0] * np.exp(gain_V[1] * np.random.default_rng([seed, 3]).standard_normal(
-        len(MUSCLES)))  # fmt: skip
-    # Samples over [t[0], t[-1]], counted so that float noise in t[-1] cannot add or drop one.
-    n = int(np.floor((t[-1] - t[0]) * rate_hz + 1e-6)) + 1
-    t_emg = t[0] + np.arange(n) / rate_hz
-    drives = {
-        "flexor": np.interp(t_emg, t, np.asarray(flexor_drive, dtype=float)),
-        "extensor": np.interp(t_emg, t, np.asarray(extensor_drive, dtype=float)),
-    }
-    sos = signal.butter(4, [30.0, 300.0], btype="bandpass", fs=rate_hz, output="sos")
-    channels = {}
-    for k, (muscle, (group, share)) in enumerate(MUSCLES.items()):
-        rng = np.random.default_rng([seed, 3, k])
-        carrier = signal.sosfilt(sos, rng.standard_normal(t_emg.size))
-        carrier /= carrier.std()
-        gain = gains[k]
-        excitation = np.clip(share * drives[group], 0.0, 1.0) + tonic
-        floor = noise_floor_V * rng.standard_normal(t_emg.size)
-        channels[f"emg_{muscle}"] = gain * excitation * carrier + floor
-    return t_emg, channels
+    synth = EmgSynthesizer(t0=t[0], rate_hz=rate_hz, gain_V=gain_V, tonic=tonic,
+                           noise_floor_V=noise_floor_V, seed=seed)  # fmt: skip
+    t_emg, values = synth.push(t, flexor_drive, extensor_drive)
+    return t_emg, {f"emg_{m}": values[:, k] for k, m in enumerate(synth.muscles)}
 
 
 #: Shoulder and elbow muscles of the multi-DoF arm: strength at full activation [N·m] on the
