@@ -7,15 +7,18 @@ their LSL time stamps onto the host's clock, runs V's envelope causally
 (:class:`~armweight.signals.live_emg.LiveEnvelope`) and judges each instant relaxed or not
 against the resting level (:class:`~armweight.signals.live_emg.RestingLevel`); at the end it
 writes the block's EMG companion ``<stem>_emg<suffix>`` (``t`` on the recording's clock,
-``emg_<muscle>`` in volts; what :func:`armweight.analysis.load_recording` reads) and returns
-its sidecar entry.
+``emg_<muscle>`` in volts, and ``host_time``; what :func:`armweight.analysis.load_recording`
+reads) and returns its sidecar entry.
 
 **The clock.** An LSL time stamp is on the sender's ``local_clock``; ``inlet.time_correction()``
 is the offset that maps it onto this machine's ``local_clock`` (CLOCK_MONOTONIC on Linux),
 re-estimated every second. The host's ``start_monotonic_s`` is CLOCK_MONOTONIC at host_time 0:
 ``host_time = stamp + offset − start_monotonic_s``. The recording's ``t`` is the period's index
 times the period, and its ``host_time`` when the loop woke for it, within a wake-up latency of
-``t`` (docs/session.md, "The recording"): the EMG's ``t`` is its host_time.
+``t`` (docs/session.md, "The recording"), and by more where a device-clocked loop waited for
+late states: the EMG's ``t`` is its host_time mapped through the recording's rows
+(``host_time`` → ``t``, interpolated), so that it lines up with what the robot did. The live
+verdicts and envelopes stay on host_time.
 
 **The resting level** is the envelope over the rest window: by default from 0.5 s (the
 envelope's start transient) to the end of the schedule's first ``rest`` phase, else of its
@@ -59,6 +62,10 @@ REST_SETTLE_S = 0.5
 REST_MIN_S = 0.5
 #: Time-correction estimates: how often [s] (LSL's own default interval is 5 s; a choice).
 CLOCK_EVERY_S = 1.0
+#: An interval between two samples' time stamps longer than the nominal one by more than this
+#: is a gap [s]: an app that stamps its chunks when it pushes them jitters by a few ms, a lost
+#: packet of a wireless sensor is longer (a choice).
+GAP_S = 0.02
 #: Verdict changes kept for the sidecar (the counts cover all).
 MAX_CHANGES = 2000
 
@@ -136,7 +143,7 @@ class EmgCompanion(Companion):
         self._inlet = pylsl.StreamInlet(info, max_buflen=60, recover=True)
         try:
             self.info = self._inlet.info(timeout=float(timeout_s))
-        except pylsl.TimeoutError:
+        except pylsl.util.TimeoutError:
             raise ArmweightError(
                 f"the LSL stream {info.name()!r} did not send its description within "
                 f"{timeout_s:g} s"
@@ -154,6 +161,7 @@ class EmgCompanion(Companion):
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = None
+        self._clock_rows = []
         self._reset()
 
     def _map(self, meta, channel_map):
@@ -218,12 +226,19 @@ class EmgCompanion(Companion):
         """Open the stream and start pulling (before the loop starts)."""
         self.session = session
         self._host = session.host
+        self._host_column = session.index["host_time"]
+        self._t_column = session.index["t"]
+        self._clock_rows = []
         if self.rest_window_s is None:
             self.rest_window_s = self._schedule_rest(session.segments)
         self._inlet.open_stream(timeout=5.0)
         self._offsets.append(self._inlet.time_correction(timeout=2.0))
         self._thread = threading.Thread(target=self._pull, name="armweight-emg", daemon=True)
         self._thread.start()
+
+    def rows(self, rows) -> None:
+        """Keep each row's ``(host_time, t)``: the EMG's times are mapped through them."""
+        self._clock_rows.append(rows[:, [self._host_column, self._t_column]].copy())
 
     def poll(self) -> None:
         """Raise the pulling thread's error, if it had one (the session goes on without it)."""
@@ -294,7 +309,7 @@ class EmgCompanion(Companion):
                 samples, stamps = self._inlet.pull_chunk(timeout=0.05, max_samples=4096)
                 if time.monotonic() - last_clock >= CLOCK_EVERY_S:
                     last_clock = time.monotonic()
-                    with contextlib.suppress(pylsl.TimeoutError):
+                    with contextlib.suppress(pylsl.util.TimeoutError):
                         self._offsets.append(self._inlet.time_correction(timeout=0.5))
                 if stamps:
                     pending.append((np.asarray(samples, dtype=float), np.asarray(stamps)))
@@ -321,7 +336,8 @@ class EmgCompanion(Companion):
             steps = np.diff(np.concatenate([[self._last_stamp], stamps])) * self.rate_hz
         else:
             steps = np.diff(stamps) * self.rate_hz
-        late = steps > 1.5  # a sample interval of more than 1.5 nominal ones: samples missing
+        # A gap: an interval longer than the nominal one by more than GAP_S (samples missing).
+        late = steps > 1.0 + GAP_S * self.rate_hz
         self._gaps += int(late.sum())
         self._missing += int(np.round(steps[late] - 1.0).sum())
         self._last_stamp = float(stamps[-1])
@@ -396,6 +412,7 @@ class EmgCompanion(Companion):
             "units": self.units,
             "clock_offset_s": {"median": median, "spread": spread, "estimates": len(self._offsets)},
             "samples_received": self._received,
+            "samples_before_start": int(sum(int((t < 0.0).sum()) for t in self._times)),
             "gaps": self._gaps,
             "samples_missing": self._missing,
             "rest_window_s": None if self.rest_window_s is None else list(self.rest_window_s),
@@ -415,6 +432,22 @@ class EmgCompanion(Companion):
             entry["note"] = self._rest_note
         return entry
 
+    def _recording_t(self, host_time):
+        """host_time → the recording's ``t``, through its rows (slope 1 beyond them).
+
+        ``t`` counts periods; ``host_time`` is when the loop woke for each. They differ by the
+        wake-up latency, and by more where a device-clocked loop waited for late states.
+        """
+        if not self._clock_rows:
+            return host_time.copy()
+        clock = np.vstack(self._clock_rows)
+        xp, fp = clock[:, 0], clock[:, 1]
+        t = np.interp(host_time, xp, fp)
+        after, before = host_time > xp[-1], host_time < xp[0]
+        t[after] = host_time[after] - xp[-1] + fp[-1]
+        t[before] = host_time[before] - xp[0] + fp[0]
+        return t
+
     def _write(self):
         import pandas as pd
 
@@ -425,11 +458,13 @@ class EmgCompanion(Companion):
             write_recording,
         )
 
-        t = np.concatenate(self._times)
+        host_time = np.concatenate(self._times)
         values = np.vstack(self._values)
-        keep = t >= 0.0  # the recording starts at host_time 0
-        frame = pd.DataFrame({"t": t[keep]} | {f"emg_{m}": values[keep, k]
-                                               for k, m in enumerate(self.muscles)})  # fmt: skip
+        keep = host_time >= 0.0  # the recording starts at host_time 0 (the sidecar counts the rest)
+        host_time = host_time[keep]
+        frame = pd.DataFrame({"t": self._recording_t(host_time), "host_time": host_time}
+                             | {f"emg_{m}": values[keep, k]
+                                for k, m in enumerate(self.muscles)})  # fmt: skip
         out = self.session.out
         path = out.with_name(f"{out.stem}_emg{out.suffix}")
         recording = Recording(

@@ -127,7 +127,18 @@ def channel_meta(info) -> list:
 
 
 def unit_scale(unit) -> float:
-    """Volts per unit of an LSL channel's ``unit`` (None or empty: volts assumed)."""
+    """Volts per unit of an LSL channel's unit.
+
+    Parameters
+    ----------
+    unit : str or None
+        The channel's ``unit`` (:data:`UNIT_SCALE`'s names); None or empty: volts assumed.
+
+    Returns
+    -------
+    float
+        [V per unit].
+    """
     if unit is None or not str(unit).strip():
         return 1.0
     key = str(unit).strip().lower()
@@ -140,7 +151,18 @@ def unit_scale(unit) -> float:
 
 
 def median_spread(values) -> tuple:
-    """Median and spread (max − min) of a list of numbers [same unit]; NaN when empty."""
+    """Median and spread (max − min) of some numbers; NaN when there are none.
+
+    Parameters
+    ----------
+    values : array_like
+        [any unit].
+
+    Returns
+    -------
+    tuple of float
+        ``(median, spread)`` in the values' unit.
+    """
     values = np.asarray(values, dtype=float)
     if values.size == 0:
         return float("nan"), float("nan")
