@@ -162,3 +162,45 @@ def test_channels_map_by_label_or_by_the_map_and_unmapped_streams_are_refused():
     with pytest.raises(ArmweightError, match=r"maps to a muscle .*give --emg-map CH=MUSCLE"):
         EmgCompanion(other, timeout_s=2.0)
     del outlet, unlabelled
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (
+            ["--emg", "{name}", "--emg-timeout", "0.3"],
+            "no LSL stream named '{name}' found within 0.3 s",
+        ),
+        (["--emg-map", "0=biceps"], "--emg-map maps the channels of --emg: give --emg too"),
+        (["--emg", "{name}", "--emg-map", "x"], "--emg-map 'x': give CH=MUSCLE"),
+    ],
+)
+def test_session_run_refuses_a_missing_stream_or_a_bad_map_in_one_line(tmp_path, capsys, argv,
+                                                                        needle):  # fmt: skip
+    from armweight.cli import main
+
+    name = f"armweight-test-{np.random.default_rng().integers(1 << 40)}"
+    argv = [a.format(name=name) for a in argv]
+    out = tmp_path / "calib.parquet"
+    code = main(["session", "run", "v-calibration", "--device", "udp://127.0.0.1:9",
+                 "--subject", "P01", *argv, "--out", str(out)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and needle.format(name=name) in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []  # refused before the session: nothing written
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--plant", "armin", "--tense-at", "1"], "only the ABLE-like device (--plant able)"),
+        (["--no-user", "--emg"], "--emg and --tense-at need a user: drop --no-user"),
+        (["--tense-at", "1", "--tense-for", "0"], "--tense-for D > 0"),
+    ],
+)
+def test_device_serve_refuses_emg_and_tension_without_a_user_in_one_line(capsys, argv, needle):
+    from armweight.cli import main
+
+    assert main(["device", "serve", "--duration", "0.01", *argv]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err

@@ -314,3 +314,24 @@ def test_a_participant_who_does_not_relax_is_seen_not_relaxed_then_relaxed(tmp_p
         if relaxed_rows.sum() > 200:
             force = recording["F"].to_numpy()
             assert abs(force[tense_rows & (pose == k)].mean() - force[relaxed_rows].mean()) > 2.0
+
+
+@pytest.mark.slow
+def test_a_relaxed_participant_is_relaxed_through_v_calibration(tmp_path):
+    # V's whole calibration (20 holds of 5 s, 140 s), the participant relaxed throughout: the
+    # false-onset rate of Hodges & Bui's mean + 3 SD over 50 ms, counted at 100 Hz.
+    out = tmp_path / "calib.parquet"
+    with device() as (port, source_id):
+        done = subprocess.run(
+            [sys.executable, "-m", "armweight.cli", "session", "run", "v-calibration",
+             "--device", f"udp://127.0.0.1:{port}", "--subject", "P05", "--l-m", "0.16",
+             *map(str, _TOLERANT), "--emg", source_id, "--out", str(out)],
+            capture_output=True, text=True, check=False,
+        )  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+    entry = json.loads(out.with_suffix(".json").read_text())["companions"]["emg"]
+    counts = entry["verdicts_100hz"]
+    fraction = counts["relaxed"] / (counts["relaxed"] + counts["not_relaxed"])
+    print(f"relaxed at {fraction:.4f} of {counts['relaxed'] + counts['not_relaxed']} instants")
+    assert fraction > 0.98
+    assert counts["unknown"] < 400  # the first 3 s (the approach) and the ramp-out
