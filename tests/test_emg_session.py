@@ -23,7 +23,7 @@ import pandas as pd
 import pytest
 
 from armweight.io.protocol import Protocol
-from armweight.io.recording import RecordingMeta
+from armweight.io.recording import RecordingMeta, read_recording
 from armweight.session.companion import Companion
 from armweight.session.host import run_session, sagittal_device
 from armweight.session.schedule import CUES, Segment
@@ -70,22 +70,33 @@ def _inlet(source_id):
     return pylsl.StreamInlet(found[0])
 
 
-def test_the_virtual_device_streams_the_offline_synthesis_with_its_description():
+#: The tense participant's device: tense 3.5 s after the first enabled command, for 1.5 s.
+TENSE_AT_S, TENSE_FOR_S = 3.5, 1.5
+
+
+@pytest.fixture(scope="module")
+def tense_device():
+    """One device for the outlet's test and the tense participant's (its startup, once)."""
+    with device("--tense-at", TENSE_AT_S, "--tense-for", TENSE_FOR_S) as found:
+        yield found
+
+
+def test_the_virtual_device_streams_the_offline_synthesis_with_its_description(tense_device):
     import pylsl
 
     from armweight.session.lsl import channel_meta
     from armweight.sim.emg import MUSCLES, EmgSynthesizer
 
-    with device() as (port, source_id):
-        inlet = _inlet(source_id)
-        info = inlet.info(timeout=5.0)
-        inlet.open_stream(timeout=5.0)
-        samples, stamps = [], []
-        while sum(len(s) for s in samples) < 2000:  # 1 s of EMG
-            chunk, times = inlet.pull_chunk(timeout=1.0)
-            samples.append(np.asarray(chunk, dtype=np.float32).reshape(-1, 4))
-            stamps += times
-        now = pylsl.local_clock()
+    port, source_id = tense_device
+    inlet = _inlet(source_id)
+    info = inlet.info(timeout=5.0)
+    inlet.open_stream(timeout=5.0)
+    samples, stamps = [], []
+    while sum(len(s) for s in samples) < 2000:  # 1 s of EMG
+        chunk, times = inlet.pull_chunk(timeout=1.0)
+        samples.append(np.asarray(chunk, dtype=np.float32).reshape(-1, 4))
+        stamps += times
+    now = pylsl.local_clock()
     kind = (info.type(), info.nominal_srate(), info.channel_format())
     assert kind == ("EMG", 2000.0, pylsl.cf_float32)
     assert f"participant-{PARTICIPANT}" in info.name() and str(port) in info.source_id()
@@ -93,7 +104,9 @@ def test_the_virtual_device_streams_the_offline_synthesis_with_its_description()
     pulled = np.vstack(samples)
     # Nobody drives the device: the participant is relaxed, their drives zero. The offline
     # synthesis of zero drives (the device's seed 0) must contain the pulled samples, in order,
-    # none lost or repeated: found by the first one, then compared sample for sample.
+    # none lost or repeated: found by the first one, then compared sample for sample. (The
+    # carriers and the noise floor do not depend on the drives: a zero drive gives the same
+    # samples whatever the drives before.)
     t = np.arange(60_001) / 1000.0
     _, offline = EmgSynthesizer(t0=0.0, seed=0).push(t, 0 * t, 0 * t)
     offline = (offline * 1e6).astype(np.float32)
@@ -206,7 +219,9 @@ def test_the_companion_records_an_outlet_on_the_recordings_clock_and_judges_it(t
     sidecar = json.loads(result.path.with_suffix(".json").read_text())
     entry = sidecar["companions"]["emg"]
     assert "failed" not in entry, entry
-    data = pd.read_parquet(tmp_path / "rec_emg.parquet")
+    emg_file = read_recording(tmp_path / "rec_emg.parquet", required=("t",))  # the format
+    assert emg_file.emg_channels == ["emg_biceps", "emg_triceps_long"]
+    data = emg_file.data
     pushed = np.vstack(pusher.pushed).astype(np.float64) * 1e-6  # µV → V
     # Every pushed sample, in volts, in the mapped columns, nothing more.
     assert entry["samples_received"] == len(pushed) == len(data)
@@ -258,25 +273,25 @@ def _changes_to_states(changes, ticks):
     return np.where(index >= 0, states[np.maximum(index, 0)], "unknown")
 
 
-def test_a_participant_who_does_not_relax_is_seen_not_relaxed_then_relaxed(tmp_path):
-    # V's calibration, shortened: 3 s approach (the resting level), four holds of 1.5 s. The
-    # participant tenses 4.5 s after the first enabled command, for 2 s.
-    tense_at, tense_for = 4.5, 2.0
+def test_a_participant_who_does_not_relax_is_seen_not_relaxed_then_relaxed(tmp_path, tense_device):
+    # V's calibration, shortened: 3 s approach (the resting level), three holds of 1.5 s.
+    # The participant tenses 3.5 s after the first enabled command, for 1.5 s.
+    tense_at, tense_for = TENSE_AT_S, TENSE_FOR_S
     out = tmp_path / "calib.parquet"
-    with device("--tense-at", tense_at, "--tense-for", tense_for) as (port, source_id):
-        done = subprocess.run(
-            [sys.executable, "-m", "armweight.cli", "session", "run", "v-calibration",
-             "--device", f"udp://127.0.0.1:{port}", "--subject", "P05", "--l-m", "0.16",
-             "--set", "poses=4", "--set", "hold_s=1.5", "--set", "move_s=1",
-             *map(str, _TOLERANT), "--emg", source_id, "--out", str(out)],
-            capture_output=True, text=True, check=False,
-        )  # fmt: skip
+    port, source_id = tense_device
+    done = subprocess.run(
+        [sys.executable, "-m", "armweight.cli", "session", "run", "v-calibration",
+         "--device", f"udp://127.0.0.1:{port}", "--subject", "P05", "--l-m", "0.16",
+         "--set", "poses=3", "--set", "hold_s=1.5", "--set", "move_s=0.5",
+         *map(str, _TOLERANT), "--emg", source_id, "--out", str(out)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
     assert done.stderr == ""  # liblsl is quiet
     assert "EMG: LSL stream armweight-able-participant-5-emg (2000 Hz), channels 0=" in done.stdout
     recording = pd.read_parquet(out)
     entry = json.loads(out.with_suffix(".json").read_text())["companions"]["emg"]
-    emg = pd.read_parquet(tmp_path / "calib_emg.parquet")
+    emg = read_recording(tmp_path / "calib_emg.parquet", required=("t",)).data
     assert entry["file"] == "calib_emg.parquet"
     assert len(emg) == entry["samples_received"] - entry["samples_before_start"]
     assert emg["t"].iloc[0] >= 0.0 and emg["t"].iloc[-1] <= recording["host_time"].iloc[-1] + 0.5

@@ -66,6 +66,9 @@ CLOCK_EVERY_S = 1.0
 #: is a gap [s]: an app that stamps its chunks when it pushes them jitters by a few ms, a lost
 #: packet of a wireless sensor is longer (a choice).
 GAP_S = 0.02
+#: The written ``t``'s median rate differs from the nominal one by more than this fraction:
+#: the file's rate is the measured one, with a note (a choice; the reader refuses 5 %).
+RATE_NOTE = 0.01
 #: Verdict changes kept for the sidecar (the counts cover all).
 MAX_CHANGES = 2000
 
@@ -253,7 +256,9 @@ class EmgCompanion(Companion):
         self._inlet.close_stream()
         entry = self._entry()
         if self.write and self._times:
-            entry["file"] = self._write().name
+            path, notes = self._write()
+            entry["file"] = path.name
+            entry.update(notes)
         return entry
 
     # -- the relax side's and the live view's interface ---------------------------------------
@@ -344,7 +349,7 @@ class EmgCompanion(Companion):
         offset = float(np.median(self._offsets))
         t = stamps + offset - start
         volts = samples[:, self.channels] * self._scale
-        self._times.append(t)
+        self._times.append(stamps)  # LSL's; mapped with the final offset when written
         self._values.append(volts.astype(np.float64))
         envelope = self._envelope.push(volts)
         means, self._history = moving_mean(self._history, envelope, self._window)
@@ -412,7 +417,7 @@ class EmgCompanion(Companion):
             "units": self.units,
             "clock_offset_s": {"median": median, "spread": spread, "estimates": len(self._offsets)},
             "samples_received": self._received,
-            "samples_before_start": int(sum(int((t < 0.0).sum()) for t in self._times)),
+            "samples_before_start": int((self._host_times() < 0.0).sum()) if self._times else 0,
             "gaps": self._gaps,
             "samples_missing": self._missing,
             "rest_window_s": None if self.rest_window_s is None else list(self.rest_window_s),
@@ -458,21 +463,42 @@ class EmgCompanion(Companion):
             write_recording,
         )
 
-        host_time = np.concatenate(self._times)
+        host_time = self._host_times()
         values = np.vstack(self._values)
-        keep = host_time >= 0.0  # the recording starts at host_time 0 (the sidecar counts the rest)
+        # The recording starts at host_time 0 (the sidecar counts the samples before); a
+        # sample stamped no later than the one before it is dropped and counted.
+        keep = host_time >= 0.0
+        later = np.concatenate([[True], np.diff(host_time) > 0.0])
+        notes = {"samples_out_of_order": int((keep & ~later).sum())}
+        keep &= later
         host_time = host_time[keep]
-        frame = pd.DataFrame({"t": self._recording_t(host_time), "host_time": host_time}
+        t = self._recording_t(host_time)
+        rate = self.rate_hz
+        if t.size > 1:
+            measured = 1.0 / float(np.median(np.diff(t)))
+            if abs(measured - rate) > RATE_NOTE * rate:
+                notes["t_rate_note"] = (
+                    f"t's median rate {measured:.1f} Hz differs from the stream's nominal "
+                    f"{rate:g} Hz: the loop fell behind real time (host_time ran ahead of t); "
+                    "the file's sample_rate_hz is the measured one"
+                )
+                rate = measured
+        frame = pd.DataFrame({"t": t, "host_time": host_time}
                              | {f"emg_{m}": values[keep, k]
                                 for k, m in enumerate(self.muscles)})  # fmt: skip
         out = self.session.out
         path = out.with_name(f"{out.stem}_emg{out.suffix}")
         recording = Recording(
             data=validate_recording(frame, required=("t",)),
-            meta=RecordingMeta(sample_rate_hz=self.rate_hz,
+            meta=RecordingMeta(sample_rate_hz=rate,
                                device=f"LSL stream {self.info.name()} ({self.info.source_id()})",
                                notes="EMG over Lab Streaming Layer, t on the recording's clock "
                                "(host_time)"),
         )  # fmt: skip
         write_recording(recording, path)
-        return path
+        return path, notes
+
+    def _host_times(self):
+        """Every sample's host_time, through the median of the clock offsets [s]."""
+        offset = float(np.median(self._offsets))
+        return np.concatenate(self._times) + offset - self._host.start_monotonic_s
