@@ -204,3 +204,10 @@ def test_device_serve_refuses_emg_and_tension_without_a_user_in_one_line(capsys,
     assert main(["device", "serve", "--duration", "0.01", *argv]) == 2
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
+
+
+def test_drives_pushed_out_of_time_order_are_refused_in_one_line():
+    synth = EmgSynthesizer(t0=0.0)
+    synth.push([0.0, 0.001], [0.0, 0.0], [0.0, 0.0])
+    with pytest.raises(ArmweightError, match="push them in time order"):
+        synth.push([0.001, 0.002], [0.0, 0.0], [0.0, 0.0])

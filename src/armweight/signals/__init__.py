@@ -21,6 +21,12 @@ agonist_burst         -- the same over each movement's acceleration phase, agoni
 remove_outliers       -- the 3-SD rule, with the number of rows removed
 FLEXORS, EXTENSORS, GROUPS -- V's muscle groups
 
+EMG, live: V's pipeline run causally (:mod:`armweight.signals.live_emg`)
+---------------------------------------------------------------------
+LiveEnvelope          -- band-pass, rectify, 10 Hz low-pass, chunk by chunk, filter state carried
+RestingLevel          -- a resting envelope's mean and SD; relaxed: 50 ms mean ≤ mean + 3 SD
+                         (Hodges & Bui 1996)
+
 EMG, J "EMG signal processing"
 ------------------------------
 linear_envelope       -- smooth rectified EMG (SRE): band-pass, rectify, low-pass

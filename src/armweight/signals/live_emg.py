@@ -71,7 +71,7 @@ class LiveEnvelope:
 
     def __init__(self, channels, *, rate_hz):
         rate_hz = float(rate_hz)
-        if not (np.isfinite(rate_hz) and rate_hz > 2.0 * V_BAND_HZ[0] / 0.45):
+        if not (np.isfinite(rate_hz) and rate_hz >= 100.0):
             raise ArmweightError(
                 f"an EMG envelope at {rate_hz:g} Hz: give a stream of at least 100 Hz"
             )

@@ -137,7 +137,13 @@ class EmgSynthesizer:
         values : numpy.ndarray, shape (k, 4)
             Their EMG [V], one column per muscle of :attr:`muscles`.
         """
-        t = np.concatenate([self._tail[0], np.asarray(t, dtype=float)])
+        new = np.asarray(t, dtype=float)
+        if new.size and self._tail[0].size and not new[0] > self._tail[0][-1]:
+            raise ArmweightError(
+                f"EMG synthesis: drives at t = {new[0]:g} s come after those up to "
+                f"{self._tail[0][-1]:g} s; push them in time order"
+            )
+        t = np.concatenate([self._tail[0], new])
         flexor = np.concatenate([self._tail[1], np.asarray(flexor_drive, dtype=float)])
         extensor = np.concatenate([self._tail[2], np.asarray(extensor_drive, dtype=float)])
         if t.size == 0:
