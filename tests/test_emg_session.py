@@ -274,7 +274,7 @@ def _changes_to_states(changes, ticks):
 
 
 def test_a_participant_who_does_not_relax_is_seen_not_relaxed_then_relaxed(tmp_path, tense_device):
-    # V's calibration, shortened: 3 s approach (the resting level), three holds of 1.5 s.
+    # V's calibration, shortened: 3 s approach (the resting level), four holds of 1.5 s (its least).
     # The participant tenses 3.5 s after the first enabled command, for 1.5 s.
     tense_at, tense_for = TENSE_AT_S, TENSE_FOR_S
     out = tmp_path / "calib.parquet"
@@ -282,7 +282,7 @@ def test_a_participant_who_does_not_relax_is_seen_not_relaxed_then_relaxed(tmp_p
     done = subprocess.run(
         [sys.executable, "-m", "armweight.cli", "session", "run", "v-calibration",
          "--device", f"udp://127.0.0.1:{port}", "--subject", "P05", "--l-m", "0.16",
-         "--set", "poses=3", "--set", "hold_s=1.5", "--set", "move_s=0.5",
+         "--set", "poses=4", "--set", "hold_s=1.5", "--set", "move_s=0.5",
          *map(str, _TOLERANT), "--emg", source_id, "--out", str(out)],
         capture_output=True, text=True, check=False,
     )  # fmt: skip
@@ -318,17 +318,25 @@ def test_a_participant_who_does_not_relax_is_seen_not_relaxed_then_relaxed(tmp_p
     print(f"relaxed fraction outside the tension: {fraction:.3f}; onset after "
           f"{went_false[0] - begin:.3f} s, release after {back[0] - end:.3f} s")  # fmt: skip
     assert fraction > 0.95
-    # The cuff shows it too: the force departs from the relaxed one at the same hold.
+    # The cuff shows it too: within the hold during which the tension starts (pose 0, from
+    # 3 s), the force departs from its relaxed value before the tension.
     pose = recording["pose"].to_numpy()
     host_time = recording["host_time"].to_numpy()
-    tense_rows = (host_time > begin + 0.3) & (host_time < end) & (pose >= 0)
-    held = np.unique(pose[tense_rows])
-    assert held.size >= 1
-    for k in held:
-        relaxed_rows = (pose == k) & ~((host_time > begin - 0.3) & (host_time < end + 0.5))
-        if relaxed_rows.sum() > 200:
-            force = recording["F"].to_numpy()
-            assert abs(force[tense_rows & (pose == k)].mean() - force[relaxed_rows].mean()) > 2.0
+    force = recording["F"].to_numpy()
+    held = pose[np.argmin(np.abs(host_time - (begin + 0.3)))]
+    assert held >= 0
+    before = (pose == held) & (host_time > 3.1) & (host_time < begin - 0.05)
+    during = (pose == held) & (host_time > begin + 0.3) & (host_time < end)
+    assert before.sum() >= 100 and during.sum() >= 100
+    change = force[during].mean() - force[before].mean()
+    print(f"cuff force {force[before].mean():.2f} N relaxed, {force[during].mean():.2f} N tense")
+    assert abs(change) > 2.0
+    # The control: the last hold, relaxed throughout, changes by far less between its halves.
+    last = (pose == pose.max()) & (host_time > end + 0.5)
+    first_half = last & (host_time < np.median(host_time[last]))
+    control = force[first_half].mean() - force[last & ~first_half].mean()
+    print(f"the last relaxed hold's halves differ by {control:.2f} N")
+    assert last.sum() >= 500 and abs(control) < 0.5 * abs(change)
 
 
 @pytest.mark.slow

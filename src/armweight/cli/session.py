@@ -18,6 +18,8 @@ example:
       --out calib_P03.parquet
   armweight session run v-block --device udp://127.0.0.1:47000 --law bc \
       --params p03.json --robot robot.json --out block_P03_bc.parquet
+  armweight session run v-calibration --device udp://127.0.0.1:47000 --l-m 0.1613 \
+      --subject P03 --emg --out calib_P03.parquet   # with the only LSL stream of type EMG
 """
 
 import argparse
