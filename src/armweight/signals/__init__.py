@@ -26,6 +26,12 @@ Both pipelines on one recording (:mod:`armweight.signals.emg_pipelines`, ``armwe
 emg_pipelines         -- V's normalised envelope and J's SRE per muscle, with a summary table
 EmgPipelines          -- what it returns
 
+EMG, live: V's pipeline run causally (:mod:`armweight.signals.live_emg`)
+---------------------------------------------------------------------
+LiveEnvelope          -- band-pass, rectify, 10 Hz low-pass, chunk by chunk, filter state carried
+RestingLevel          -- a resting envelope's mean and SD; relaxed: 50 ms mean ≤ mean + 3 SD
+                         (Hodges & Bui 1996)
+
 EMG, J "EMG signal processing"
 ------------------------------
 linear_envelope       -- smooth rectified EMG (SRE): band-pass, rectify, low-pass
