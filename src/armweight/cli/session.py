@@ -343,7 +343,8 @@ def _run_run(args) -> int:
 
 
 def _emg_companion(args) -> list:
-    """The EMG companion of ``--emg`` (found and mapped before the session starts), or none."""
+    """The EMG companion of ``--emg`` (found and mapped before the session starts) and the
+    relaxation gate it feeds (the protocol's checked holds, docs/session.md), or none."""
     if args.emg is None:
         if args.emg_map:
             from armweight.errors import ArmweightError
@@ -356,7 +357,9 @@ def _emg_companion(args) -> list:
                        timeout_s=args.emg_timeout)  # fmt: skip
     mapped = ", ".join(f"{c}={m}" for c, m in zip(emg.channels, emg.muscles, strict=True))
     print(f"EMG: LSL stream {emg.info.name()} ({emg.rate_hz:g} Hz), channels {mapped}")
-    return [emg]
+    from armweight.session.relaxation import RelaxationGate
+
+    return [emg, RelaxationGate(emg)]
 
 
 def _position_mode(robot):
