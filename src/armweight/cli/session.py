@@ -10,6 +10,7 @@ subcommands:
   list     the shipped protocols: device, recording they produce, duration, source
   run      a protocol on a device (udp://HOST:PORT, or a driver library), recorded
   recover  the recording of a session whose host died, from its journal
+  layout   the Foxglove layout of a session's live view and MCAP channels
 
 example:
   armweight device serve --participant 3 --port 47000 &
@@ -18,6 +19,8 @@ example:
       --out calib_P03.parquet
   armweight session run v-block --device udp://127.0.0.1:47000 --law bc \
       --params p03.json --robot robot.json --out block_P03_bc.parquet
+  armweight session run v-calibration --device udp://127.0.0.1:47000 --l-m 0.1613 \
+      --out calib_P03.parquet --live 8765 --mcap calib_P03.mcap
 """
 
 import argparse
@@ -47,7 +50,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         dest="session_command", metavar="SUBCOMMAND", required=True, parser_class=type(parser)
     )
     # One function per subcommand: it registers its parser and sets its ``run``.
-    for register in (_add_list, _add_run, _add_recover):
+    from armweight.cli.session_live import add_layout
+
+    for register in (_add_list, _add_run, _add_recover, add_layout):
         register(commands)
     return parser
 
@@ -68,7 +73,9 @@ def run(args) -> int:
     """
     from armweight.errors import ArmweightError
 
-    raise ArmweightError("give a subcommand: list, run or recover (see armweight session -h)")
+    raise ArmweightError(
+        "give a subcommand: list, run, recover or layout (see armweight session -h)"
+    )
 
 
 def _add_list(commands) -> None:
@@ -195,6 +202,9 @@ def _add_run(commands) -> None:
         default=80,
         help="SCHED_FIFO priority of the loop (0: do not ask; default 80)",
     )
+    from armweight.cli.session_live import add_live_options
+
+    add_live_options(parser)
     parser.set_defaults(run=_run_run)
 
 
@@ -272,6 +282,9 @@ def _run_run(args) -> int:
         subject=args.subject,
         notes=f"session {protocol.name} ({protocol.description})",
     )
+    from armweight.cli.session_live import live_companions
+
+    companions = live_companions(args, out)
     total = sum(s.duration_s for s in segments)
     print(f"session {protocol.name}: {len(segments)} segments, {total:.1f} s, on {args.device}")
     result = run_session(
@@ -290,6 +303,7 @@ def _run_run(args) -> int:
         ramp_out_s=args.ramp_out,
         priority=args.priority,
         progress=_every(5.0, print_progress),
+        companions=companions,
     )
     for note in result.notes:
         print(f"note: {note}")

@@ -10,6 +10,10 @@ RecordingNote           -- the warning that says how an unusual CSV (``;``, deci
 sidecar_path            -- the sidecar of a recording: the same stem with ``.json``
 SAGITTAL_COLUMNS        -- the columns of a sagittal recording
 
+Session MCAP files (:mod:`armweight.io.mcap`)
+---------------------------------------------
+read_mcap               -- a session's MCAP file (``session run --mcap``) as its recording
+
 Parameter files (:mod:`armweight.io.params`, :mod:`armweight.io.sagittal_params`)
 ---------------------------------------------------------------------------------
 read_params, write_params -- JSON with ``schema_version``, ``kind``, SI units and provenance
@@ -28,6 +32,7 @@ Every reader validates and raises :class:`armweight.RecordingError` or
 """
 
 from armweight.io.atomic import atomic_path, file_sha256, write_json_atomic, write_text_atomic
+from armweight.io.mcap import read_mcap
 from armweight.io.params import SCHEMA_VERSION, provenance, read_params, write_params
 from armweight.io.protocol import (
     HUMAN_TORQUE_COLUMNS,
@@ -60,6 +65,7 @@ __all__ = [
     "atomic_path",
     "file_sha256",
     "provenance",
+    "read_mcap",
     "read_params",
     "read_recording",
     "sagittal_weight_params",

@@ -484,6 +484,8 @@ def read_recording(path, *, required=SAGITTAL_COLUMNS) -> Recording:
     ----------
     path : str or os.PathLike
         A ``.csv``, ``.parquet`` or ``.pq`` file; its sidecar is ``<stem>.json`` if present.
+        A session's ``.mcap`` file (``session run --mcap``) is read by
+        :func:`armweight.io.mcap.read_mcap`, its sidecar from its metadata.
     required : sequence of str, optional
         Columns that must be present (the sagittal set ``t, q, F`` by default).
 
@@ -497,6 +499,10 @@ def read_recording(path, *, required=SAGITTAL_COLUMNS) -> Recording:
         With the file name, what is wrong and how to fix it (see :func:`validate_recording`).
     """
     path = Path(path)
+    if path.suffix.lower() == ".mcap":
+        from armweight.io.mcap import read_mcap
+
+        return read_mcap(path, required=required)
     table = _read_table(path)
     meta = _read_meta(path)
     data = validate_recording(table, required=required, name=path.name, meta=meta)

@@ -40,6 +40,8 @@ class SessionContext:
         The :class:`~armweight.session.host.DeviceSpec`.
     protocol_name : str
     law_name : str or None
+    meta : armweight.io.recording.RecordingMeta or None
+        The recording's sidecar as the session starts (without its ``session_result``).
     """
 
     host: object
@@ -51,6 +53,7 @@ class SessionContext:
     device: object
     protocol_name: str
     law_name: str | None = None
+    meta: object = None
     index: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self):

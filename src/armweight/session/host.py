@@ -422,7 +422,7 @@ def run_session(
     context = SessionContext(
         host=host, columns=tuple(columns), rate_hz=rate, phases=tuple(phases),
         segments=tuple(segments), out=Path(out), device=device, protocol_name=protocol_name,
-        law_name=law_name,
+        law_name=law_name, meta=meta,
     )  # fmt: skip
     beside = run_companions(companions, context)
     try:

@@ -1,0 +1,112 @@
+"""``armweight session run --live/--mcap`` and ``armweight session layout``: the live view.
+
+The options and the companions they start (:mod:`armweight.session.live`), kept apart from
+``session.py`` so that the session command stays one file per concern (docs/session.md,
+"Watching a session live: Foxglove, MCAP").
+"""
+
+import argparse
+
+__all__ = ["add_layout", "add_live_options", "live_companions"]
+
+#: Foxglove's own default port for its WebSocket connection.
+_FOXGLOVE_PORT = 8765
+
+
+def add_live_options(parser) -> None:
+    """Add ``--live [PORT]``, ``--live-host``, ``--mcap FILE`` and ``--mcap-rate`` to ``run``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The ``session run`` parser.
+    """
+    from armweight.session.live import LIVE_RATE_HZ
+
+    parser.add_argument(
+        "--live",
+        nargs="?",
+        type=int,
+        const=_FOXGLOVE_PORT,
+        default=None,
+        metavar="PORT",
+        help=f"serve the session to Foxglove over WebSocket on PORT (default {_FOXGLOVE_PORT}, "
+        f"0: a free one), decimated to {LIVE_RATE_HZ:g} Hz (window means)",
+    )
+    parser.add_argument(
+        "--live-host",
+        default="127.0.0.1",
+        metavar="ADDR",
+        help="the address the live view binds (default 127.0.0.1; 0.0.0.0: the network)",
+    )
+    parser.add_argument(
+        "--mcap",
+        default=None,
+        metavar="FILE",
+        help="also write the session's channels to FILE.mcap (every row by default), which "
+        "`armweight analyze` reads as the recording",
+    )
+    parser.add_argument(
+        "--mcap-rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="decimate the MCAP to at least HZ (≥ 50; default: every row, the loop's rate)",
+    )
+
+
+def live_companions(args, out) -> list:
+    """The companions ``--live`` and ``--mcap`` ask for, checked before the session starts.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``session run``'s arguments.
+    out : pathlib.Path
+        The recording: the MCAP must not replace it.
+
+    Returns
+    -------
+    list of Companion
+    """
+    from armweight.cli._common import check_output_path
+    from armweight.session.live import LiveView, McapLog
+
+    companions = []
+    if args.live is not None:
+        companions.append(LiveView(port=args.live, host=args.live_host, announce=print))
+    if args.mcap is not None:
+        path = check_output_path(args.mcap, suffixes={".mcap"}, protect=[out])
+        companions.append(McapLog(path, rate_hz=args.mcap_rate))
+    elif args.mcap_rate is not None:
+        from armweight.errors import ArmweightError
+
+        raise ArmweightError("--mcap-rate needs --mcap FILE")
+    return companions
+
+
+def add_layout(commands) -> None:
+    """Register ``armweight session layout``."""
+    parser = commands.add_parser(
+        "layout",
+        help="the Foxglove layout of the live view and MCAP channels",
+        description="Write the shipped Foxglove layout (plots of q and dq, force and target, "
+        "torques, EMG envelopes; phase, pose and mode as state transitions; the phase as a "
+        "raw message) to FILE, for Foxglove's Layouts > Import from file. Without --out, "
+        "print where it is.\n\nexample:\n  armweight session layout --out armweight-layout.json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--out", default=None, metavar="FILE", help="where to write it (.json)")
+    parser.set_defaults(run=_run_layout)
+
+
+def _run_layout(args) -> int:
+    from armweight.cli._common import check_output_path
+    from armweight.session.live import layout_path, write_layout
+
+    if args.out is None:
+        print(layout_path())
+        return 0
+    out = write_layout(check_output_path(args.out, suffixes={".json"}))
+    print(f"wrote {out}")
+    return 0
