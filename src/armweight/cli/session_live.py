@@ -86,7 +86,13 @@ def live_companions(args, out) -> list:
 
 
 def add_layout(commands) -> None:
-    """Register ``armweight session layout``."""
+    """Register ``armweight session layout``.
+
+    Parameters
+    ----------
+    commands : argparse._SubParsersAction
+        The ``session`` parser's subcommands.
+    """
     parser = commands.add_parser(
         "layout",
         help="the Foxglove layout of the live view and MCAP channels",

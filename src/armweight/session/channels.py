@@ -168,7 +168,17 @@ def session_topics(columns, *, joint_names=(), force_names=()) -> list:
 
 
 def emg_schema(muscles) -> dict:
-    """The JSON schema of ``/emg/envelope``: ``t`` [s], ``n`` and one field per muscle [V]."""
+    """The JSON schema of ``/emg/envelope``: ``t`` [s], ``n`` and one field per muscle [V].
+
+    Parameters
+    ----------
+    muscles : sequence of str
+        The muscles, as the EMG source names them (``biceps``...).
+
+    Returns
+    -------
+    dict
+    """
     properties = {"t": {"type": "number", "description": "the recording's clock [s]"},
                   "n": {"type": "integer", "description": "envelope samples averaged"}}  # fmt: skip
     properties |= {m: {"type": "number", "description": "envelope [V]"} for m in muscles}
@@ -213,6 +223,17 @@ def log_time_ns(epoch_ns: int, t) -> np.ndarray:
     ``epoch_ns + round(t · 10⁹)``: ``epoch_ns`` is the loop's start on the wall clock (the
     MCAP's metadata keeps it as ``start_unix_ns``), so that Foxglove shows the session's date
     and ``(log_time − start_unix_ns) / 10⁹`` gives ``t`` back to the nanosecond.
+
+    Parameters
+    ----------
+    epoch_ns : int
+        The loop's start [ns since the Unix epoch].
+    t : float or array_like
+        The recording's clock [s].
+
+    Returns
+    -------
+    numpy.ndarray of int64
     """
     return int(epoch_ns) + np.rint(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
 

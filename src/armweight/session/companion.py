@@ -42,6 +42,8 @@ class SessionContext:
     law_name : str or None
     meta : armweight.io.recording.RecordingMeta or None
         The recording's sidecar as the session starts (without its ``session_result``).
+    index : dict
+        Column name → its position in a row (derived from ``columns``).
     """
 
     host: object

@@ -73,7 +73,17 @@ def layout_path() -> Path:
 
 
 def write_layout(out) -> Path:
-    """Copy the shipped layout to ``out`` (atomically), for Foxglove's *Import from file*."""
+    """Copy the shipped layout to ``out`` (atomically), for Foxglove's *Import from file*.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The ``.json`` file to write.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     out = Path(out)
     with atomic_path(out) as tmp:
         tmp.write_bytes(layout_path().read_bytes())
