@@ -15,6 +15,7 @@ in-process, adds an EMG envelope source of known values and a decimated MCAP.
 import json
 import math
 import re
+import shutil
 import socket
 import struct
 import subprocess
@@ -22,6 +23,7 @@ import sys
 import threading
 import time
 from importlib.resources import files
+from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
@@ -98,7 +100,8 @@ class FoxgloveClient(threading.Thread):
 
     def _run(self):
         uri = f"ws://127.0.0.1:{self.port}"
-        with connect(uri, subprotocols=OFFERED, max_queue=4, open_timeout=10) as ws:
+        with connect(uri, subprotocols=OFFERED, max_queue=4, open_timeout=10,
+                     ping_interval=None) as ws:  # fmt: skip
             self.connection = ws
             assert ws.subprotocol == SUBPROTOCOL
             while True:
@@ -508,3 +511,100 @@ def test_a_port_in_use_is_refused_in_one_line(tmp_path):
                                  device=sagittal_device(), protocol_name="p")  # fmt: skip
         with pytest.raises(Exception, match="give another --live PORT"):
             view.start(context)
+
+
+class _Host:
+    """What the live view reads of a host: the loop's start on CLOCK_MONOTONIC [s]."""
+
+    start_monotonic_s = time.monotonic()
+
+
+def test_a_client_that_stopped_reading_cannot_hold_the_end_of_a_session(tmp_path):
+    """foxglove-sdk's stop waits for a client whose socket is full as long as that client
+    lives; the live view gives it 2 s, then lets the session end (and says so)."""
+    from armweight.session.companion import SessionContext
+
+    columns = ("t", "host_time", "q", "dq", "F", "tau_cmd", "F_target", "phase", "pose")
+    context = SessionContext(host=_Host(), columns=columns, rate_hz=1000.0, phases=("hold",),
+                             segments=(), out=tmp_path / "x.parquet", device=sagittal_device(),
+                             protocol_name="test")  # fmt: skip
+    view = LiveView(port=0, rate_hz=1000.0)  # every row: 7 messages a row
+    view.start(context)
+    silent = FoxgloveClient(view.port, read=False)
+    silent.start()
+    assert silent.subscribed.wait(10)
+    rows = np.zeros((5000, len(columns)))
+    rows[:, 1] = np.arange(5000) / 1000.0
+    # 40 000 rows, 280 000 messages of ~80 bytes: more than the sockets' buffers hold.
+    for k in range(8):
+        rows[:, 0] = (np.arange(5000) + 5000 * k) / 1000.0
+        view.rows(rows)
+    began = time.monotonic()
+    entries = view.stop("completed")
+    took = time.monotonic() - began
+    silent.closed.set()
+    silent.join(timeout=30)
+    print(f"\nstop with a client that stopped reading: {took:.2f} s, {entries}")
+    assert entries["server_stopped"] is False
+    assert took < 10.0  # the 0.5 s linger and the 2 s wait, on a loaded machine
+    assert entries["messages"]["/q"] == 40000
+
+
+def _docs_section_blocks(kind):
+    """The ``kind`` code blocks of docs/session.md's section on the live view."""
+    text = (Path(__file__).parents[1] / "docs" / "session.md").read_text(encoding="utf-8")
+    start = text.index("## Watching a session live: Foxglove, MCAP")
+    section = text[start : text.index("\n## ", start + 1)]
+    return re.findall(rf"```{kind}\n(.*?)```", section, flags=re.S)
+
+
+def test_the_docs_examples_run(cli_session, tmp_path, monkeypatch, capsys):
+    """docs/session.md, "Watching a session live": its Python runs on this session's MCAP, and
+    its shell example names the options session run has."""
+    shutil.copy(cli_session["mcap"], tmp_path / "calib_P03.mcap")
+    monkeypatch.chdir(tmp_path)
+    blocks = _docs_section_blocks("python")
+    assert len(blocks) == 2
+    for block in blocks:
+        exec(compile(block, "docs/session.md", "exec"), {})
+    printed = capsys.readouterr().out.split()
+    assert printed == ["1000.0", "P03", str(len(cli_session["recording"].data))]
+    shell = _docs_section_blocks("sh")[0]
+    for option in ("--live", "--mcap", "session layout --out", "analyze calib_P03.mcap"):
+        assert option in shell
+    help_text = subprocess.run([sys.executable, "-m", "armweight.cli", "session", "run", "-h"],
+                               capture_output=True, text=True, check=True).stdout  # fmt: skip
+    assert "--live [PORT]" in help_text and "--mcap FILE" in help_text
+
+
+@pytest.mark.slow
+def test_v_whole_calibration_with_a_silent_client(tmp_path):
+    """V's whole calibration (20 holds of 5 s, 140 s) served live to a client that never reads,
+    and kept as MCAP: the loop keeps its figures, the MCAP is the recording."""
+    out, mcap = tmp_path / "calib.parquet", tmp_path / "calib.mcap"
+    with virtual_device() as (port, _, _device):
+        command = [sys.executable, "-m", "armweight.cli", "session", "run", "v-calibration",
+                   "--device", f"udp://127.0.0.1:{port}", "--subject", "P03", "--l-m", "0.1613",
+                   *TOLERANT, "--out", str(out), "--live", "0", "--mcap", str(mcap)]  # fmt: skip
+        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                   text=True)  # fmt: skip
+        for line in process.stdout:
+            found = re.search(r"live: ws://127\.0\.0\.1:(\d+)", line)
+            if found:
+                break
+        silent = FoxgloveClient(int(found.group(1)), read=False)
+        silent.start()
+        assert silent.subscribed.wait(10)
+        _rest, err = process.communicate(timeout=400)
+        silent.closed.set()
+        silent.join(timeout=10)
+    assert process.returncode == 0, err
+    recording = read_recording(out)
+    result = recording.meta.extra["session_result"]
+    period = result["timing"]["period"]
+    overruns = result["counters"]["overruns"]
+    print(f"\n140 s with a silent client: p50 {period['p50_s'] * 1e3:.3f} ms, p99.9 "
+          f"{period['p999_s'] * 1e3:.3f} ms, {overruns} overruns")  # fmt: skip
+    assert result["counters"]["ring_overflows"] == 0
+    assert 0.9e-3 <= period["p50_s"] <= 1.1e-3
+    pd.testing.assert_frame_equal(read_recording(mcap).data, recording.data)

@@ -8,6 +8,7 @@ emg_dynamic (V Figs 10-11); sensitivity (J); holding_torques, mei (J Figs 4-5); 
 workspace_outlines (J Table 4, Fig. 7); stats_tracking and stats_mei with 3 subjects or more;
 and analysis.json (inputs and their SHA-256, version, date, notes). A block's or an efficacy
 recording's EMG companion is found from its sidecar (`emg_file`); list only the recordings.
+A session's MCAP file (`session run --mcap`) is read as the recording it was logged from.
 Columns are in docs/formats.md ("Analysis tables"); `armweight report DIR` draws them.
 
 example:
@@ -43,7 +44,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "recordings",
         nargs="+",
         metavar="RECORDING",
-        help="recordings (.csv or .parquet) with their JSON sidecars",
+        help="recordings (.csv or .parquet) with their JSON sidecars, or a session's .mcap "
+        "(session run --mcap)",
     )
     parser.add_argument(
         "--out",

@@ -55,7 +55,7 @@ def add_live_options(parser) -> None:
     )
 
 
-def live_companions(args, out) -> list:
+def live_companions(args, out, *, emg=None) -> list:
     """The companions ``--live`` and ``--mcap`` ask for, checked before the session starts.
 
     Parameters
@@ -64,20 +64,27 @@ def live_companions(args, out) -> list:
         ``session run``'s arguments.
     out : pathlib.Path
         The recording: the MCAP must not replace it.
+    emg : object, optional
+        The session's EMG source (``drain_envelopes()``, the EMG companion): its envelopes go
+        to ``/emg/envelope`` of both, through one :class:`~armweight.session.live.EnvelopeTee`.
 
     Returns
     -------
     list of Companion
     """
     from armweight.cli._common import check_output_path
-    from armweight.session.live import LiveView, McapLog
+    from armweight.session.live import EnvelopeTee, LiveView, McapLog
 
+    tee = EnvelopeTee(emg) if emg is not None else None
+    branch = tee.branch if tee is not None else lambda: None
     companions = []
     if args.live is not None:
-        companions.append(LiveView(port=args.live, host=args.live_host, announce=print))
+        companions.append(
+            LiveView(port=args.live, host=args.live_host, emg=branch(), announce=print)
+        )
     if args.mcap is not None:
         path = check_output_path(args.mcap, suffixes={".mcap"}, protect=[out])
-        companions.append(McapLog(path, rate_hz=args.mcap_rate))
+        companions.append(McapLog(path, rate_hz=args.mcap_rate, emg=branch()))
     elif args.mcap_rate is not None:
         from armweight.errors import ArmweightError
 

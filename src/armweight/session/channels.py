@@ -295,6 +295,12 @@ def _json_value(value: float, integer: bool):
     return float(value) if np.isfinite(value) else None
 
 
+def _phase_slot(value, count) -> int:
+    """The index into the phase names of a phase code (``count``, the "" slot, when none)."""
+    k = int(value)
+    return k if 0 <= k < count else count
+
+
 def message_payloads(topic: Topic, values: np.ndarray, counts, *, t_index: int, phases=()):
     """The JSON payloads (bytes) of one topic for reduced rows ``values``.
 
@@ -314,15 +320,29 @@ def message_payloads(topic: Topic, values: np.ndarray, counts, *, t_index: int, 
     -------
     list of bytes
     """
+    # One %-template per topic: a row's text is ``template % values`` (a float's %r is its
+    # shortest round-trip repr, as json.dumps writes it); a row with a NaN goes through
+    # json.dumps, which writes it as null.
     integer = [c in _INTEGER for c in topic.columns]
+    fields = [f"{json.dumps(c)}: " + ("%d" if i else "%r") for c, i in zip(topic.columns, integer,
+                                                                         strict=True)]  # fmt: skip
     phase_at = topic.columns.index("phase") if "phase" in topic.columns else None
+    tail = ', "phase_name": %s' if phase_at is not None else ""
+    template = '{"t": %r, "n": %d, ' + ", ".join(fields) + tail + "}"
+    names = [json.dumps(name) for name in phases] + [json.dumps("")]  # −1 (and beyond): ""
+    table = values[:, list(topic.index)]
+    finite = np.isfinite(table).all(axis=1)
     out = []
-    for row, count in zip(values, counts, strict=True):
-        message = {"t": float(row[t_index]), "n": int(count)}
-        for name, k, is_int in zip(topic.columns, topic.index, integer, strict=True):
-            message[name] = _json_value(row[k], is_int)
+    for row, t, count, plain in zip(table.tolist(), values[:, t_index].tolist(), counts, finite,
+                                    strict=True):  # fmt: skip
+        extra = (names[_phase_slot(row[phase_at], len(phases))],) if phase_at is not None else ()
+        if plain:
+            out.append((template % (t, count, *row, *extra)).encode())
+            continue
+        message = {"t": t, "n": int(count)}
+        for name, value, is_int in zip(topic.columns, row, integer, strict=True):
+            message[name] = _json_value(value, is_int)
         if phase_at is not None:
-            k = message["phase"]
-            message["phase_name"] = phases[k] if 0 <= k < len(phases) else ""
+            message["phase_name"] = json.loads(extra[0])
         out.append(json.dumps(message, allow_nan=False).encode())
     return out

@@ -18,6 +18,7 @@ drain a bounded queue, and the loop nothing.
 
 import contextlib
 import json
+import threading
 import time
 from importlib.resources import files
 from pathlib import Path
@@ -53,6 +54,10 @@ _BACKLOG = 4500
 #: Rows of (host_time, t) kept to map EMG host times onto t: 2 s at 1 kHz, longer than any
 #: EMG stream's buffering between two drains (a choice).
 _CLOCK_ROWS = 2000
+
+#: How long the session waits for the server to stop [s] (a choice: on loopback it takes
+#: milliseconds; only a client that stopped reading holds it longer).
+_STOP_WAIT_S = 2.0
 
 #: How long the server stays up after the session's last message, for clients to get it
 #: [s] (a choice: loopback and a lab's network deliver in milliseconds).
@@ -301,16 +306,35 @@ class LiveView(_Publishing):
     def stop(self, reason) -> dict:
         if self.channels is not None:
             self._flush()
+        stopped = True
         if self.server is not None:
             # The server's queues still hold the last messages: stopping it drops them.
             time.sleep(_LINGER_S)
-            self.server.stop()
+            stopped = _stop_within(self.server, _STOP_WAIT_S)
         channels = self.channels
         return {
             "url": f"ws://{self.host}:{self.port}",
             "decimation": channels.decimation if channels else None,
             "messages": dict(channels.counts) if channels else {},
+            "server_stopped": stopped,
         }
+
+
+def _stop_within(server, seconds) -> bool:
+    """Stop the server, waiting at most ``seconds`` [s]; False if it is still stopping.
+
+    The SDK's ``stop`` closes every client gracefully, and waits for a client whose socket
+    is full (one that stopped reading) as long as that client lives: the session must not.
+    The stop goes on in a daemon thread, ended with the process.
+    """
+    done = threading.Event()
+
+    def stop():
+        server.stop()
+        done.set()
+
+    threading.Thread(target=stop, name="armweight-live-stop", daemon=True).start()
+    return done.wait(seconds)
 
 
 class McapLog(_Publishing):
