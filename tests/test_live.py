@@ -100,8 +100,13 @@ class FoxgloveClient(threading.Thread):
 
     def _run(self):
         uri = f"ws://127.0.0.1:{self.port}"
-        with connect(uri, subprotocols=OFFERED, max_queue=4, open_timeout=10,
-                     ping_interval=None) as ws:  # fmt: skip
+        sock = socket.create_connection(("127.0.0.1", self.port), timeout=10)
+        if not self.read:
+            # A fixed, small receive buffer (no autotuning): the stalled link fills quickly.
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16384)
+        options = {"subprotocols": OFFERED, "max_queue": 4, "open_timeout": 10,
+                   "close_timeout": 1, "ping_interval": None}  # fmt: skip
+        with connect(uri, sock=sock, **options) as ws:
             self.connection = ws
             assert ws.subprotocol == SUBPROTOCOL
             while True:
@@ -535,8 +540,9 @@ def test_a_client_that_stopped_reading_cannot_hold_the_end_of_a_session(tmp_path
     assert silent.subscribed.wait(10)
     rows = np.zeros((5000, len(columns)))
     rows[:, 1] = np.arange(5000) / 1000.0
-    # 40 000 rows, 280 000 messages of ~80 bytes: more than the sockets' buffers hold.
-    for k in range(8):
+    # 15 000 rows, 105 000 messages of ~80 bytes (8 MB): more than the server's socket buffer
+    # (tcp_wmem's 4 MB at most), the client's 16 kB and the server's queue of 4500 hold.
+    for k in range(3):
         rows[:, 0] = (np.arange(5000) + 5000 * k) / 1000.0
         view.rows(rows)
     began = time.monotonic()
@@ -547,7 +553,7 @@ def test_a_client_that_stopped_reading_cannot_hold_the_end_of_a_session(tmp_path
     print(f"\nstop with a client that stopped reading: {took:.2f} s, {entries}")
     assert entries["server_stopped"] is False
     assert took < 10.0  # the 0.5 s linger and the 2 s wait, on a loaded machine
-    assert entries["messages"]["/q"] == 40000
+    assert entries["messages"]["/q"] == 15000
 
 
 def _docs_section_blocks(kind):
@@ -608,3 +614,27 @@ def test_v_whole_calibration_with_a_silent_client(tmp_path):
     assert result["counters"]["ring_overflows"] == 0
     assert 0.9e-3 <= period["p50_s"] <= 1.1e-3
     pd.testing.assert_frame_equal(read_recording(mcap).data, recording.data)
+
+
+def test_every_column_of_an_arm_session_is_on_exactly_one_channel():
+    from armweight.session.host import arm_device
+
+    device = arm_device()
+    joints, forces = device.joint_names, device.force_names
+    per_joint = [f"{p}_{j}" for p in ("q", "dq", "tau_motor", "tau_cmd", "reference_q")
+                 for j in joints]  # fmt: skip
+    columns = ["t", "host_time", "device_time", "state_sequence", "fresh", "status", *per_joint,
+               *forces, "F_target", "law_mode", "saturated", "segment", "pose", "movement",
+               "target", "cue", "phase", "ramp", "latency_s", "period_s", "work_s"]  # fmt: skip
+    topics = {t.name: t for t in session_topics(columns, joint_names=joints, force_names=forces)}
+    carried = [c for t in topics.values() for c in t.columns]
+    assert sorted(carried) == sorted(set(columns) - {"t"})  # each once, t in every message
+    assert set(topics["/q"].columns) == {f"q_{j}" for j in joints} | {
+        f"reference_q_{j}" for j in joints}  # fmt: skip
+    assert set(topics["/dq"].columns) == {f"dq_{j}" for j in joints}
+    assert set(topics["/force"].columns) == set(forces) and len(forces) == 12
+    assert set(topics["/torque"].columns) == {f"tau_{k}_{j}" for k in ("cmd", "motor")
+                                              for j in joints}  # fmt: skip
+    # A robot-excitation run keeps its force channels as sensor_<name>: still /force.
+    sensed = session_topics(["t", "q", "sensor_F"], force_names=("F",))
+    assert [(t.name, t.columns) for t in sensed] == [("/q", ("q",)), ("/force", ("sensor_F",))]
