@@ -388,8 +388,12 @@ def test_emg_envelopes_and_a_decimated_mcap(tmp_path, capsys):
     assert result.reason == "completed"
     recording = read_recording(result.path)
     data = recording.data
+    sidecar = recording.meta.extra["companions"]
+    assert "failed" not in sidecar["live"] and "failed" not in sidecar["mcap"], sidecar
     # The EMG channel: advertised once the first envelopes came, with the muscles as fields.
-    emg = clients[0].by_topic()[EMG_TOPIC]
+    topics = clients[0].by_topic()
+    assert EMG_TOPIC in topics, (sorted(topics), clients[0].error)
+    emg = topics[EMG_TOPIC]
     channel = next(ch for ch in clients[0].channels.values() if ch["topic"] == EMG_TOPIC)
     schema = json.loads(channel["schema"])
     assert set(schema["required"]) == {"t", "n", *envelopes.AMPLITUDE}
@@ -405,7 +409,6 @@ def test_emg_envelopes_and_a_decimated_mcap(tmp_path, capsys):
         expected = envelopes.value(muscle, host_time)
         assert np.max(np.abs(got - expected)) < amplitude * 2 * np.pi * 0.5 * 0.02
     # Both branches of the tee saw every sample: the MCAP's EMG messages cover the same span.
-    sidecar = recording.meta.extra["companions"]
     assert sidecar["mcap"]["messages"][EMG_TOPIC] >= len(emg), sidecar
     # The decimated MCAP is the recording at its decimation: windows of 10 rows, reduced as
     # the module says, recomputed here by Windows' own push over the whole table at once.
@@ -540,9 +543,10 @@ def test_a_client_that_stopped_reading_cannot_hold_the_end_of_a_session(tmp_path
     assert silent.subscribed.wait(10)
     rows = np.zeros((5000, len(columns)))
     rows[:, 1] = np.arange(5000) / 1000.0
-    # 15 000 rows, 105 000 messages of ~80 bytes (8 MB): more than the server's socket buffer
-    # (tcp_wmem's 4 MB at most), the client's 16 kB and the server's queue of 4500 hold.
-    for k in range(3):
+    # 40 000 rows, 280 000 messages of 60-110 bytes (about 20 MB): far more than the server's
+    # socket buffer (tcp_wmem's 4 MB at most), the client's 16 kB and the server's queue of 4500
+    # messages hold (15 000 rows were not always enough).
+    for k in range(8):
         rows[:, 0] = (np.arange(5000) + 5000 * k) / 1000.0
         view.rows(rows)
     began = time.monotonic()
@@ -553,7 +557,7 @@ def test_a_client_that_stopped_reading_cannot_hold_the_end_of_a_session(tmp_path
     print(f"\nstop with a client that stopped reading: {took:.2f} s, {entries}")
     assert entries["server_stopped"] is False
     assert took < 10.0  # the 0.5 s linger and the 2 s wait, on a loaded machine
-    assert entries["messages"]["/q"] == 15000
+    assert entries["messages"]["/q"] == 40000
 
 
 def _docs_section_blocks(kind):

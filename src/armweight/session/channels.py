@@ -181,7 +181,8 @@ def emg_schema(muscles) -> dict:
     """
     properties = {"t": {"type": "number", "description": "the recording's clock [s]"},
                   "n": {"type": "integer", "description": "envelope samples averaged"}}  # fmt: skip
-    properties |= {m: {"type": "number", "description": "envelope [V]"} for m in muscles}
+    properties |= {m: {"type": ["number", "null"], "description": "envelope [V] (null: NaN)"}
+                   for m in muscles}  # fmt: skip
     return {
         "title": "armweight.emg.envelope",
         "description": "each muscle's EMG envelope (V's band-pass, rectification, 10 Hz)",

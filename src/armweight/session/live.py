@@ -2,16 +2,17 @@
 
 :class:`LiveView` serves the session's channels (:mod:`armweight.session.channels`) over the
 Foxglove WebSocket protocol (``foxglove-sdk``'s server, ``ws://HOST:PORT``, subprotocol
-``foxglove.websocket.v1``), decimated to ``rate_hz`` (100 Hz by default, window means: see
-:mod:`armweight.session.channels`), with the EMG envelopes of an optional source on
-``/emg/envelope``. :class:`McapLog` writes the same channels into an MCAP file, at the loop's
-full rate by default, with the recording's table layout and sidecar in its metadata, so that
-:func:`armweight.io.read_mcap` (and ``armweight analyze``) reads it as it reads the recording.
+``foxglove.sdk.v1``: the frames of ``foxglove.websocket.v1``, renamed), decimated to
+``rate_hz`` (100 Hz by default, window means: see :mod:`armweight.session.channels`), with the
+EMG envelopes of an optional source on ``/emg/envelope``. :class:`McapLog` writes the same
+channels into an MCAP file, at the loop's full rate by default, with the recording's table
+layout and sidecar in its metadata, so that :func:`armweight.io.read_mcap` (and ``armweight
+analyze``) reads it as it reads the recording.
 
 Both run in the session's drain thread (every 50 ms, :mod:`armweight.session.companion`),
 never on the real-time loop. The server's sockets are the SDK's own threads, and it keeps at
-most ``backlog`` messages per client, dropping the oldest: a slow or silent client costs the
-drain a bounded queue, and the loop nothing.
+most 4500 messages per client, dropping the oldest: a slow or silent client costs the drain a
+bounded queue, and the loop nothing; at the end, it holds the server's stop 2 s at most.
 
 :func:`layout_path` is the shipped Foxglove layout that opens these channels as plots.
 """
@@ -225,8 +226,10 @@ class _Channels:
         for group in np.split(done, edges):
             t = float(group[-1, 0])
             message = {"t": t, "n": len(group)}
-            message |= {m: float(v) for m, v in zip(self.emg_muscles, group[:, 1:].mean(axis=0),
-                                                    strict=True)}  # fmt: skip
+            means = group[:, 1:].mean(axis=0)
+            # A NaN (an electrode off, a stream's gap) is written as null: JSON has no NaN.
+            message |= {m: float(v) if np.isfinite(v) else None
+                        for m, v in zip(self.emg_muscles, means, strict=True)}  # fmt: skip
             self.emg_channel.base.log(json.dumps(message).encode(), int(log_time_ns(
                 self._epoch(), t)))  # fmt: skip
             self.counts[EMG_TOPIC] += 1
