@@ -33,6 +33,7 @@ from test_session import virtual_device
 from websockets.sync.client import connect
 
 from armweight.cli import main
+from armweight.errors import ArmweightError
 from armweight.io import read_recording
 from armweight.io.mcap import MCAP_METADATA
 from armweight.io.protocol import Protocol
@@ -494,16 +495,53 @@ def test_the_shipped_layout_is_a_foxglove_layout_of_these_channels(tmp_path, cap
         (["--mcap-rate", "100"], "--mcap-rate needs --mcap FILE"),
         (["--mcap", "x.mcap", "--mcap-rate", "20"], "at least 50 Hz"),
         (["--live", "70000"], "give a TCP port"),
+        (["--live", "PORT_TAKEN"], "cannot listen on 127.0.0.1:"),
     ],
 )
 def test_live_and_mcap_options_refuse_bad_values_in_one_line(tmp_path, capsys, argv, needle,
                                                              monkeypatch):  # fmt: skip
     monkeypatch.chdir(tmp_path)
-    code = main(["session", "run", "v-calibration", "--device", "udp://127.0.0.1:9",
-                 "--subject", "P01", "--out", "c.parquet", *argv])  # fmt: skip
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        argv = [str(taken.getsockname()[1]) if a == "PORT_TAKEN" else a for a in argv]
+        code = main(["session", "run", "v-calibration", "--device", "udp://127.0.0.1:9",
+                     "--subject", "P01", "--out", "c.parquet", *argv])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
     assert not list(tmp_path.iterdir())
+
+
+def _plain_mcap(path):
+    """An MCAP of foxglove-sdk's without armweight's metadata (another tool's file)."""
+    import foxglove
+
+    context = foxglove.Context()
+    with foxglove.open_mcap(path, context=context):
+        foxglove.Channel("/x", context=context).log({"a": 1})
+
+
+@pytest.mark.parametrize(
+    ("make", "needle"),
+    [
+        (
+            lambda p: p.write_bytes(b"not an mcap file at all"),
+            "cannot be read as MCAP (not a valid",
+        ),
+        (_plain_mcap, "no 'armweight.recording' metadata; this MCAP was not written by"),
+        (
+            lambda p: p.write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)) * 4),
+            "cannot be read as MCAP",
+        ),
+    ],
+)
+def test_analyze_refuses_a_bad_mcap_in_one_line(tmp_path, capsys, make, needle):
+    path = tmp_path / "bad.mcap"
+    make(path)
+    code = main(["analyze", str(path), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_port_in_use_is_refused_in_one_line(tmp_path):
@@ -517,7 +555,7 @@ def test_a_port_in_use_is_refused_in_one_line(tmp_path):
         context = SessionContext(host=None, columns=columns, rate_hz=1000.0, phases=(),
                                  segments=(), out=tmp_path / "x.parquet",
                                  device=sagittal_device(), protocol_name="p")  # fmt: skip
-        with pytest.raises(Exception, match="give another --live PORT"):
+        with pytest.raises(ArmweightError, match="give another --live PORT"):
             view.start(context)
 
 

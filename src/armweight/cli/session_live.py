@@ -79,6 +79,7 @@ def live_companions(args, out, *, emg=None) -> list:
     branch = tee.branch if tee is not None else lambda: None
     companions = []
     if args.live is not None:
+        _check_port(args.live_host, args.live)
         companions.append(
             LiveView(port=args.live, host=args.live_host, emg=branch(), announce=print)
         )
@@ -90,6 +91,25 @@ def live_companions(args, out, *, emg=None) -> list:
 
         raise ArmweightError("--mcap-rate needs --mcap FILE")
     return companions
+
+
+def _check_port(host, port) -> None:
+    """Refuse a live port that is taken before the session moves the robot (a companion
+    that fails to start is only warned about, and the session would go on without it)."""
+    import socket
+
+    from armweight.errors import ArmweightError
+
+    if not 0 <= port <= 65535:
+        raise ArmweightError(f"--live {port}: give a TCP port, 0-65535 (0: a free one)")
+    with socket.socket() as probe:
+        try:
+            probe.bind((host, port))
+        except OSError as error:
+            raise ArmweightError(
+                f"--live {port}: cannot listen on {host}:{port} ({error.strerror}); give another "
+                "port, or 0 for a free one"
+            ) from None
 
 
 def add_layout(commands) -> None:

@@ -95,6 +95,8 @@ def read_mcap(path, *, required=("t", "q", "F")):
             fields = {topic: [] for topic in wanted}
             for _schema, channel, message in reader.iter_messages(topics=sorted(wanted)):
                 fields[channel.topic].append(message.data)
+    except RecordingError:
+        raise
     except (McapError, OSError, ValueError, EOFError) as error:
         raise RecordingError(
             f"{path.name}: cannot be read as MCAP ({error}); check the file is complete"
