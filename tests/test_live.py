@@ -439,9 +439,11 @@ def test_emg_envelopes_and_a_decimated_mcap(tmp_path, capsys):
 
 def test_the_shipped_layout_is_a_foxglove_layout_of_these_channels(tmp_path, capsys):
     layout = json.loads(layout_path().read_text(encoding="utf-8"))
-    # The shape of a layout Foxglove exports (Layouts > Export), as in the studio's
-    # defaultLayout.ts (foxglove/studio, packages/studio-base/src/providers/
-    # CurrentLayoutProvider/): configById, a mosaic tree of panel ids, and the global state.
+    # The shape of a layout Foxglove exports (Layouts > Export), as in Foxglove Studio's
+    # defaultLayout.ts (packages/studio-base/src/providers/CurrentLayoutProvider/, read in its
+    # fork DiscoveRhinOS/studio): configById, a mosaic tree of panel ids, the global state; a
+    # Plot's paths of value, enabled, timestampMethod; StateTransitions' paths as in
+    # Lichtblick's StateTransitionConfig (isSynced, paths of value and timestampMethod).
     assert set(layout) == {"configById", "layout", "globalVariables", "userNodes",
                            "playbackConfig"}  # fmt: skip
 
