@@ -10,6 +10,7 @@ subcommands:
   list     the shipped protocols: device, recording they produce, duration, source
   run      a protocol on a device (udp://HOST:PORT, or a driver library), recorded
   recover  the recording of a session whose host died, from its journal
+  layout   the Foxglove layout of a session's live view and MCAP channels
 
 example:
   armweight device serve --participant 3 --port 47000 &
@@ -20,6 +21,8 @@ example:
       --params p03.json --robot robot.json --out block_P03_bc.parquet
   armweight session run v-calibration --device udp://127.0.0.1:47000 --l-m 0.1613 \
       --subject P03 --emg --out calib_P03.parquet   # with the only LSL stream of type EMG
+  armweight session run v-calibration --device udp://127.0.0.1:47000 --l-m 0.1613 \
+      --subject P03 --out calib_P03.parquet --live 8765 --mcap calib_P03.mcap
 """
 
 import argparse
@@ -49,7 +52,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         dest="session_command", metavar="SUBCOMMAND", required=True, parser_class=type(parser)
     )
     # One function per subcommand: it registers its parser and sets its ``run``.
-    for register in (_add_list, _add_run, _add_recover):
+    from armweight.cli.session_live import add_layout
+
+    for register in (_add_list, _add_run, _add_recover, add_layout):
         register(commands)
     return parser
 
@@ -70,7 +75,9 @@ def run(args) -> int:
     """
     from armweight.errors import ArmweightError
 
-    raise ArmweightError("give a subcommand: list, run or recover (see armweight session -h)")
+    raise ArmweightError(
+        "give a subcommand: list, run, recover or layout (see armweight session -h)"
+    )
 
 
 def _add_list(commands) -> None:
@@ -222,6 +229,9 @@ def _add_run(commands) -> None:
         metavar="S",
         help="how long to look for the EMG stream [s] (default 5)",
     )
+    from armweight.cli.session_live import add_live_options
+
+    add_live_options(parser)
     parser.set_defaults(run=_run_run)
 
 
@@ -299,7 +309,11 @@ def _run_run(args) -> int:
         subject=args.subject,
         notes=f"session {protocol.name} ({protocol.description})",
     )
+    from armweight.cli.session_live import live_companions
+
     companions = _emg_companion(args)
+    emg = companions[0] if companions else None
+    companions += live_companions(args, out, emg=emg)
     total = sum(s.duration_s for s in segments)
     print(f"session {protocol.name}: {len(segments)} segments, {total:.1f} s, on {args.device}")
     result = run_session(

@@ -40,8 +40,10 @@ class SessionContext:
         The :class:`~armweight.session.host.DeviceSpec`.
     protocol_name : str
     law_name : str or None
+    meta : armweight.io.recording.RecordingMeta or None
+        The recording's sidecar as the session starts (without its ``session_result``).
     index : dict
-        Column name → its position in a row (from ``columns``).
+        Column name → its position in a row (derived from ``columns``).
     """
 
     host: object
@@ -53,6 +55,7 @@ class SessionContext:
     device: object
     protocol_name: str
     law_name: str | None = None
+    meta: object = None
     index: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self):
