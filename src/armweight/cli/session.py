@@ -200,90 +200,31 @@ def _add_run(commands) -> None:
 
 def _run_run(args) -> int:
     from armweight.cli._common import check_output_path
-    from armweight.errors import ArmweightError
-    from armweight.io.protocol import Protocol
-    from armweight.io.recording import RecordingMeta
-    from armweight.session.host import print_progress, run_session, sagittal_device
-    from armweight.session.protocols import compile_protocol, load_protocol, parse_overrides
+    from armweight.session.host import print_progress
+    from armweight.session.plan import plan_session, result_lines
+    from armweight.session.protocols import parse_overrides
 
     out = check_output_path(args.out, suffixes={".parquet", ".pq", ".csv"})
-    protocol = load_protocol(args.protocol)
-    if not 100.0 <= args.rate_hz <= 10000.0:
-        raise ArmweightError(f"--rate-hz {args.rate_hz:g}: give the device's rate, 100-10000 Hz")
-    if args.l_m is not None and not 0.0 < args.l_m <= 2.0:
-        raise ArmweightError(f"--l-m {args.l_m:g}: give the lever arm in metres, in (0, 2]")
-    overrides = parse_overrides(args.set)
-    if protocol.device == "sagittal":
-        device = sagittal_device(rate_hz=args.rate_hz)
-        segments = compile_protocol(protocol, joints=1, rate_hz=args.rate_hz, overrides=overrides)
-        controllers = {"position": _position_mode(args.robot)}
-    else:
-        from armweight.arm.robot import ArmRobot
-        from armweight.session.host import arm_controller, arm_device
-
-        robot = ArmRobot()
-        device = arm_device(robot, rate_hz=args.rate_hz)
-        segments = compile_protocol(
-            protocol,
-            joints=device.joints,
-            rate_hz=args.rate_hz,
-            overrides=overrides,
-            reading=args.reading,
-            robot=robot,
-        )
-        controllers = {"position": arm_controller(robot)}
-    if any(s.controller == "law" for s in segments):
-        if args.law is None:
-            raise ArmweightError(f"{protocol.name} runs a law: give --law (and its files)")
-        if protocol.device == "sagittal":
-            from armweight.control import make_law
-
-            controllers["law"] = make_law(
-                args.law,
-                params=args.params,
-                robot=args.robot,
-                ff=args.ff,
-                alpha=args.alpha,
-                period_s=1.0 / args.rate_hz,
-            )
-        elif args.law == "transparent":
-            controllers["law"] = arm_controller(robot, support="zero")
-        elif args.law == "arm":
-            if args.params is None:
-                raise ArmweightError("--law arm needs --params ARM.json (identify-arm)")
-            from armweight.arm.model import ArmWeightModel
-            from armweight.io import read_params
-
-            model = ArmWeightModel(read_params(args.params, kind="arm_weight"), robot)
-            controllers["law"] = arm_controller(robot, support=model.native)
-        else:
-            raise ArmweightError(
-                f"--law {args.law}: on an arm device give transparent (J's active condition) "
-                "or arm --params ARM.json (an identify-arm file: J(2), J(4), J(5))"
-            )
-    if args.subject is None and protocol.produces != "robot-excitation":
-        raise ArmweightError(
-            f"give --subject ID (e.g. P01): {protocol.name}'s recording is grouped by participant "
-            "in analyze, identify and learn-ff"
-        )
-    law = args.law if "law" in controllers else None
-    meta = RecordingMeta(
+    plan = plan_session(
+        args.protocol,
+        law=args.law,
+        params=args.params,
+        robot=args.robot,
+        ff=args.ff,
+        alpha=args.alpha,
+        overrides=parse_overrides(args.set),
+        rate_hz=args.rate_hz,
         l_m=args.l_m,
         subject=args.subject,
-        notes=f"session {protocol.name} ({protocol.description})",
+        reading=args.reading,
     )
-    total = sum(s.duration_s for s in segments)
-    print(f"session {protocol.name}: {len(segments)} segments, {total:.1f} s, on {args.device}")
-    result = run_session(
-        segments,
-        device=device,
+    print(
+        f"session {plan.name}: {len(plan.segments)} segments, {plan.duration_s:.1f} s, "
+        f"on {args.device}"
+    )
+    result = plan.run(
         uri=args.device,
         out=out,
-        controllers=controllers,
-        protocol=Protocol(protocol.produces, law=law),
-        protocol_name=protocol.name,
-        law_name=law,
-        meta=meta,
         driver=args.driver,
         watchdog_periods=args.watchdog_periods,
         ramp_in_s=args.ramp_in,
@@ -291,16 +232,8 @@ def _run_run(args) -> int:
         priority=args.priority,
         progress=_every(5.0, print_progress),
     )
-    for note in result.notes:
-        print(f"note: {note}")
-    period, c = result.timing["period"], result.counters
-    print(
-        f"ended: {result.reason} after {result.periods} periods; period p50 "
-        f"{_ms(period['p50_s'])}, p99.9 {_ms(period['p999_s'])}, max {_ms(period['max_s'])}; "
-        f"{c['lost']} states lost, {c['missed']} periods without one, "
-        f"{c['overruns']} overruns"
-    )
-    print(f"wrote {result.path}")
+    for line in result_lines(result):
+        print(line)
     if result.complete:
         return 0
     if result.reason == "stop_requested":
@@ -313,19 +246,6 @@ def _run_run(args) -> int:
     return 3
 
 
-def _position_mode(robot):
-    """The device's position mode over its own V(14): the robot file's, or the ABLE-like
-    robot's design values."""
-    from armweight.sim.able import AbleRobot
-    from armweight.sim.protocols import PositionLaw, nominal_compensation
-
-    if robot is None:
-        return PositionLaw(nominal_compensation(AbleRobot()))
-    from armweight.control.factory import read_robot
-
-    return PositionLaw(read_robot(robot))
-
-
 def _every(seconds, report):
     """``report`` at most once per ``seconds`` of the session."""
     last = [-seconds]
@@ -336,10 +256,6 @@ def _every(seconds, report):
             report(done_s, total_s, segment, phase)
 
     return call
-
-
-def _ms(seconds):
-    return "n/a" if seconds is None else f"{seconds * 1e3:.3f} ms"
 
 
 def _add_recover(commands) -> None:
