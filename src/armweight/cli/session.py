@@ -10,6 +10,8 @@ subcommands:
   list     the shipped protocols: device, recording they produce, duration, source
   run      a protocol on a device (udp://HOST:PORT, or a driver library), recorded
   recover  the recording of a session whose host died, from its journal
+  v        V's whole session in one resumable command (calibration to validation, report)
+  j        J's whole session in one resumable command (calibration, methods, efficacy)
 
 example:
   armweight device serve --participant 3 --port 47000 &
@@ -25,7 +27,7 @@ import sys
 
 from armweight.cli._common import add_subcommand
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_connection", "add_parser", "connection", "run"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -47,7 +49,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         dest="session_command", metavar="SUBCOMMAND", required=True, parser_class=type(parser)
     )
     # One function per subcommand: it registers its parser and sets its ``run``.
-    for register in (_add_list, _add_run, _add_recover):
+    from armweight.cli.session_whole import add_j, add_v
+
+    for register in (_add_list, _add_run, _add_recover, add_v, add_j):
         register(commands)
     return parser
 
@@ -68,7 +72,7 @@ def run(args) -> int:
     """
     from armweight.errors import ArmweightError
 
-    raise ArmweightError("give a subcommand: list, run or recover (see armweight session -h)")
+    raise ArmweightError("give a subcommand: list, run, recover, v or j (see armweight session -h)")
 
 
 def _add_list(commands) -> None:
@@ -109,18 +113,7 @@ def _add_run(commands) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("protocol", metavar="PROTOCOL", help="shipped name or a .toml file")
-    parser.add_argument(
-        "--device",
-        required=True,
-        metavar="URI",
-        help="udp://HOST:PORT (the UDP device protocol), or what --driver opens",
-    )
-    parser.add_argument(
-        "--driver",
-        metavar="LIB.so",
-        default=None,
-        help="a driver library exporting aw_driver_entry (armweight/device.h)",
-    )
+    add_connection(parser)
     parser.add_argument("--out", required=True, metavar="OUT", help="the recording to write")
     parser.add_argument(
         "--law",
@@ -146,9 +139,6 @@ def _add_run(commands) -> None:
         help="override a protocol parameter (e.g. hold_s=2); repeatable",
     )
     parser.add_argument(
-        "--rate-hz", type=float, default=1000.0, help="the device's rate [Hz] (default 1000)"
-    )
-    parser.add_argument(
         "--l-m",
         type=float,
         default=None,
@@ -167,6 +157,28 @@ def _add_run(commands) -> None:
         default=None,
         choices=("vertical-90", "neutral-0"),
         help="arm protocols: how J's axis 3 maps to the robot's joints",
+    )
+    parser.set_defaults(run=_run_run)
+
+
+def add_connection(parser) -> None:
+    """The options that reach the device, shared by ``run``, ``v`` and ``j``: ``--device``,
+    ``--driver``, ``--rate-hz``, ``--watchdog-periods``, ``--ramp-in``, ``--ramp-out``,
+    ``--priority``."""
+    parser.add_argument(
+        "--device",
+        required=True,
+        metavar="URI",
+        help="udp://HOST:PORT (the UDP device protocol), or what --driver opens",
+    )
+    parser.add_argument(
+        "--driver",
+        metavar="LIB.so",
+        default=None,
+        help="a driver library exporting aw_driver_entry (armweight/device.h)",
+    )
+    parser.add_argument(
+        "--rate-hz", type=float, default=1000.0, help="the device's rate [Hz] (default 1000)"
     )
     parser.add_argument(
         "--watchdog-periods",
@@ -195,7 +207,13 @@ def _add_run(commands) -> None:
         default=80,
         help="SCHED_FIFO priority of the loop (0: do not ask; default 80)",
     )
-    parser.set_defaults(run=_run_run)
+
+
+def connection(args) -> dict:
+    """:func:`armweight.session.host.run_session`'s options from :func:`add_connection`'s."""
+    return {"driver": args.driver, "watchdog_periods": args.watchdog_periods,
+            "ramp_in_s": args.ramp_in, "ramp_out_s": args.ramp_out,
+            "priority": args.priority}  # fmt: skip
 
 
 def _run_run(args) -> int:
@@ -225,12 +243,8 @@ def _run_run(args) -> int:
     result = plan.run(
         uri=args.device,
         out=out,
-        driver=args.driver,
-        watchdog_periods=args.watchdog_periods,
-        ramp_in_s=args.ramp_in,
-        ramp_out_s=args.ramp_out,
-        priority=args.priority,
         progress=_every(5.0, print_progress),
+        **connection(args),
     )
     for line in result_lines(result):
         print(line)
