@@ -23,6 +23,8 @@ LEVELS = (
     ("study",),
     # session: the host's side of a device session (schedules compiled from protocol files)
     ("session",),
+    # whole: a paper's whole session, protocols run by the host and the offline steps between
+    ("whole",),
     ("cli",),
 )
 LEVEL = {package: k for k, packages in enumerate(LEVELS) for package in packages}

@@ -162,9 +162,14 @@ def _add_run(commands) -> None:
 
 
 def add_connection(parser) -> None:
-    """The options that reach the device, shared by ``run``, ``v`` and ``j``: ``--device``,
-    ``--driver``, ``--rate-hz``, ``--watchdog-periods``, ``--ramp-in``, ``--ramp-out``,
-    ``--priority``."""
+    """Add the options that reach the device, shared by ``run``, ``v`` and ``j``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        Gains ``--device``, ``--driver``, ``--rate-hz``, ``--watchdog-periods``,
+        ``--ramp-in``, ``--ramp-out`` and ``--priority``.
+    """
     parser.add_argument(
         "--device",
         required=True,
@@ -210,7 +215,18 @@ def add_connection(parser) -> None:
 
 
 def connection(args) -> dict:
-    """:func:`armweight.session.host.run_session`'s options from :func:`add_connection`'s."""
+    """:func:`armweight.session.host.run_session`'s options from :func:`add_connection`'s.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed with :func:`add_connection`'s options.
+
+    Returns
+    -------
+    dict
+        ``driver``, ``watchdog_periods``, ``ramp_in_s``, ``ramp_out_s``, ``priority``.
+    """
     return {"driver": args.driver, "watchdog_periods": args.watchdog_periods,
             "ramp_in_s": args.ramp_in, "ramp_out_s": args.ramp_out,
             "priority": args.priority}  # fmt: skip

@@ -1,7 +1,7 @@
 """``armweight session v`` and ``armweight session j``: a paper's whole session, one command.
 
-Thin over :mod:`armweight.session.v_session`, :mod:`armweight.session.j_session` and
-:func:`armweight.session.whole.run_steps` (docs/session.md, "Whole sessions").
+Thin over :mod:`armweight.whole.v`, :mod:`armweight.whole.j` and
+:func:`armweight.whole.steps.run_steps` (docs/session.md, "Whole sessions").
 """
 
 import argparse
@@ -18,30 +18,39 @@ study's layout (tables/, index.html) with recordings/, params/ and the state fil
 """
 
 _V = (
-    "V's whole session on a sagittal device, in V's order (V section 2): calibration -> "
-    "identify (with and without JM) -> the robot's V(14) run and identify-robot (unless "
-    "--robot) -> BC learning blocks -> learn-ff FFTF -> FFTF blocks -> learn-ff FFCM -> "
-    "validation (transparent first, then BC, FFTF, FFCM in a seeded random order, 3-min "
-    "pauses) -> analyze -> report. V's counts (7 learning blocks of BC with the first "
-    "transparent, 6 of FFTF, 30 movements); --quick: the quick study's (1 BC, 1 FFTF, 6 "
-    "movements).\n" + _COMMON + "\nexample:\n"
-    "  armweight device serve --participant 3 --port 47000 &\n"
-    "  armweight device serve --no-user --port 47002 &\n"
-    "  armweight session v --device udp://127.0.0.1:47000 --robot-device "
-    "udp://127.0.0.1:47002 \\\n      --participant-id P03 --l-m 0.1613 --quick --out "
-    "session_P03"
+    """V's whole session on a sagittal device, in V's order (V section 2):
+  calibration -> identify (with and without JM) -> the robot's V(14) run and identify-robot
+  (unless --robot; on --robot-device, or after you remove the arm) -> BC learning blocks ->
+  learn-ff FFTF -> FFTF blocks -> learn-ff FFCM -> validation (transparent first, then BC,
+  FFTF and FFCM in a seeded random order, 3-min pauses between blocks) -> analyze -> report.
+V's counts: a transparent block and 6 BC blocks, 6 FFTF blocks, 30 movements a block;
+--quick: the quick study's (1 BC block, 1 FFTF block, 6 movements). --set blocks=N,
+familiarization=0|1, pause_s=S change the session's own counts.
+"""
+    + _COMMON
+    + """
+example:
+  armweight device serve --participant 3 --port 47000 &
+  armweight device serve --no-user --port 47002 &
+  armweight session v --device udp://127.0.0.1:47000 --robot-device udp://127.0.0.1:47002 \\
+      --participant-id P03 --l-m 0.1613 --quick --out session_P03
+"""
 )
 
 _J = (
-    "J's whole session on an arm device: calibration at J's P1 and P2 -> identify-arm with "
-    "Average, Full (P1, P2) and Equilibrium (P1) -> the efficacy holds at J's five poses, "
-    "the robot transparent (active) and then each method in a seeded random order -> "
-    "analyze -> report. --quick: the quick study's lengths (6-s conditions, 2-s moves).\n"
+    """J's whole session on an arm device:
+  calibration at J's P1 and P2 -> identify-arm with Average (the tables), Full (P1, P2) and
+  Equilibrium (P1) -> the efficacy holds at J's five poses, passive then supported: the robot
+  transparent (active) first, then each method in a seeded random order -> analyze -> report.
+--quick: the quick study's lengths (6-s conditions, 2-s moves, 1-s rests).
+"""
     + _COMMON
-    + "\nexample:\n"
-    "  armweight device serve --plant armin --participant 3 --port 47001 &\n"
-    "  armweight session j --device udp://127.0.0.1:47001 --participant-id P03 \\\n"
-    "      --height-m 1.76 --mass-kg 72 --sex male --quick --out session_j_P03"
+    + """
+example:
+  armweight device serve --plant armin --participant 3 --port 47001 &
+  armweight session j --device udp://127.0.0.1:47001 --participant-id P03 \\
+      --height-m 1.69 --mass-kg 75 --sex female --quick --out session_j_P03
+"""
 )
 
 
@@ -76,7 +85,13 @@ def _common(parser) -> None:
 
 
 def add_v(commands) -> None:
-    """Register ``armweight session v``."""
+    """Register ``armweight session v``.
+
+    Parameters
+    ----------
+    commands : argparse._SubParsersAction
+        ``armweight session``'s subcommands.
+    """
     parser = commands.add_parser("v", help="V's whole session, one resumable command",
                                  description=_V,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
@@ -99,7 +114,13 @@ def add_v(commands) -> None:
 
 
 def add_j(commands) -> None:
-    """Register ``armweight session j``."""
+    """Register ``armweight session j``.
+
+    Parameters
+    ----------
+    commands : argparse._SubParsersAction
+        ``armweight session``'s subcommands.
+    """
     parser = commands.add_parser("j", help="J's whole session, one resumable command",
                                  description=_J,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
@@ -113,8 +134,18 @@ def add_j(commands) -> None:
 
 
 def companions_from(args):
-    """``companions(step_name) -> list``: what runs beside each protocol step, from the
-    options (none yet: ``--emg`` and ``--live`` add theirs here)."""
+    """What runs beside each protocol step of a whole session, from its options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+
+    Returns
+    -------
+    callable or None
+        ``companions(step_name) -> list`` of :class:`~armweight.session.companion.Companion`;
+        None while no option asks for one (``--emg`` and ``--live`` add theirs here).
+    """
     return None
 
 
@@ -130,8 +161,8 @@ def _finish(result) -> int:
 
 def _run_v(args) -> int:
     from armweight.cli.session import connection
-    from armweight.session.v_session import VSessionOptions, v_steps
-    from armweight.session.whole import run_steps
+    from armweight.whole.steps import run_steps
+    from armweight.whole.v import VSessionOptions, v_steps
 
     options = VSessionOptions(
         participant_id=args.participant_id, l_m=args.l_m, device=args.device,
@@ -147,8 +178,8 @@ def _run_v(args) -> int:
 
 def _run_j(args) -> int:
     from armweight.cli.session import connection
-    from armweight.session.j_session import JSessionOptions, j_steps
-    from armweight.session.whole import run_steps
+    from armweight.whole.j import JSessionOptions, j_steps
+    from armweight.whole.steps import run_steps
 
     options = JSessionOptions(
         args.participant_id, args.device, height_m=args.height_m, mass_kg=args.mass_kg,

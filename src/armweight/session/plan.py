@@ -3,7 +3,7 @@
 :func:`plan_session` turns what ``armweight session run`` is given (a protocol, a law and its
 files, overrides, the lever arm, the participant) into a :class:`SessionPlan`, checked before
 anything moves; :meth:`SessionPlan.run` hands it to :func:`armweight.session.host.run_session`.
-``session run`` and the whole sessions (:mod:`armweight.session.whole`) share this one path.
+``session run`` and the whole sessions (:mod:`armweight.whole.steps`) share this one path.
 """
 
 from dataclasses import dataclass, field

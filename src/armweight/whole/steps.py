@@ -1,6 +1,6 @@
 """A whole session as one resumable command: steps in order, a state file, prompts, progress.
 
-A whole session (:mod:`armweight.session.v_session`, :mod:`armweight.session.j_session`) is a
+A whole session (:mod:`armweight.whole.v`, :mod:`armweight.whole.j`) is a
 list of :class:`Step`: protocols run on the device (they move the robot) and computations on
 what they recorded (identify, learn-ff, analyze, report). :func:`run_steps` runs them in order
 into one folder and keeps ``DIR/session_state.json`` (written atomically after every step): a

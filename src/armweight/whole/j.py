@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from armweight.errors import ArmweightError
-from armweight.session.whole import (
+from armweight.whole.steps import (
     Step,
     law_order,
     record_protocol,

@@ -20,7 +20,7 @@ import shutil
 from dataclasses import dataclass, field
 
 from armweight.errors import ArmweightError
-from armweight.session.whole import (
+from armweight.whole.steps import (
     Step,
     law_order,
     pause_step,
@@ -71,9 +71,9 @@ class VSessionOptions:
     quick : bool
         The quick study's counts (:data:`V_COUNTS`).
     seed : int
-        Seed of the validation order (:func:`~armweight.session.whole.law_order`).
+        Seed of the validation order (:func:`~armweight.whole.steps.law_order`).
     sets : tuple of str
-        ``--set`` texts (:func:`~armweight.session.whole.split_overrides`).
+        ``--set`` texts (:func:`~armweight.whole.steps.split_overrides`).
     connection : dict
         :func:`~armweight.session.host.run_session`'s options (``driver``, ``priority``...).
     companions : callable, optional
