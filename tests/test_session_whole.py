@@ -25,12 +25,12 @@ from armweight.whole.steps import STATE_FILE, law_order, split_overrides
 # The loop at normal priority, and a watchdog that a stall of this shared machine does not trip.
 _TOLERANT = ("--priority", 0, "--watchdog-periods", 1000)
 
-# V's protocols shortened: 4 calibration holds of 1 s, blocks of 2 movements of 2 s with
-# 0.2-s static holds and a 0.3-s hand-over, pauses of 0.2 s.
+# V's protocols shortened: 4 calibration holds of 1 s (a 2-s approach to the first), blocks of
+# 2 movements of 2 s with 0.2-s static holds and a 0.3-s hand-over, pauses of 0.2 s.
 _V_SHORT = ("--set", "poses=4", "--set", "hold_s=1", "--set", "move_s=0.5", "--set",
-            "approach_s=0.5", "--set", "v-calibration:approach_s=2", "--set", "movements=2", "--set", "trial_s=2", "--set",
-            "static_hold_s=0.2", "--set", "hand_over_s=0.3", "--set", "pause_s=0.2",
-            "--quick")  # fmt: skip
+            "approach_s=0.5", "--set", "v-calibration:approach_s=2", "--set", "movements=2",
+            "--set", "trial_s=2", "--set", "static_hold_s=0.2", "--set", "hand_over_s=0.3",
+            "--set", "pause_s=0.2", "--quick")  # fmt: skip
 
 
 def _command(*argv):
