@@ -49,8 +49,9 @@ def quick_study(tmp_path_factory):
 
 def _session(*argv):
     start = time.monotonic()
-    done = subprocess.run([sys.executable, "-m", "armweight.cli", "session", *map(str, argv),
-                           *_TOLERANT, "--yes", "--quick"], capture_output=True, text=True,
+    command = [sys.executable, "-m", "armweight.cli", "session", *argv, *_TOLERANT, "--yes",
+               "--quick"]  # fmt: skip
+    done = subprocess.run([str(c) for c in command], capture_output=True, text=True,
                           stdin=subprocess.DEVNULL, check=False)  # fmt: skip
     wall = time.monotonic() - start
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr
