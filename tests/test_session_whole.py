@@ -311,8 +311,12 @@ def test_j_session_of_the_docs_first_try_writes_the_study_layout(tmp_path):
         if method != "active":
             rows = torques[torques["condition"] == method]
             big = rows.loc[rows["tau_model_Nm"].abs().idxmax()]
-            # The table's support (minus the active run's command) beside the model's torque.
+            # The session's table says the same: the support beyond the robot's gravity is the
+            # model's torque at the held angles.
             print(f"\n{method}: pose {big.pose} {big.joint}: support {big.tau_support_Nm:.3f} "
                   f"N·m, model {big.tau_model_Nm:.3f} N·m; largest row residual "
                   f"{np.abs(tau - gravity - support).max():.4f} N·m")  # fmt: skip
-            assert np.sign(big.tau_support_Nm) == np.sign(big.tau_model_Nm)
+            assert np.allclose(rows["tau_support_Nm"], rows["tau_model_Nm"], rtol=0, atol=0.01)
+        else:
+            rows = torques[torques["condition"] == "active"]
+            assert np.abs(rows["tau_support_Nm"]).max() < 0.01  # transparent: no support

@@ -184,55 +184,58 @@ def _identify(options, method, poses):
     return action
 
 
-def support_torques(recording, model=None, *, reference=None, fraction=TRIM_FRACTION):
-    """The robot's mean torque per joint in each pose's support condition of an efficacy run.
+def support_torques(recording, robot, model=None, *, fraction=TRIM_FRACTION):
+    """What the robot gave beyond its own gravity in each pose's support condition.
 
-    The mean of ``tau_cmd_<joint>`` over the ``support`` phase of each pose, without the first
-    and last ``fraction`` of its samples (J's trimming); minus the same mean of ``reference``
-    (the active run: the robot transparent, its own gravity compensated) it is the support the
-    method gave; ``model`` (an :class:`~armweight.arm.model.ArmWeightModel`) gives the
-    torque it should give at the pose's mean angles, J(2)/J(4)/J(5).
+    Per pose, the mean of ``tau_cmd - g(q)`` over the ``support`` phase without the first and
+    last ``fraction`` of its samples (J's trimming of its EMG), ``g`` the robot's own gravity
+    torque from its URDF (pinocchio's generalized gravity, with the robot's ``gravity``): the
+    support the law added, J(2)/J(4)/J(5) for a method, zero for the transparent robot (J's
+    active condition). ``model`` gives the torque the method should give at the pose's mean
+    angles.
 
     Parameters
     ----------
     recording : Recording
-        A ``j-efficacy`` session recording.
+        A ``j-efficacy`` session recording (``q_<joint>``, ``tau_cmd_<joint>``, ``phase``,
+        ``pose``).
+    robot : ArmRobot
     model : ArmWeightModel, optional
-    reference : pandas.DataFrame, optional
-        This function's result on the active run.
     fraction : float, optional
+        Share of each condition left out at each end (J: 1/6).
 
     Returns
     -------
     pandas.DataFrame
         One row per pose and joint: ``pose``, ``joint``, ``tau_cmd_Nm`` (the mean command),
-        ``tau_support_Nm`` (minus the reference's; NaN without one), ``tau_model_Nm`` (NaN
-        without a model).
+        ``tau_support_Nm`` (the mean command beyond the robot's gravity), ``tau_model_Nm``
+        (NaN without a model) [N·m].
     """
+    import pinocchio
+
     data = recording.data
     phases = recording.meta.extra["session"]["phases"]
     if "support" not in phases:
         raise ArmweightError(f"{recording.name}: no support phase (not a j-efficacy recording)")
-    joints = [c[len("tau_cmd_") :] for c in data if c.startswith("tau_cmd_")]
+    joints = list(robot.joint_names)
+    dynamics = robot.model.copy()
+    dynamics.gravity.linear = np.asarray(robot.gravity, dtype=float)
+    scratch = dynamics.createData()
     held = data[data["phase"] == phases.index("support")]
     rows = []
     for pose, hold in held.groupby("pose", sort=True):
         cut = int(len(hold) * fraction)
         middle = hold.iloc[cut : len(hold) - cut]
-        q = middle[[f"q_{j}" for j in joints]].mean().to_numpy()
-        expected = model.torque(q) if model is not None else np.full(len(joints), np.nan)
+        q = middle[[f"q_{j}" for j in joints]].to_numpy()
+        tau = middle[[f"tau_cmd_{j}" for j in joints]].to_numpy()
+        gravity = np.array([pinocchio.computeGeneralizedGravity(dynamics, scratch, x) for x in q])
+        mean_q = q.mean(axis=0)
+        expected = model.torque(mean_q) if model is not None else np.full(len(joints), np.nan)
         for k, joint in enumerate(joints):
-            rows.append({"pose": int(pose), "joint": joint,
-                         "tau_cmd_Nm": float(middle[f"tau_cmd_{joint}"].mean()),
+            rows.append({"pose": int(pose), "joint": joint, "tau_cmd_Nm": float(tau[:, k].mean()),
+                         "tau_support_Nm": float((tau[:, k] - gravity[:, k]).mean()),
                          "tau_model_Nm": float(expected[k])})  # fmt: skip
-    table = pd.DataFrame(rows)
-    if reference is not None:
-        base = reference.set_index(["pose", "joint"])["tau_cmd_Nm"]
-        keys = pd.MultiIndex.from_frame(table[["pose", "joint"]])
-        table["tau_support_Nm"] = table["tau_cmd_Nm"].to_numpy() - base.reindex(keys).to_numpy()
-    else:
-        table["tau_support_Nm"] = np.nan
-    return table
+    return pd.DataFrame(rows)
 
 
 def _analyze(options, order):
@@ -253,13 +256,12 @@ def _analyze(options, order):
             return read_recording(context.path(f"recordings/efficacy_{p}_{condition}.parquet"),
                                   required=("t",))  # fmt: skip
 
-        active = support_torques(run("active"))
-        tables = [active.assign(condition="active")]
+        tables = [support_torques(run("active"), robot).assign(condition="active")]
         parameters = []
         for method in order[1:]:
             params = read_params(context.path(f"params/{p}_{method}.json"), kind="arm_weight")
             model = ArmWeightModel(params, robot)
-            table = support_torques(run(method), model, reference=active)
+            table = support_torques(run(method), robot, model)
             tables.append(table.assign(condition=method))
             fitted = context.record(f"identify-{method}")
             for kind in ("mass_kg", "support_N"):
