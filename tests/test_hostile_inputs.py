@@ -8,6 +8,7 @@ and a test checks that it lists every case.
 """
 
 import io
+import json
 import sys
 from pathlib import Path
 
@@ -41,6 +42,18 @@ def _robot_run(torque: float) -> str:
 
 TEXT_F = _parquet(t=[0.0, 0.001, 0.002], q=[0.1, 0.2, 0.3], F=["5.0", "5.1", "5.2"])
 NUL = b"\0" * (1 << 20)
+
+
+def _robot_json() -> str:
+    from armweight.sim.able import AbleRobot
+    from armweight.sim.protocols import nominal_compensation
+
+    return json.dumps({"schema_version": 1, "kind": "robot_dynamics", "provenance": {},
+                       **nominal_compensation(AbleRobot()).to_dict()})  # fmt: skip
+
+
+#: A robot_dynamics file: the ABLE-like robot's design values.
+ROBOT_JSON = _robot_json()
 HEAVY = "subject,model,m_eq_kg,m_eq_ci95_low_kg,m_eq_ci95_high_kg,phi_rad,phi_ci95_low_rad,"
 HEAVY += "phi_ci95_high_rad,mae_N,n_poses,recording\nP1,jm,heavy,1,2,0.2,0.1,0.3,0.4,8,c.csv\n"
 
@@ -567,6 +580,69 @@ CASES = [
         "give --subject ID",
     ),
     ("session-recover-nothing", ["session", "recover", "{d}/o.parquet"], {}, 2, "o.parquet"),
+    (
+        "session-v-stdin-unreadable",
+        [
+            "session",
+            "v",
+            "--device",
+            "udp://127.0.0.1:9",
+            "--participant-id",
+            "P01",
+            "--l-m",
+            "0.16",
+            "--robot",
+            "{d}/r.json",
+            "--out",
+            "{d}/s",
+        ],
+        {"r.json": ROBOT_JSON},
+        2,
+        "give --yes for a scripted run",
+    ),
+    (
+        "session-v-yes-no-robot",
+        [
+            "session",
+            "v",
+            "--device",
+            "udp://127.0.0.1:9",
+            "--participant-id",
+            "P01",
+            "--l-m",
+            "0.16",
+            "--yes",
+            "--out",
+            "{d}/s",
+        ],
+        {},
+        2,
+        "--yes leaves nobody to remove it",
+    ),
+    (
+        "session-j-bad-set",
+        [
+            "session",
+            "j",
+            "--device",
+            "udp://127.0.0.1:9",
+            "--participant-id",
+            "P01",
+            "--height-m",
+            "1.7",
+            "--mass-kg",
+            "70",
+            "--sex",
+            "male",
+            "--set",
+            "hold=2",
+            "--out",
+            "{d}/s",
+        ],
+        {},
+        2,
+        "no step of this session takes hold",
+    ),
     # device
     ("device-loss", ["device", "serve", "--loss", "2"], {}, 2, "--loss 2.0: give a fraction"),
     ("device-seed", ["device", "serve", "--participant", "-1"], {}, 2, "a seed is an integer"),

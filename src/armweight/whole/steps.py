@@ -20,6 +20,7 @@ The folder (the study's layout, ``docs/study.md``, with the session's files besi
 """
 
 import json
+import shutil
 import sys
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -205,7 +206,10 @@ def _check_options(state, session, options, path) -> None:
 def ask_stdin(question) -> str | None:
     """Ask on stdout, read one answer from stdin; None when stdin is closed."""
     print(question, end="", flush=True)
-    answer = sys.stdin.readline()
+    try:
+        answer = sys.stdin.readline() if sys.stdin is not None else ""
+    except (OSError, EOFError, ValueError):  # no stdin, or one that cannot be read
+        answer = ""
     return answer.strip() if answer else None
 
 
@@ -247,6 +251,19 @@ def run_steps(steps, *, out, session, options, yes=False, ask=ask_stdin, log=pri
         raise ArmweightError(f"--out {out} is a file; give a folder")
     if not out.exists() and not out.parent.is_dir():
         raise ArmweightError(f"--out {out}: folder {out.parent} does not exist; create it first")
+    created = not out.exists()
+    try:
+        return _run(steps, out, session, options, yes, ask, log, extra_state)
+    except ArmweightError:
+        # Refused before any step was done in a folder this call made: leave nothing behind.
+        if created and out.is_dir():
+            state = read_state(out) or {"steps": {}}
+            if not any(entry.get("done") for entry in state["steps"].values()):
+                shutil.rmtree(out)
+        raise
+
+
+def _run(steps, out, session, options, yes, ask, log, extra_state):
     state = read_state(out)
     if state is None:
         state = {"schema_version": STATE_SCHEMA, "kind": "armweight-session",
