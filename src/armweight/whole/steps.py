@@ -310,6 +310,14 @@ def _run(steps, out, session, options, yes, ask, log, extra_state):
             log(f"{where} ended early ({reason}): rerun the same command to resume at this "
                 "step")  # fmt: skip
             return WholeResult(False, ran, skipped, step.name, reason, state)
+        except ArmweightError as error:
+            # The step failed (a device that does not answer, data it cannot use): the state
+            # says where, and the one line why.
+            state["steps"][step.name] = {"done": False, "reason": str(error),
+                                         "stopped_utc": _now()}  # fmt: skip
+            state["resume_at"] = step.name
+            _write_state(out, state)
+            raise
         state["steps"][step.name] = {"done": True, "finished_utc": _now(), "record": record,
                                      "outputs": list(step.outputs)}  # fmt: skip
         state.pop("resume_at", None)
