@@ -189,6 +189,26 @@ def v_steps(options: VSessionOptions, *, yes=False) -> tuple:
     return steps, {"validation_order": order, "counts": {**counts, "pause_s": pause_s}}
 
 
+#: A block counts only if its law ran as itself: at most this share of its pointing-trial
+#: samples in the law's fallback mode (``law_mode`` 2: a fault, e.g. a state period outside
+#: the law's ``period_ratio``). A choice: learn-ff leaves those samples out, but the tracking
+#: of a block that fell back is not that law's.
+FALLBACK_LIMIT = 0.01
+
+
+def _check_law_ran(path) -> float:
+    """The share of a block's pointing-trial samples in fallback; refused above the limit."""
+    from armweight.io import read_recording
+    from armweight.whole.steps import StepIncompleteError
+
+    data = read_recording(path).data
+    trial = data[data["movement"] >= 0]
+    share = float((trial["law_mode"] == 2).mean()) if len(trial) else 0.0
+    if share > FALLBACK_LIMIT:
+        raise StepIncompleteError(f"law_fallback ({share:.0%} of the block's trials)")
+    return share
+
+
 def _block_file(kind, p, law, k):
     return f"recordings/{kind}_{p}_{k}_{law}.parquet"
 
@@ -219,8 +239,11 @@ class _Runner:
                                 l_m=self.options.l_m if user else None,
                                 subject=self.options.participant_id if user else None,
                                 rate_hz=self.options.rate_hz, **files)  # fmt: skip
-            return record_protocol(context, plan, relative, uri=uri or self.options.device,
-                                   **self._connection(context, context.step.name))  # fmt: skip
+            record = record_protocol(context, plan, relative, uri=uri or self.options.device,
+                                     **self._connection(context, context.step.name))  # fmt: skip
+            if law is not None:
+                record["fallback_fraction"] = _check_law_ran(context.path(relative))
+            return record
 
         return action
 
