@@ -8,6 +8,7 @@ and a test checks that it lists every case.
 """
 
 import io
+import json
 import sys
 from pathlib import Path
 
@@ -82,6 +83,18 @@ def _edf(start_year: int) -> bytes:
 
 
 DELSYS = "X[s],EMG 1 (mV),X[s],Force (N)\n0,1,0,5\n0.0005,2,0.0005,5\n0.001,3,0.001,5\n"
+
+
+def _robot_json() -> str:
+    from armweight.sim.able import AbleRobot
+    from armweight.sim.protocols import nominal_compensation
+
+    return json.dumps({"schema_version": 1, "kind": "robot_dynamics", "provenance": {},
+                       **nominal_compensation(AbleRobot()).to_dict()})  # fmt: skip
+
+
+#: A robot_dynamics file: the ABLE-like robot's design values.
+ROBOT_JSON = _robot_json()
 HEAVY = "subject,model,m_eq_kg,m_eq_ci95_low_kg,m_eq_ci95_high_kg,phi_rad,phi_ci95_low_rad,"
 HEAVY += "phi_ci95_high_rad,mae_N,n_poses,recording\nP1,jm,heavy,1,2,0.2,0.1,0.3,0.4,8,c.csv\n"
 
@@ -637,6 +650,69 @@ CASES = [
         "give --subject ID",
     ),
     ("session-recover-nothing", ["session", "recover", "{d}/o.parquet"], {}, 2, "o.parquet"),
+    (
+        "session-v-stdin-unreadable",
+        [
+            "session",
+            "v",
+            "--device",
+            "udp://127.0.0.1:9",
+            "--participant-id",
+            "P01",
+            "--l-m",
+            "0.16",
+            "--robot",
+            "{d}/r.json",
+            "--out",
+            "{d}/s",
+        ],
+        {"r.json": ROBOT_JSON},
+        2,
+        "give --yes for a scripted run",
+    ),
+    (
+        "session-v-yes-no-robot",
+        [
+            "session",
+            "v",
+            "--device",
+            "udp://127.0.0.1:9",
+            "--participant-id",
+            "P01",
+            "--l-m",
+            "0.16",
+            "--yes",
+            "--out",
+            "{d}/s",
+        ],
+        {},
+        2,
+        "--yes leaves nobody to remove it",
+    ),
+    (
+        "session-j-bad-set",
+        [
+            "session",
+            "j",
+            "--device",
+            "udp://127.0.0.1:9",
+            "--participant-id",
+            "P01",
+            "--height-m",
+            "1.7",
+            "--mass-kg",
+            "70",
+            "--sex",
+            "male",
+            "--set",
+            "hold=2",
+            "--out",
+            "{d}/s",
+        ],
+        {},
+        2,
+        "no step of this session takes hold",
+    ),
     # device
     ("device-loss", ["device", "serve", "--loss", "2"], {}, 2, "--loss 2.0: give a fraction"),
     ("device-seed", ["device", "serve", "--participant", "-1"], {}, 2, "a seed is an integer"),

@@ -11,6 +11,8 @@ subcommands:
   run      a protocol on a device (udp://HOST:PORT, or a driver library), recorded
   recover  the recording of a session whose host died, from its journal
   layout   the Foxglove layout of a session's live view and MCAP channels
+  v        V's whole session in one resumable command (calibration to validation, report)
+  j        J's whole session in one resumable command (calibration, methods, efficacy)
 
 example:
   armweight device serve --participant 3 --port 47000 &
@@ -30,7 +32,14 @@ import sys
 
 from armweight.cli._common import add_subcommand
 
-__all__ = ["add_parser", "run"]
+__all__ = [
+    "add_companion_options",
+    "add_connection",
+    "add_parser",
+    "companions_for",
+    "connection",
+    "run",
+]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -53,8 +62,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     # One function per subcommand: it registers its parser and sets its ``run``.
     from armweight.cli.session_live import add_layout
+    from armweight.cli.session_whole import add_j, add_v
 
-    for register in (_add_list, _add_run, _add_recover, add_layout):
+    for register in (_add_list, _add_run, _add_recover, add_layout, add_v, add_j):
         register(commands)
     return parser
 
@@ -76,7 +86,7 @@ def run(args) -> int:
     from armweight.errors import ArmweightError
 
     raise ArmweightError(
-        "give a subcommand: list, run, recover or layout (see armweight session -h)"
+        "give a subcommand: list, run, recover, layout, v or j (see armweight session -h)"
     )
 
 
@@ -118,18 +128,7 @@ def _add_run(commands) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("protocol", metavar="PROTOCOL", help="shipped name or a .toml file")
-    parser.add_argument(
-        "--device",
-        required=True,
-        metavar="URI",
-        help="udp://HOST:PORT (the UDP device protocol), or what --driver opens",
-    )
-    parser.add_argument(
-        "--driver",
-        metavar="LIB.so",
-        default=None,
-        help="a driver library exporting aw_driver_entry (armweight/device.h)",
-    )
+    add_connection(parser)
     parser.add_argument("--out", required=True, metavar="OUT", help="the recording to write")
     parser.add_argument(
         "--law",
@@ -155,9 +154,6 @@ def _add_run(commands) -> None:
         help="override a protocol parameter (e.g. hold_s=2); repeatable",
     )
     parser.add_argument(
-        "--rate-hz", type=float, default=1000.0, help="the device's rate [Hz] (default 1000)"
-    )
-    parser.add_argument(
         "--l-m",
         type=float,
         default=None,
@@ -176,6 +172,34 @@ def _add_run(commands) -> None:
         default=None,
         choices=("vertical-90", "neutral-0"),
         help="arm protocols: how J's axis 3 maps to the robot's joints",
+    )
+    add_companion_options(parser)
+    parser.set_defaults(run=_run_run)
+
+
+def add_connection(parser) -> None:
+    """Add the options that reach the device, shared by ``run``, ``v`` and ``j``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        Gains ``--device``, ``--driver``, ``--rate-hz``, ``--watchdog-periods``,
+        ``--ramp-in``, ``--ramp-out`` and ``--priority``.
+    """
+    parser.add_argument(
+        "--device",
+        required=True,
+        metavar="URI",
+        help="udp://HOST:PORT (the UDP device protocol), or what --driver opens",
+    )
+    parser.add_argument(
+        "--driver",
+        metavar="LIB.so",
+        default=None,
+        help="a driver library exporting aw_driver_entry (armweight/device.h)",
+    )
+    parser.add_argument(
+        "--rate-hz", type=float, default=1000.0, help="the device's rate [Hz] (default 1000)"
     )
     parser.add_argument(
         "--watchdog-periods",
@@ -204,6 +228,37 @@ def _add_run(commands) -> None:
         default=80,
         help="SCHED_FIFO priority of the loop (0: do not ask; default 80)",
     )
+
+
+def connection(args) -> dict:
+    """:func:`armweight.session.host.run_session`'s options from :func:`add_connection`'s.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed with :func:`add_connection`'s options.
+
+    Returns
+    -------
+    dict
+        ``driver``, ``watchdog_periods``, ``ramp_in_s``, ``ramp_out_s``, ``priority``.
+    """
+    return {"driver": args.driver, "watchdog_periods": args.watchdog_periods,
+            "ramp_in_s": args.ramp_in, "ramp_out_s": args.ramp_out,
+            "priority": args.priority}  # fmt: skip
+
+
+def add_companion_options(parser, *, mcap=True) -> None:
+    """Add what runs beside a session: ``--emg`` (and the relaxation check it feeds),
+    ``--emg-map``, ``--emg-timeout``, ``--live`` and, with ``mcap``, ``--mcap``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        ``session run``'s, ``v``'s or ``j``'s.
+    mcap : bool, optional
+        Also ``--mcap FILE`` and ``--mcap-rate`` (one session, one file).
+    """
     parser.add_argument(
         "--emg",
         nargs="?",
@@ -231,119 +286,64 @@ def _add_run(commands) -> None:
     )
     from armweight.cli.session_live import add_live_options
 
-    add_live_options(parser)
-    parser.set_defaults(run=_run_run)
+    add_live_options(parser, mcap=mcap)
 
 
-def _run_run(args) -> int:
-    from armweight.cli._common import check_output_path
-    from armweight.errors import ArmweightError
-    from armweight.io.protocol import Protocol
-    from armweight.io.recording import RecordingMeta
-    from armweight.session.host import print_progress, run_session, sagittal_device
-    from armweight.session.protocols import compile_protocol, load_protocol, parse_overrides
+def companions_for(args, out=None) -> list:
+    """The companions :func:`add_companion_options`'s options ask for, started before the
+    session: the EMG companion and the relaxation gate it feeds, the live view, the MCAP log.
 
-    out = check_output_path(args.out, suffixes={".parquet", ".pq", ".csv"})
-    protocol = load_protocol(args.protocol)
-    if not 100.0 <= args.rate_hz <= 10000.0:
-        raise ArmweightError(f"--rate-hz {args.rate_hz:g}: give the device's rate, 100-10000 Hz")
-    if args.l_m is not None and not 0.0 < args.l_m <= 2.0:
-        raise ArmweightError(f"--l-m {args.l_m:g}: give the lever arm in metres, in (0, 2]")
-    overrides = parse_overrides(args.set)
-    if protocol.device == "sagittal":
-        device = sagittal_device(rate_hz=args.rate_hz)
-        segments = compile_protocol(protocol, joints=1, rate_hz=args.rate_hz, overrides=overrides)
-        controllers = {"position": _position_mode(args.robot)}
-    else:
-        from armweight.arm.robot import ArmRobot
-        from armweight.session.host import arm_controller, arm_device
+    Parameters
+    ----------
+    args : argparse.Namespace
+    out : pathlib.Path, optional
+        The recording (the MCAP must not replace it).
 
-        robot = ArmRobot()
-        device = arm_device(robot, rate_hz=args.rate_hz)
-        segments = compile_protocol(
-            protocol,
-            joints=device.joints,
-            rate_hz=args.rate_hz,
-            overrides=overrides,
-            reading=args.reading,
-            robot=robot,
-        )
-        controllers = {"position": arm_controller(robot)}
-    if any(s.controller == "law" for s in segments):
-        if args.law is None:
-            raise ArmweightError(f"{protocol.name} runs a law: give --law (and its files)")
-        if protocol.device == "sagittal":
-            from armweight.control import make_law
-
-            controllers["law"] = make_law(
-                args.law,
-                params=args.params,
-                robot=args.robot,
-                ff=args.ff,
-                alpha=args.alpha,
-                period_s=1.0 / args.rate_hz,
-            )
-        elif args.law == "transparent":
-            controllers["law"] = arm_controller(robot, support="zero")
-        elif args.law == "arm":
-            if args.params is None:
-                raise ArmweightError("--law arm needs --params ARM.json (identify-arm)")
-            from armweight.arm.model import ArmWeightModel
-            from armweight.io import read_params
-
-            model = ArmWeightModel(read_params(args.params, kind="arm_weight"), robot)
-            controllers["law"] = arm_controller(robot, support=model.native)
-        else:
-            raise ArmweightError(
-                f"--law {args.law}: on an arm device give transparent (J's active condition) "
-                "or arm --params ARM.json (an identify-arm file: J(2), J(4), J(5))"
-            )
-    if args.subject is None and protocol.produces != "robot-excitation":
-        raise ArmweightError(
-            f"give --subject ID (e.g. P01): {protocol.name}'s recording is grouped by participant "
-            "in analyze, identify and learn-ff"
-        )
-    law = args.law if "law" in controllers else None
-    meta = RecordingMeta(
-        l_m=args.l_m,
-        subject=args.subject,
-        notes=f"session {protocol.name} ({protocol.description})",
-    )
+    Returns
+    -------
+    list of Companion
+    """
     from armweight.cli.session_live import live_companions
 
     companions = _emg_companion(args)
     emg = companions[0] if companions else None
-    companions += live_companions(args, out, emg=emg)
-    total = sum(s.duration_s for s in segments)
-    print(f"session {protocol.name}: {len(segments)} segments, {total:.1f} s, on {args.device}")
-    result = run_session(
-        segments,
-        device=device,
+    return companions + live_companions(args, out, emg=emg)
+
+
+def _run_run(args) -> int:
+    from armweight.cli._common import check_output_path
+    from armweight.session.host import print_progress
+    from armweight.session.plan import plan_session, result_lines
+    from armweight.session.protocols import parse_overrides
+
+    out = check_output_path(args.out, suffixes={".parquet", ".pq", ".csv"})
+    plan = plan_session(
+        args.protocol,
+        law=args.law,
+        params=args.params,
+        robot=args.robot,
+        ff=args.ff,
+        alpha=args.alpha,
+        overrides=parse_overrides(args.set),
+        rate_hz=args.rate_hz,
+        l_m=args.l_m,
+        subject=args.subject,
+        reading=args.reading,
+    )
+    companions = companions_for(args, out)
+    print(
+        f"session {plan.name}: {len(plan.segments)} segments, {plan.duration_s:.1f} s, "
+        f"on {args.device}"
+    )
+    result = plan.run(
         uri=args.device,
         out=out,
-        controllers=controllers,
-        protocol=Protocol(protocol.produces, law=law),
-        protocol_name=protocol.name,
-        law_name=law,
-        meta=meta,
-        driver=args.driver,
-        watchdog_periods=args.watchdog_periods,
-        ramp_in_s=args.ramp_in,
-        ramp_out_s=args.ramp_out,
-        priority=args.priority,
         progress=_every(5.0, print_progress),
         companions=companions,
+        **connection(args),
     )
-    for note in result.notes:
-        print(f"note: {note}")
-    period, c = result.timing["period"], result.counters
-    print(
-        f"ended: {result.reason} after {result.periods} periods; period p50 "
-        f"{_ms(period['p50_s'])}, p99.9 {_ms(period['p999_s'])}, max {_ms(period['max_s'])}; "
-        f"{c['lost']} states lost, {c['missed']} periods without one, "
-        f"{c['overruns']} overruns"
-    )
-    print(f"wrote {result.path}")
+    for line in result_lines(result):
+        print(line)
     if result.complete:
         return 0
     if result.reason == "stop_requested":
@@ -376,19 +376,6 @@ def _emg_companion(args) -> list:
     return [emg, RelaxationGate(emg)]
 
 
-def _position_mode(robot):
-    """The device's position mode over its own V(14): the robot file's, or the ABLE-like
-    robot's design values."""
-    from armweight.sim.able import AbleRobot
-    from armweight.sim.protocols import PositionLaw, nominal_compensation
-
-    if robot is None:
-        return PositionLaw(nominal_compensation(AbleRobot()))
-    from armweight.control.factory import read_robot
-
-    return PositionLaw(read_robot(robot))
-
-
 def _every(seconds, report):
     """``report`` at most once per ``seconds`` of the session."""
     last = [-seconds]
@@ -399,10 +386,6 @@ def _every(seconds, report):
             report(done_s, total_s, segment, phase)
 
     return call
-
-
-def _ms(seconds):
-    return "n/a" if seconds is None else f"{seconds * 1e3:.3f} ms"
 
 
 def _add_recover(commands) -> None:

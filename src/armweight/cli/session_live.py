@@ -13,13 +13,15 @@ __all__ = ["add_layout", "add_live_options", "live_companions"]
 _FOXGLOVE_PORT = 8765
 
 
-def add_live_options(parser) -> None:
-    """Add ``--live [PORT]``, ``--live-host``, ``--mcap FILE`` and ``--mcap-rate`` to ``run``.
+def add_live_options(parser, *, mcap=True) -> None:
+    """Add ``--live [PORT]``, ``--live-host`` and, with ``mcap``, ``--mcap FILE`` and
+    ``--mcap-rate``.
 
     Parameters
     ----------
     parser : argparse.ArgumentParser
-        The ``session run`` parser.
+        The ``session run`` parser (or ``v``'s, ``j``'s: without MCAP, one file per session).
+    mcap : bool, optional
     """
     from armweight.session.live import LIVE_RATE_HZ
 
@@ -39,6 +41,8 @@ def add_live_options(parser) -> None:
         metavar="ADDR",
         help="the address the live view binds (default 127.0.0.1; 0.0.0.0: the network)",
     )
+    if not mcap:
+        return
     parser.add_argument(
         "--mcap",
         default=None,
@@ -83,10 +87,10 @@ def live_companions(args, out, *, emg=None) -> list:
         companions.append(
             LiveView(port=args.live, host=args.live_host, emg=branch(), announce=print)
         )
-    if args.mcap is not None:
+    if getattr(args, "mcap", None) is not None:
         path = check_output_path(args.mcap, suffixes={".mcap"}, protect=[out])
         companions.append(McapLog(path, rate_hz=args.mcap_rate, emg=branch()))
-    elif args.mcap_rate is not None:
+    elif getattr(args, "mcap_rate", None) is not None:
         from armweight.errors import ArmweightError
 
         raise ArmweightError("--mcap-rate needs --mcap FILE")
