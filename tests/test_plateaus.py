@@ -111,3 +111,19 @@ def test_velocity_keeps_its_precision_over_hours():
     q = 0.3 + 0.1 * np.sin(0.5 * t)
     error = local_velocity(t, q) - 0.05 * np.cos(0.5 * t)
     assert np.abs(error[100:-100]).max() < 1e-4
+
+
+@pytest.mark.parametrize("start", [205, 334, 1025])
+def test_a_sample_exactly_a_trim_from_the_hold_s_ends_is_kept_whatever_its_rounding(start):
+    # Sample times are k·dt in floating point: t[k + 500] >= t[k] + 0.5 is False for k = 205
+    # and 334 (and t[k - 200] <= t[k] - 0.2 for k = 1025) by rounding alone. Counted in whole
+    # samples, a 3 s hold trimmed by 0.5 s and 0.2 s keeps samples start+500 .. stop-1-200.
+    dt = 1e-3
+    t = np.arange(start + 4000) * dt
+    pose = np.full(t.size, -1)
+    stop = start + 3000
+    pose[start:stop] = 0
+    holds = detect_holds(t, np.zeros_like(t), np.ones_like(t), pose=pose)
+    (row,) = holds.table.itertuples(index=False)
+    assert row.n_samples == (stop - 1 - 200) - (start + 500) + 1
+    assert np.flatnonzero(holds.sample_hold == 0)[[0, -1]].tolist() == [start + 500, stop - 201]

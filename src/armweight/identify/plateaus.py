@@ -41,6 +41,9 @@ HOLD_COLUMNS = (
     "F_std_N",
 )
 
+# Sample times closer than this are one instant [s]: far below any sample period (≥ 0.1 ms).
+_TIME_SLACK_S = 1e-9
+
 # A trimmed hold with fewer samples than this cannot give a mean and a spread.
 _MIN_SAMPLES = 10
 
@@ -250,7 +253,12 @@ def detect_holds(
     rows = []
     trimmed_away = 0
     for start, stop, label in segments:
-        keep = (t >= t[start] + trim_start_s) & (t <= t[stop - 1] - trim_end_s)
+        # A sample exactly trim_start_s after the first (or trim_end_s before the last) is
+        # kept: sample times are k·dt in floating point, and without the nanosecond's slack
+        # that sample fell on either side of the bound by its rounding alone.
+        keep = (t >= t[start] + trim_start_s - _TIME_SLACK_S) & (
+            t <= t[stop - 1] - trim_end_s + _TIME_SLACK_S
+        )
         keep[:start] = False
         keep[stop:] = False
         index = np.flatnonzero(keep)
