@@ -211,3 +211,22 @@ def test_drives_pushed_out_of_time_order_are_refused_in_one_line():
     synth.push([0.0, 0.001], [0.0, 0.0], [0.0, 0.0])
     with pytest.raises(ArmweightError, match="push them in time order"):
         synth.push([0.001, 0.002], [0.0, 0.0], [0.0, 0.0])
+
+
+def test_an_onset_counts_only_once_it_lasts_and_the_stream_may_be_cut_anywhere():
+    from armweight.signals.live_emg import OnsetFilter
+
+    rng = np.random.default_rng(4)
+    # 2 kHz verdicts: blips of 10-50 ms (20-100 samples) and one exceedance of 300 ms.
+    relaxed = np.ones(20000, dtype=bool)
+    for start, length in ((1000, 20), (4000, 60), (7000, 100), (9000, 199)):
+        relaxed[start : start + length] = False
+    relaxed[12000:12600] = False
+    whole = OnsetFilter(200).push(relaxed)
+    # Shorter than 200 samples (100 ms): still relaxed; the 300 ms one from its 200th sample.
+    assert whole[:12000].all()
+    assert whole[12000:12199].all() and not whole[12199:12600].any() and whole[12600:].all()
+    cut = OnsetFilter(200)
+    edges = np.sort(rng.choice(np.arange(1, relaxed.size), 60, replace=False))
+    chunked = np.concatenate([cut.push(part) for part in np.split(relaxed, edges)])
+    assert np.array_equal(chunked, whole)

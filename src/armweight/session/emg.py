@@ -39,9 +39,11 @@ from armweight.session.companion import Companion
 from armweight.session.lsl import channel_meta, median_spread, resolve_emg_stream, unit_scale
 from armweight.signals.emg import EXTENSORS, FLEXORS
 from armweight.signals.live_emg import (
+    ONSET_MIN_S,
     ONSET_SD,
     ONSET_WINDOW_S,
     LiveEnvelope,
+    OnsetFilter,
     RestingLevel,
     moving_mean,
 )
@@ -206,6 +208,7 @@ class EmgCompanion(Companion):
         self._envelope = LiveEnvelope(len(self.channels), rate_hz=self.rate_hz)
         self._window = max(1, round(ONSET_WINDOW_S * self.rate_hz))
         self._history = np.zeros((0, len(self.channels)))
+        self._onsets = OnsetFilter(max(1, round(ONSET_MIN_S * self.rate_hz)))
         self._rest_samples = []
         self.resting = None
         self._rest_note = None
@@ -362,7 +365,7 @@ class EmgCompanion(Companion):
         rows = rows[rows < t.size]
         if rows.size:
             self._next_emit = ticks[-1] + 0.5 / ENVELOPE_RATE_HZ
-        verdicts = None if self.resting is None else self.resting.relaxed(means)
+        verdicts = None if self.resting is None else self._onsets.push(self.resting.relaxed(means))
         if self.resting is not None:
             normalised = envelope[rows] / self.resting.mean_V
         else:
@@ -423,7 +426,8 @@ class EmgCompanion(Companion):
             "rest_window_s": None if self.rest_window_s is None else list(self.rest_window_s),
             "relaxed_rule": (
                 f"every muscle's {ONSET_WINDOW_S * 1e3:g} ms envelope mean ≤ resting "
-                f"mean + {self.k:g} SD (Hodges & Bui 1996)"
+                f"mean + {self.k:g} SD (Hodges & Bui 1996); not relaxed once above it for "
+                f"{ONSET_MIN_S * 1e3:g} ms"
             ),
             "verdicts_100hz": dict(self._counts),
             "verdict_changes": self._changes,

@@ -34,12 +34,25 @@ from armweight.errors import ArmweightError
 from armweight.signals._filters import butter_sos
 from armweight.signals.emg import V_BAND_HZ, V_BAND_ORDER, V_ENVELOPE_HZ, V_ENVELOPE_ORDER
 
-__all__ = ["ONSET_SD", "ONSET_WINDOW_S", "LiveEnvelope", "RestingLevel", "moving_mean"]
+__all__ = [
+    "ONSET_MIN_S",
+    "ONSET_SD",
+    "ONSET_WINDOW_S",
+    "LiveEnvelope",
+    "OnsetFilter",
+    "RestingLevel",
+    "moving_mean",
+]
 
 #: Hodges & Bui (1996): onset when the windowed mean exceeds baseline mean + k SD; k = 3.
 ONSET_SD = 3.0
 #: Hodges & Bui (1996) compared windows of 10, 25 and 50 ms; the longest, 50 ms [s].
 ONSET_WINDOW_S = 0.05
+#: An exceedance counts as activity once it has lasted this long [s]: a choice. A resting
+#: envelope crosses its mean + 3 SD for 10-50 ms every few seconds (the virtual participant's
+#: whole V calibration: 659 of 17 911 verdicts at 100 Hz, in blips of 1-5), and each blip would
+#: restart a 5 s hold; a user who tenses stays above it for far longer (seconds).
+ONSET_MIN_S = 0.1
 
 
 class LiveEnvelope:
@@ -183,3 +196,51 @@ class RestingLevel:
         numpy.ndarray of bool, shape (n,)
         """
         return np.all(np.asarray(window_means) <= self.threshold_V, axis=1)
+
+
+class OnsetFilter:
+    """Activity only once the relaxed rule has failed for ``min_samples`` in a row.
+
+    Chunk by chunk: the run of failing samples at a chunk's end carries into the next, so the
+    output does not depend on how the stream was cut.
+
+    Parameters
+    ----------
+    min_samples : int
+        Consecutive samples the rule must fail before they count as not relaxed (≥ 1).
+
+    Examples
+    --------
+    >>> f = OnsetFilter(3)
+    >>> f.push(np.array([True, False, False, True])).tolist()
+    [True, True, True, True]
+    >>> f.push(np.array([False, False])).tolist() + f.push(np.array([False, True])).tolist()
+    [True, True, False, True]
+    """
+
+    def __init__(self, min_samples: int):
+        if int(min_samples) < 1:
+            raise ArmweightError(f"an onset needs at least one sample, got {min_samples}")
+        self.min_samples = int(min_samples)
+        self._run = 0
+
+    def push(self, relaxed) -> np.ndarray:
+        """The rule's verdicts (True relaxed) with the short failures turned relaxed.
+
+        Parameters
+        ----------
+        relaxed : array_like of bool, shape (n,)
+
+        Returns
+        -------
+        numpy.ndarray of bool, shape (n,)
+        """
+        relaxed = np.asarray(relaxed, dtype=bool)
+        if relaxed.size == 0:
+            return relaxed.copy()
+        index = np.arange(relaxed.size)
+        last_relaxed = np.maximum.accumulate(np.where(relaxed, index, -1))
+        # Failing samples in a row up to each one (0 where relaxed), the carried run included.
+        run = np.where(last_relaxed < 0, index + 1 + self._run, index - last_relaxed)
+        self._run = int(run[-1])
+        return run < self.min_samples
