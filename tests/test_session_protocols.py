@@ -167,24 +167,6 @@ def test_v_calibration_poses_and_moves_are_the_offline_ones(calibration):
 # -- V's robot excitation ----------------------------------------------------------------------
 
 
-def _v_excitation_reference(robot, duration_s, rate_hz, seed):
-    """q_ref and dq_ref as simulate_robot_excitation (armweight/sim/protocols.py) computes them,
-    line for line."""
-    rng = np.random.default_rng([seed, 4])
-    lo, hi = robot.q_range_rad
-    centre, half = (lo + hi) / 2, (hi - lo) / 2 - 0.1
-    periods = np.array([10.0, 6.3, 3.1, 1.7, 1.1])
-    weights = 1.0 / np.sqrt(periods[0] / periods)
-    phases = rng.uniform(0, 2 * np.pi, periods.size)
-    omega = 2 * np.pi / periods
-    t = np.arange(0.0, duration_s, 1.0 / rate_hz)
-    raw = (weights[:, None] * np.sin(omega[:, None] * t + phases[:, None])).sum(0)
-    scale = half / np.abs(raw).max()
-    ramp = np.clip(t / 2.0, 0, 1)
-    q_ref = centre + scale * ramp * raw
-    return q_ref, np.gradient(q_ref, t)
-
-
 def test_v_excitation_table_is_the_offline_reference():
     from armweight.sim.able import AbleRobot
     from armweight.sim.protocols import simulate_robot_excitation
@@ -194,7 +176,11 @@ def test_v_excitation_table_is_the_offline_reference():
                                 overrides={"duration_s": 10, "seed": 3})  # fmt: skip
     approach, excitation = segments
     assert excitation.reference == "table" and excitation.duration_s == 10.0
-    q_ref, dq_ref = _v_excitation_reference(robot, 10.0, RATE, 3)
+    # simulate_robot_excitation's own trajectory for seed 3 (its phases: default_rng([3, 4])).
+    from armweight.sim.protocols import excitation_trajectory
+
+    q_ref, dq_ref = excitation_trajectory(robot.q_range_rad, np.arange(0.0, 10.0, 1.0 / RATE),
+                                          rng=np.random.default_rng([3, 4]))  # fmt: skip
     np.testing.assert_allclose(excitation.table[:, 0], q_ref, rtol=0, atol=1e-12)
     np.testing.assert_allclose(excitation.table[:, 1], dq_ref, rtol=0, atol=1e-9)
     assert approach.q_to == (q_ref[0],)

@@ -866,28 +866,24 @@ def _pose_items(protocol, values, joints, robot, reading) -> list:
 
 
 def _excitation(protocol, values, robot, n, rate_hz) -> np.ndarray:
-    """The excitation's ``(q_ref, dq_ref)`` rows, as simulate_robot_excitation computes them."""
+    """The excitation's ``(q_ref, dq_ref)`` rows: simulate_robot_excitation's trajectory
+    (:func:`armweight.sim.protocols.excitation_trajectory`) with the protocol's numbers."""
+    from armweight.sim.protocols import excitation_trajectory
+
     spec = protocol.excitation
     q_range = getattr(robot, "q_range_rad", None)
     if q_range is None:
         raise ArmweightError(f"protocol {protocol.name} needs a robot with q_range_rad")
-    rng = np.random.default_rng([_count(spec["seed"], values), 4])
     lo, hi = q_range
-    centre, half = (lo + hi) / 2, (hi - lo) / 2 - spec["margin_rad"]
-    if not half > 0:
+    if not (hi - lo) / 2 - spec["margin_rad"] > 0:
         raise ArmweightError(
             f"protocol {protocol.name}: excitation.margin_rad leaves no room in the robot's range"
         )
-    periods = np.array(spec["periods_s"], dtype=float)
-    weights = 1.0 / np.sqrt(periods[0] / periods)
-    phases = rng.uniform(0, 2 * np.pi, periods.size)
-    omega = 2 * np.pi / periods
-    t = np.arange(n) * (1.0 / rate_hz)
-    raw = (weights[:, None] * np.sin(omega[:, None] * t + phases[:, None])).sum(0)
-    scale = half / np.abs(raw).max()
-    ramp = np.clip(t / spec["ramp_s"], 0, 1)  # start from rest at the centre
-    q_ref = centre + scale * ramp * raw
-    dq_ref = np.gradient(q_ref, t) if n > 1 else np.zeros(n)
+    rng = np.random.default_rng([_count(spec["seed"], values), 4])
+    q_ref, dq_ref = excitation_trajectory(
+        q_range, np.arange(n) * (1.0 / rate_hz), rng=rng, periods_s=spec["periods_s"],
+        margin_rad=spec["margin_rad"], ramp_s=spec["ramp_s"],
+    )  # fmt: skip
     return np.column_stack([q_ref, dq_ref])
 
 

@@ -37,6 +37,7 @@ __all__ = [
     "TRIAL_S",
     "V_TARGETS_RAD",
     "PositionLaw",
+    "excitation_trajectory",
     "ground_truth",
     "nominal_compensation",
     "simulate_block",
@@ -437,6 +438,51 @@ def simulate_block(
     return recording, emg
 
 
+#: V(14)'s excitation: five sines of these periods [s] (weights ∝ 1/√(period ratio)).
+EXCITATION_PERIODS_S = (10.0, 6.3, 3.1, 1.7, 1.1)
+
+
+def excitation_trajectory(q_range_rad, t, *, rng, periods_s=EXCITATION_PERIODS_S,
+                          margin_rad=0.1, ramp_s=2.0):  # fmt: skip
+    """The robot-alone excitation of V(14): a sum of sines, centred in the range.
+
+    Random phases (one uniform draw per sine from ``rng``); scaled so that the trajectory stays
+    ``margin_rad`` inside the range; ramped in over ``ramp_s`` from rest at the centre. Used by
+    :func:`simulate_robot_excitation` and by the session protocol ``v-excitation``.
+
+    Parameters
+    ----------
+    q_range_rad : tuple of float
+        The joint's range (lower, upper) [rad].
+    t : array_like, shape (n,)
+        Sample times from 0 [s].
+    rng : numpy.random.Generator
+    periods_s : sequence of float, optional
+    margin_rad : float, optional
+    ramp_s : float, optional
+
+    Returns
+    -------
+    q_ref, dq_ref : numpy.ndarray, shape (n,)
+        [rad], [rad/s] (the numerical derivative; zeros for a single sample).
+    """
+    t = np.asarray(t, dtype=float)
+    lo, hi = q_range_rad
+    centre, half = (lo + hi) / 2, (hi - lo) / 2 - margin_rad
+    if not half > 0:
+        raise ArmweightError("the excitation's margin leaves no room in the robot's range")
+    periods = np.asarray(periods_s, dtype=float)
+    weights = 1.0 / np.sqrt(periods[0] / periods)
+    phases = rng.uniform(0, 2 * np.pi, periods.size)
+    omega = 2 * np.pi / periods
+    raw = (weights[:, None] * np.sin(omega[:, None] * t + phases[:, None])).sum(0)
+    scale = half / np.abs(raw).max()
+    ramp = np.clip(t / ramp_s, 0, 1)  # start from rest at the centre
+    q_ref = centre + scale * ramp * raw
+    dq_ref = np.gradient(q_ref, t) if t.size > 1 else np.zeros(t.size)
+    return q_ref, dq_ref
+
+
 def simulate_robot_excitation(
     robot: AbleRobot | None = None,
     *,
@@ -481,18 +527,8 @@ def simulate_robot_excitation(
     law = PositionLaw(nominal_compensation(robot))
     loop = ClosedLoop(plant, law, RelaxedUser(sway_Nm=0.0), rate_hz=rate_hz,
                       delay_samples=delay_samples, seed=seed)  # fmt: skip
-    lo, hi = robot.q_range_rad
-    centre, half = (lo + hi) / 2, (hi - lo) / 2 - 0.1
-    periods = np.array([10.0, 6.3, 3.1, 1.7, 1.1])
-    weights = 1.0 / np.sqrt(periods[0] / periods)
-    phases = rng.uniform(0, 2 * np.pi, periods.size)
-    omega = 2 * np.pi / periods
     t = np.arange(0.0, duration_s, 1.0 / rate_hz)
-    raw = (weights[:, None] * np.sin(omega[:, None] * t + phases[:, None])).sum(0)
-    scale = half / np.abs(raw).max()
-    ramp = np.clip(t / 2.0, 0, 1)  # start from rest at the centre
-    q_ref = centre + scale * ramp * raw
-    dq_ref = np.gradient(q_ref, t)
+    q_ref, dq_ref = excitation_trajectory(robot.q_range_rad, t, rng=rng)
     law.hold(float(q_ref[0]))
     loop.start(float(q_ref[0]))
     law.follow(q_ref, dq_ref)
