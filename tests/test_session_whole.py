@@ -141,7 +141,12 @@ def test_v_session_resumes_after_ctrl_c_and_completes(tmp_path):
     # The learned lines went into the laws: FFCM's file holds both V(15) and V(16) terms.
     ffcm = read_params(out / "params" / "ff_ffcm.json", kind="feedforward")
     assert ffcm["fftf"] == read_params(out / "params" / "ff_fftf.json", kind="feedforward")["fftf"]
-    assert ffcm["ffcm"] is not None
+    # V(16)'s line, fitted on the session's own FFTF blocks: finite, inside its interval.
+    line = ffcm["ffcm"]
+    assert ffcm["stage"] == "ffcm" and line["n_samples"] > 0 and line["n_recordings"] >= 1
+    for key in ("slope_N_rad", "intercept_N"):
+        lo, hi = line["ci95"][key]
+        assert np.isfinite(line[key]) and lo < line[key] < hi, (key, line)
     tracking = (out / "tables" / "tracking.csv").read_text()
     assert all(law in tracking for law in order)
 

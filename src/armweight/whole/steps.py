@@ -286,8 +286,8 @@ def _run(steps, out, session, options, yes, ask, log, extra_state):
             continue
         log(f"{where}: {step.title}")
         if step.moves and not yes:
-            todo = f" ({step.ask})" if step.ask else ""
-            answer = ask(f"{where} moves the robot{todo}. Go on? [y/N] ")
+            reason = f" ({step.ask})" if step.ask else ""
+            answer = ask(f"{where} moves the robot{reason}. Go on? [y/N] ")
             if answer is None:
                 raise ArmweightError(
                     f"stdin is closed and {where} moves the robot: answer at a terminal, or "
