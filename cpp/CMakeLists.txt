@@ -52,6 +52,7 @@ set(ARMWEIGHT_ARM_SOURCES
 # The session host and the UDP device protocol (POSIX: threads, sockets, clock_nanosleep).
 set(ARMWEIGHT_HOST_SOURCES
     src/host.cpp
+    src/host_ring.cpp
     src/udp.cpp)
 
 set(ARMWEIGHT_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror)
